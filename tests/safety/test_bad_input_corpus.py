@@ -5,16 +5,12 @@ process. ``{dir}`` in arguments is the case's scratch directory; ``files`` are
 written there first (``@run`` is a valid 1 s run, ``@truncated`` its first half).
 """
 
-import subprocess
-import sys
 import textwrap
 
 import numpy as np
 import pytest
-from scipy.io import wavfile
 
-from artmouth.io import RunWriter
-from artmouth.io.synthetic import synthetic_blocks
+from corpus import run_bad_input_case
 
 GOOD_PROTOCOL = textwrap.dedent("""\
     version: 1
@@ -109,45 +105,10 @@ CASES = [
 ]
 
 
-@pytest.fixture(scope="module")
-def good_run(tmp_path_factory):
-    path = tmp_path_factory.mktemp("corpus") / "good.mcap"
-    w = RunWriter(path, {"instrument": {"fingering": "G4", "f1_hz": 392.0, "W_m": 0.0045}})
-    for b in synthetic_blocks(1.0, block_s=0.02):
-        w.write_block(b)
-    w.finish("complete")
-    return path.read_bytes()
-
-
-def _materialise(directory, files, good_run):
-    for name, content in files.items():
-        path = directory / name
-        if content == "@run":
-            path.write_bytes(good_run)
-        elif content == "@truncated":
-            path.write_bytes(good_run[: len(good_run) // 2])
-        elif content == "@wav":
-            t = np.arange(20_000) / 50_000
-            wavfile.write(path, 50_000, np.stack([np.sin(2 * np.pi * 392 * t), np.full(t.size, 0.1)], 1)
-                          .astype(np.float32))
-        elif isinstance(content, bytes):
-            path.write_bytes(content)
-        else:
-            path.write_text(content)
-
-
 def test_corpus_is_large_enough():
     assert len(CASES) >= 30
 
 
 @pytest.mark.parametrize("name,args,files,code,needles", CASES, ids=[c[0] for c in CASES])
 def test_bad_input(tmp_path, good_run, name, args, files, code, needles):
-    _materialise(tmp_path, files, good_run)
-    argv = [a.replace("{dir}", str(tmp_path)) for a in args]
-    p = subprocess.run([sys.executable, "-m", "artmouth.cli", *argv], capture_output=True, text=True, timeout=120)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    assert p.returncode == code, (p.returncode, p.stderr)
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
-    for needle in needles:
-        assert needle.replace("{dir}", str(tmp_path)) in lines[0], lines[0]
+    run_bad_input_case(tmp_path, good_run, args, files, code, needles)

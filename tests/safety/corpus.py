@@ -1,0 +1,67 @@
+"""Shared machinery of the bad-input corpora (``test_bad_input_*.py``).
+
+A case runs the real command line (``python -m artmouth.cli ...``) in a fresh
+process. ``{dir}`` in arguments is the case's scratch directory; ``files`` are
+written there first (``@run`` is a valid 1 s run, ``@truncated`` its first half,
+``@wav`` a two-channel WAV). The contract: one ``error:`` line on stderr, the
+expected exit code, no traceback, and every file that existed before unchanged.
+"""
+
+import hashlib
+import subprocess
+import sys
+
+import numpy as np
+from scipy.io import wavfile
+
+from artmouth.io import RunWriter
+from artmouth.io.synthetic import synthetic_blocks
+
+
+def make_good_run(path):
+    w = RunWriter(path, {"instrument": {"fingering": "G4", "f1_hz": 392.0, "W_m": 0.0045}})
+    for b in synthetic_blocks(1.0, block_s=0.02):
+        w.write_block(b)
+    w.finish("complete")
+    return path.read_bytes()
+
+
+def materialise(directory, files, good_run):
+    for name, content in files.items():
+        path = directory / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if content == "@run":
+            path.write_bytes(good_run)
+        elif content == "@truncated":
+            path.write_bytes(good_run[: len(good_run) // 2])
+        elif content == "@wav":
+            t = np.arange(20_000) / 50_000
+            wavfile.write(path, 50_000, np.stack([np.sin(2 * np.pi * 392 * t), np.full(t.size, 0.1)], 1)
+                          .astype(np.float32))
+        elif isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            path.write_text(content)
+
+
+def _snapshot(directory):
+    return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.rglob("*")) if p.is_file()}
+
+
+def run_bad_input_case(tmp_path, good_run, args, files, code, needles, timeout=120):
+    """Run one case and check the one-line error contract; returns the error line."""
+    materialise(tmp_path, files, good_run)
+    before = _snapshot(tmp_path)
+    argv = [a.replace("{dir}", str(tmp_path)) for a in args]
+    p = subprocess.run([sys.executable, "-m", "artmouth.cli", *argv], capture_output=True, text=True,
+                       timeout=timeout)
+    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
+    assert p.returncode == code, (p.returncode, p.stderr)
+    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
+    for needle in needles:
+        assert needle.replace("{dir}", str(tmp_path)) in lines[0], lines[0]
+    after = _snapshot(tmp_path)
+    for path, digest in before.items():
+        assert after.get(path) == digest, f"{path} was changed or removed by a failing command"
+    return lines[0]
