@@ -73,6 +73,10 @@ def check_mcap(path: Path) -> int:
     """Check that ``path`` exists and is a complete MCAP file; return its size."""
     name = str(path)
     if not path.exists():
+        partial = path.with_name(path.name + ".partial")
+        if partial.exists():
+            raise InputFileError(f"{name}: no such file, but {str(partial)!r} exists (a run still writing, or a "
+                                 f"killed one: `artmouth recover {partial} {name}` restores it)")
         raise InputFileError(f"{name}: no such file")
     if path.is_dir():
         raise InputFileError(f"{name}: is a directory, not an MCAP file")

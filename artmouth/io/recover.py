@@ -23,10 +23,11 @@ import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Chunk, Message, Metadata, Schema
 
-from artmouth.errors import InputFileError, ParameterError
+from artmouth import outputs
+from artmouth.errors import InputFileError
 
 from . import schemas as S
-from ._common import RUN_END_RECORD, OutputFileError, decode_record, encode_record, one_line
+from ._common import RUN_END_RECORD, decode_record, encode_record
 from ._mcapw import MAGIC, McapFileWriter
 
 _OP = {"header": 0x01, "footer": 0x02, "schema": 0x03, "channel": 0x04, "message": 0x05, "chunk": 0x06, "attachment": 0x09, "metadata": 0x0C, "data_end": 0x0F}
@@ -111,8 +112,11 @@ def _parse(op: int, body: bytes):
     return None  # header, indexes, statistics, unknown: rebuilt or not needed
 
 
-def recover(broken: str | os.PathLike, fixed: str | os.PathLike) -> dict:
+def recover(broken: str | os.PathLike, fixed: str | os.PathLike, *, force: bool = False) -> dict:
     """Rewrite the readable part of ``broken`` into a normal indexed file ``fixed``.
+
+    ``broken`` may be the ``OUT.partial`` a killed run left.  ``fixed`` must not be
+    ``broken``; an existing ``fixed`` is refused unless ``force`` (see :mod:`artmouth.outputs`).
 
     Returns counts: ``chunks`` kept, ``chunks_corrupt`` skipped, ``messages`` per
     topic, ``dropped_messages`` (unknown channel), ``complete`` (the original was
@@ -124,20 +128,25 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike) -> dict:
         raise InputFileError(f"{broken}: no such file")
     if broken.is_dir():
         raise InputFileError(f"{broken}: is a directory, not an MCAP file")
-    try:
-        if fixed.exists() and fixed.resolve() == broken.resolve():
-            raise ParameterError("fixed", str(fixed), "a path other than the broken file")
-    except OSError:
-        pass
+    with outputs.atomic_output(fixed, inputs=(broken,), force=force, what="FIXED") as tmp:
+        counts, by_topic, dropped, status = _rewrite(broken, tmp)
+    return {
+        "broken": str(broken),
+        "fixed": str(fixed),
+        **counts,
+        "messages": dict(sorted(by_topic.items())),
+        "dropped_messages": dropped,
+        "status": status,
+        "size_bytes": fixed.stat().st_size,
+    }
+
+
+def _rewrite(broken: Path, tmp: Path):
+    """Stream ``broken`` into a new indexed file ``tmp``; returns ``(counts, by_topic, dropped, status)``."""
     counts = {"chunks": 0, "chunks_corrupt": 0, "complete": False, "truncated_at": None}
     by_topic: dict[str, int] = {}
     dropped = 0
-    tmp = fixed.with_name(fixed.name + ".part")
-    try:
-        out = open(tmp, "wb")
-    except OSError as e:
-        raise OutputFileError(f"cannot write {str(fixed)!r}: {e.strerror or one_line(e)}") from None
-    try:
+    with open(tmp, "wb") as out:
         w = McapFileWriter(out)
         schema_map, channel_map, topics = {}, {}, {}
         schemas_by_id: dict[int, Schema] = {}
@@ -207,21 +216,7 @@ def recover(broken: str | os.PathLike, fixed: str | os.PathLike) -> dict:
                 ),
             )
         w.finish()
-        out.close()
-        os.replace(tmp, fixed)
-    except BaseException:
-        out.close()
-        tmp.unlink(missing_ok=True)
-        raise
-    return {
-        "broken": str(broken),
-        "fixed": str(fixed),
-        **counts,
-        "messages": dict(sorted(by_topic.items())),
-        "dropped_messages": dropped,
-        "status": status,
-        "size_bytes": fixed.stat().st_size,
-    }
+    return counts, by_topic, dropped, status
 
 
 def _tally(acc: dict, topic: str, codec, data: bytes) -> None:

@@ -25,20 +25,29 @@ Threading
 :meth:`write_block`, :meth:`write_event` and :meth:`flush` only validate, copy
 the arrays to float32 and put one item on a bounded queue; encoding, telemetry,
 zstd compression and file I/O happen in the writer thread.  The control loop
-is therefore never stalled by compression.  When the queue is full (the disk
-cannot keep up), ``on_full="block"`` (default) waits, which bounds memory, and
-``on_full="drop"`` drops the block and counts it (``run_end["dropped_blocks"]``
-and the sequence gap) -- the choice for a hardware rig that must keep real time.
+is therefore never stalled by compression.  The backlog is bounded by the
+*data* it holds: when more than ``max_backlog_s`` (1 s) of samples wait for the
+writer thread (the disk or the compression cannot keep up, or a simulation runs
+faster than real time), ``on_full="block"`` (default) waits, which bounds memory
+and what a SIGKILL can lose, and ``on_full="drop"`` drops the block and counts it
+(``run_end["dropped_blocks"]`` and the sequence gap) -- the choice for a hardware
+rig that must keep real time.
 
 Signals are never handled here: the engine's SIGINT handler should only set a
 flag and then call ``finish("interrupted")`` (an exception raised inside chunk
 compression is what damaged files in the measured trap; here compression runs
 in the writer thread, which never receives KeyboardInterrupt).
 
+Output file: the run is written to ``OUT.partial``, created exclusively (a
+second writer of the same ``OUT`` fails at start), and renamed onto ``OUT`` by
+:meth:`finish` (see :mod:`artmouth.outputs`); an existing ``OUT`` is refused
+unless ``force=True``.  A file named ``OUT`` is therefore always a finished run.
+
 Crash safety: chunks are 1 MiB of uncompressed data (~0.9 s of a 25 kHz run);
 the writer closes the chunk and flushes the file at least every second of data
-and of wall time and on :meth:`flush`, so a SIGKILL loses about one second,
-which :func:`artmouth.io.recover` restores the rest of.  If the process ends
+and of wall time and on :meth:`flush`, so a SIGKILL loses the backlog (at most
+``max_backlog_s``) plus the open chunk (at most ~1 s); :func:`artmouth.io.recover`
+restores the rest from ``OUT.partial``.  If the process ends
 without :meth:`finish` (the main thread exits), the writer thread finishes the
 file itself with ``run_end`` status ``aborted``; used as a context manager the
 writer finishes with ``complete`` (no exception), ``interrupted``
@@ -58,6 +67,7 @@ from pathlib import Path
 import numpy as np
 
 import artmouth
+from artmouth import outputs
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS, SignalBlock
 
@@ -80,6 +90,7 @@ from ._common import (
 _BLOCK, _EVENT, _FLUSH, _FINISH = range(4)
 CHUNK_SIZE = 1024 * 1024
 FLUSH_INTERVAL_S = 1.0
+MAX_BACKLOG_S = 1.0
 _POLL_S = 0.2
 
 
@@ -144,16 +155,19 @@ class RunWriter:
 
     Parameters
     ----------
-    path: output file (created or overwritten).
+    path: output file (written as ``path.partial``, renamed at :meth:`finish`).
     metadata: run description (protocol, rig, instrument, controller, software
         version, seed, start time, ...), stored as JSON values, one per top-level key.
     attachments: ``name -> bytes`` (e.g. ``{"protocol.yaml": text.encode()}``).
     start_ns: run start as Unix time in ns, origin of every ``log_time`` (default: now).
     queue_size: maximum number of items waiting for the writer thread.
+    max_backlog_s: maximum seconds of samples waiting for the writer thread (at
+        least one block is always accepted).
     on_full: ``"block"`` (wait for room; default) or ``"drop"`` (drop and count the block).
     telemetry: write the 1 kHz ``/telemetry`` channel.
     control_signals: the control signals to keep (default: all of CONTROL_SIGNALS);
         target_pa and pm_measured_pa are always kept (telemetry and analysis need them).
+    force: replace an existing ``path`` (default: refuse it).
     """
 
     def __init__(
@@ -169,6 +183,8 @@ class RunWriter:
         control_signals: tuple[str, ...] | list[str] | None = None,
         chunk_size: int = CHUNK_SIZE,
         flush_interval_s: float = FLUSH_INTERVAL_S,
+        max_backlog_s: float = MAX_BACKLOG_S,
+        force: bool = False,
     ):
         if not isinstance(metadata, dict):
             raise ParameterError("metadata", type(metadata).__name__, "a dict")
@@ -176,6 +192,8 @@ class RunWriter:
             raise ParameterError("on_full", on_full, "'block' or 'drop'")
         if queue_size < 1:
             raise ParameterError("queue_size", queue_size, ">= 1")
+        if not max_backlog_s > 0:
+            raise ParameterError("max_backlog_s", max_backlog_s, "> 0 s")
         run_record = encode_record(metadata, "metadata")
         attachments = dict(attachments or {})
         for name, data in attachments.items():
@@ -198,13 +216,21 @@ class RunWriter:
             keep = {"target_pa", "pm_measured_pa", *control_signals}
             self._control_signals = tuple(k for k in CONTROL_SIGNALS if k in keep)
         self._acoustic_signals = tuple(ACOUSTIC_SIGNALS)
-        try:
-            self._file = open(self.path, "wb")
-        except OSError as e:
-            raise OutputFileError(f"cannot write {str(self.path)!r}: {e.strerror or one_line(e)}") from None
+        self._force = bool(force)
+        self._label = f"run file {str(self.path)!r}"
+        outputs.check_output(self.path, force=self._force, what="run file")
+        self.partial_path = outputs.partial_path(self.path)
+        busy = (f"cannot write {self._label}: {str(self.partial_path)!r} exists: another run is writing it, or a "
+                f"crashed run left it: recover it with `artmouth recover {self.partial_path} {self.path}` "
+                "or delete it")
+        _, fd = outputs.create_partial(self.path, self._label, busy=busy)
+        self._file = os.fdopen(fd, "wb")
 
         # producer-side state (caller thread)
         self._queue: queue.Queue = queue.Queue(maxsize=queue_size)
+        self._max_backlog_s = float(max_backlog_s)
+        self._backlog_s = 0.0  # seconds of samples queued, not yet written (guarded by _backlog)
+        self._backlog = threading.Condition()
         self._seq = 0
         self._dropped = 0
         self._finished = False
@@ -259,7 +285,8 @@ class RunWriter:
             w.flush()
         except OSError as e:
             self._file.close()
-            raise OutputFileError(f"cannot write {str(self.path)!r}: {e.strerror or one_line(e)}") from None
+            self.partial_path.unlink(missing_ok=True)
+            raise OutputFileError(f"cannot write {self._label}: {e.strerror or one_line(e)}") from None
         self._last_flush_wall = time.monotonic_ns()
         self._last_flush_log = self.start_ns
         self._last_log = self.start_ns
@@ -306,16 +333,35 @@ class RunWriter:
             acoustic = (int(block.acoustic_start_index), arate, adata)
         seq = self._seq
         self._seq += 1
-        item = (_BLOCK, seq, int(block.start_index), rate, data, acoustic)
+        span = n / rate
+        item = (_BLOCK, seq, int(block.start_index), rate, data, acoustic, span)
+        with self._backlog:
+            if self._on_full == "drop":
+                if self._over_backlog(span):
+                    self._dropped += 1
+                    return False
+            else:
+                while self._over_backlog(span) and self._thread.is_alive():
+                    self._backlog.wait(_POLL_S)
+            self._backlog_s += span
         if self._on_full == "drop":
             try:
                 self._queue.put_nowait(item)
             except queue.Full:
+                self._written(span)
                 self._dropped += 1
                 return False
         else:
             self._queue.put(item)
         return True
+
+    def _over_backlog(self, span: float) -> bool:
+        return self._backlog_s > 0 and self._backlog_s + span > self._max_backlog_s + 1e-9
+
+    def _written(self, span: float) -> None:
+        with self._backlog:
+            self._backlog_s = max(self._backlog_s - span, 0.0)
+            self._backlog.notify_all()
 
     def write_event(self, kind: str, t_s: float, **fields) -> None:
         """Queue an event (JSON on ``/events``): ``{"kind", "t_s", **fields}``."""
@@ -390,7 +436,8 @@ class RunWriter:
         if self._error is not None:
             e = self._error
             msg = e.strerror if isinstance(e, OSError) and e.strerror else one_line(e)
-            raise OutputFileError(f"writing {str(self.path)!r} failed: {msg}") from e
+            kept = f"; what was written is in {str(self.partial_path)!r}" if self.partial_path.exists() else ""
+            raise OutputFileError(f"writing {str(self.path)!r} failed: {msg}{kept}") from e
 
     # ------------------------------------------------------------------ writer thread
     def _register(self, which: str, rate: float | None = None) -> int:
@@ -435,10 +482,15 @@ class RunWriter:
             if self._error is not None and kind != _FINISH:
                 if kind == _FLUSH:
                     item[1].set()
+                elif kind == _BLOCK:
+                    self._written(item[-1])
                 continue  # writing failed: drain, so the producer never blocks
             try:
                 if kind == _BLOCK:
-                    self._write_block(*item[1:])
+                    try:
+                        self._write_block(*item[1:-1])
+                    finally:
+                        self._written(item[-1])
                     self._maybe_flush(force=False)
                 elif kind == _EVENT:
                     self._mcap.add_message(self._channels["events"], item[1], item[2], self._counts["events"])
@@ -534,6 +586,9 @@ class RunWriter:
             self._file.flush()
         finally:
             self._close_file()
+        if self._error is not None:
+            raise self._error
+        outputs.commit(self.partial_path, self.path, force=self._force, label=self._label)
         summary["path"] = str(self.path)
         summary["size_bytes"] = self.path.stat().st_size
         self._summary = summary

@@ -93,7 +93,7 @@ def test_recover_errors(tmp_path):
     junk.write_bytes(b"hello world, not mcap")
     with pytest.raises(InputFileError, match="junk.mcap: not an MCAP file"):
         recover(junk, tmp_path / "x.mcap")
-    assert not (tmp_path / "x.mcap").exists() and not (tmp_path / "x.mcap.part").exists()
+    assert not (tmp_path / "x.mcap").exists() and not (tmp_path / "x.mcap.partial").exists()
 
 
 def test_sigkill_loses_at_most_the_unflushed_second(tmp_path):
@@ -118,9 +118,13 @@ time.sleep(60)
     finally:
         p.send_signal(signal.SIGKILL)
         p.wait(30)
-    with pytest.raises(InputFileError):
+    partial = tmp_path / "killed.mcap.partial"  # the run's file until finish() renames it
+    assert not path.exists() and partial.exists()
+    with pytest.raises(InputFileError, match="killed.mcap.partial"):
         open_run(path)
-    res = recover(path, tmp_path / "fixed.mcap")
+    with pytest.raises(InputFileError):
+        open_run(partial)
+    res = recover(partial, tmp_path / "fixed.mcap")
     run = open_run(tmp_path / "fixed.mcap")
     n = len(run.control_arrays(signals=["target_pa"])["t_s"])
     assert n >= 4 * 25_000 and res["messages"]["/control"] * 500 == n

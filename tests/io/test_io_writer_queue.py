@@ -67,9 +67,12 @@ def test_full_queue_drops_and_counts_with_on_full_drop(tmp_path):
 def test_flush_wait_puts_data_in_the_file(tmp_path):
     path = tmp_path / "f.mcap"
     w = RunWriter(path, {})
-    size0 = path.stat().st_size
+    partial = w.partial_path  # the file while the run is written
+    size0 = partial.stat().st_size
     for b in synthetic_blocks(0.2, acoustic_rate_hz=0):
         w.write_block(b)
     w.flush(wait=True)
-    assert path.stat().st_size > size0 + 0.2 * 25_000 * 9 * 4 * 0.3  # the chunk is on disk
+    assert partial.stat().st_size > size0 + 0.2 * 25_000 * 9 * 4 * 0.3  # the chunk is on disk
+    assert not path.exists()
     w.finish()
+    assert path.exists() and not partial.exists()
