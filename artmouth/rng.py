@@ -10,15 +10,34 @@ the four words only.
 
 from __future__ import annotations
 
+import numbers
+
 import numba as nb
 import numpy as np
 
+from artmouth.errors import ParameterError
+
 _MASK53 = np.float64(1.0 / 9007199254740992.0)  # 2**-53
+
+#: Seeds are integers in 0 .. SEED_MAX (2**63 - 1): every seed a user gives (protocol
+#: ``seed``, ``--seed`` options) is checked against this range, so two different seeds
+#: never silently give the same noise (the generator's state is 64-bit: 2**64 + 1 would be seed 1).
+SEED_MAX = 2**63 - 1
+
+
+def check_seed(name: str, value: object) -> int:
+    """Return ``value`` as a seed, or raise :class:`~artmouth.errors.ParameterError` naming ``name``.
+
+    Allowed: an integer (not a bool, not a float) in 0 .. :data:`SEED_MAX`.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= value <= SEED_MAX:
+        raise ParameterError(name, value, f"an integer in 0 .. {SEED_MAX} (2^63 - 1)")
+    return int(value)
 
 
 def new_state(seed: int) -> np.ndarray:
-    """Return a fresh ``uint64[4]`` generator state from an integer seed (splitmix64)."""
-    x = int(seed) & 0xFFFFFFFFFFFFFFFF
+    """Return a fresh ``uint64[4]`` generator state from a seed in 0 .. :data:`SEED_MAX` (splitmix64)."""
+    x = check_seed("seed", seed)
     out = np.empty(4, dtype=np.uint64)
     for k in range(4):
         x = (x + 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF

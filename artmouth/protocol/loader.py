@@ -48,18 +48,33 @@ def _location(loc: tuple) -> str:
     return out or "<top level>"
 
 
+MAX_SHOWN = 80  #: longest value repr in an error line (characters)
+
+
+def _shown(value: object) -> str:
+    """A value for an error line: its repr, cut to :data:`MAX_SHOWN` characters."""
+    text = repr(value)
+    return text if len(text) <= MAX_SHOWN else text[: MAX_SHOWN - 3] + "..."
+
+
 def format_validation_error(source: str, exc: ValidationError) -> str:
-    """First error of a pydantic validation as one line: file: field.path = value: reason."""
+    """First error of a pydantic validation as one line: file: field.path = value: reason.
+
+    A whole section or segment that fails a check across its fields is shown without
+    its value (``file: trajectory[0]: reason``); the reason of a custom check is shown
+    without pydantic's "Value error, " prefix.
+    """
     err = exc.errors(include_url=False)[0]
     where = _location(err["loc"])
-    reason = err["msg"]
+    reason = err["msg"].removeprefix("Value error, ").replace("\n", " ")
     if err["type"] == "extra_forbidden":
         return f"{source}: {where}: unknown key"
     if err["type"] == "missing":
         return f"{source}: {where}: required field missing"
     value = err.get("input")
-    shown = repr(value) if not isinstance(value, (dict, list)) else type(value).__name__
-    return f"{source}: {where} = {shown}: {reason}"
+    if isinstance(value, (dict, list)):
+        return f"{source}: {where}: {reason}"
+    return f"{source}: {where} = {_shown(value)}: {reason}"
 
 
 def parse_protocol(data: object, source: str) -> Protocol:

@@ -1,8 +1,10 @@
 """From a validated protocol to a runnable plan: rig, controller, segments, checks.
 
 Planning needs no rig: it resolves presets, checks the trajectory against the
-safety limits, and gives the dry-run figures (duration, pressure and theta ranges,
-expected output size).
+safety limits and against what the loop can run (every segment duration, step and
+settling window at least one control period, 40 us at 25 kHz; the whole trajectory
+at most :data:`~artmouth.protocol.schema.MAX_DURATION_S` = 24 h), and gives the
+dry-run figures (duration, pressure and theta ranges, expected output size).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ from dataclasses import dataclass, field
 
 from artmouth.errors import InputFileError, ParameterError
 from artmouth.paths import data_dir
-from artmouth.protocol.schema import Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
+from artmouth.protocol.schema import MAX_DURATION_S, Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
 from artmouth.rig.parameters import RigParameters, load_rig_parameters
@@ -127,7 +129,22 @@ def _controller(protocol: Protocol) -> ControllerSettings:
         raise ParameterError("controller.settings", sec.settings, str(exc)) from None
 
 
-def _segments(protocol: Protocol) -> list[PlannedSegment]:
+_DURATION_FIELDS = ("duration_s", "up_s", "down_s", "step_s", "window_s", "timeout_s")
+
+
+def _check_periods(protocol: Protocol, control_rate_hz: float) -> None:
+    """Every duration of the trajectory spans at least one control period."""
+    period = 1.0 / control_rate_hz
+    for k, seg in enumerate(protocol.trajectory):
+        for name in _DURATION_FIELDS:
+            value = getattr(seg, name, None)
+            if value is not None and value < period * (1.0 - 1e-9):
+                raise ParameterError(f"trajectory[{k}].{name}", value,
+                                     f">= one control period ({period:g} s at {control_rate_hz:g} Hz)")
+
+
+def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[PlannedSegment]:
+    _check_periods(protocol, control_rate_hz)
     out: list[PlannedSegment] = []
     last = 0.0
     max_p = protocol.safety.max_pressure_pa
@@ -181,8 +198,11 @@ def make_plan(protocol: Protocol) -> Plan:
     """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`."""
     rig = _rig_parameters(protocol)
     controller = _controller(protocol)
-    segments = _segments(protocol)
+    segments = _segments(protocol, rig.loop.control_rate_hz)
     total = sum(seg.duration_s for seg in segments)
+    if total > MAX_DURATION_S:
+        raise ParameterError("trajectory", total, f"a total duration <= {MAX_DURATION_S:g} s (24 h) of simulated "
+                             "time, wait_until_settled counted at its timeout")
     if protocol.command:
         from artmouth.regulate.commands import profile_duration
 

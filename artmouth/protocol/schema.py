@@ -4,22 +4,39 @@ A protocol is YAML with a ``version`` and the sections ``rig``, ``instrument``,
 ``controller``, ``trajectory``, ``recording``, ``safety``, ``metadata`` and ``seed``.
 Pressures are in Pa, durations in s. Unknown keys are errors everywhere except in
 ``metadata`` (free-form, for the lab's own notes).
+
+Bounds of what the machine can run: no number may be NaN or infinite; any one
+duration, and the whole trajectory (``wait_until_settled`` counted at its timeout),
+is at most :data:`MAX_DURATION_S` = 86 400 s (24 h) of simulated time, and at least
+one control period (40 us at 25 kHz; checked when planning, see
+:mod:`artmouth.protocol.plan`); ``wait_until_settled.timeout_s`` is at most
+:data:`MAX_SETTLE_TIMEOUT_S` = 3600 s; a ``stall`` fault lasts at most
+:data:`MAX_STALL_S` = 60 s (wall time). Seeds are integers in 0 .. 2^63 - 1
+(:data:`artmouth.rng.SEED_MAX`).
 """
 
 from __future__ import annotations
 
+import string
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from artmouth.rng import SEED_MAX
+
 PROTOCOL_VERSION = 1
 
+MAX_DURATION_S = 86_400.0  #: longest segment, fault time and whole trajectory (s of simulated time): 24 h
+MAX_SETTLE_TIMEOUT_S = 3600.0  #: longest wait_until_settled timeout (s)
+MAX_STALL_S = 60.0  #: longest injected stall of the loop (wall s)
+OUTPUT_FIELDS = ("name", "timestamp", "seed")  #: the fields recording.output may use
+
 Pressure = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Duration = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+Duration = Annotated[float, Field(gt=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]  #: s, 0 < d <= 24 h
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)  # no NaN/inf anywhere
 
 
 class RigSection(_Strict):
@@ -84,8 +101,14 @@ class WaitUntilSettled(_Strict):
 
     type: Literal["wait_until_settled"]
     tolerance_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 1.0
-    window_s: Duration = 0.2
-    timeout_s: Duration = 10.0
+    window_s: Duration = 0.2  #: s, <= timeout_s
+    timeout_s: Annotated[float, Field(gt=0.0, le=MAX_SETTLE_TIMEOUT_S, allow_inf_nan=False)] = 10.0  #: s, <= 1 h
+
+    @model_validator(mode="after")
+    def _window(self):
+        if self.window_s > self.timeout_s:
+            raise ValueError(f"window_s ({self.window_s:g} s) must be <= timeout_s ({self.timeout_s:g} s)")
+        return self
 
 
 Segment = Annotated[Union[Hold, Ramp, UpDownRamp, Steps, WaitUntilSettled], Field(discriminator="type")]
@@ -124,7 +147,7 @@ CommandSegment = Annotated[Union[CommandHold, CommandRamp, CommandChirp], Field(
 class RecordingSection(_Strict):
     """Where and what to log."""
 
-    output: str = "runs/{name}_{timestamp}.mcap"  #: template: {name} {timestamp} {seed}
+    output: str = "runs/{name}_{timestamp}.mcap"  #: template using only {name} {timestamp} {seed}, no format spec
     signals: list[str] | Literal["all"] = "all"  #: control signals to keep
     acoustic: bool = True  #: log the acoustic pressure (when the instrument sounds)
     telemetry: bool = True  #: ~1 kHz scalar telemetry for Foxglove's Plot panel
@@ -139,6 +162,25 @@ class RecordingSection(_Strict):
             for name in v:
                 if name not in CONTROL_SIGNALS:
                     raise ValueError(f"unknown signal {name!r}; known: {', '.join(CONTROL_SIGNALS)}")
+        return v
+
+    @field_validator("output")
+    @classmethod
+    def _template(cls, v):
+        allowed = "a file name template using only " + ", ".join(f"{{{f}}}" for f in OUTPUT_FIELDS) + \
+            " (no format spec, conversion, index or attribute)"
+        if not v.strip():
+            raise ValueError(f"empty; allowed {allowed}")
+        try:
+            parts = list(string.Formatter().parse(v))
+        except ValueError as exc:
+            raise ValueError(f"{exc}; allowed {allowed}") from None
+        for _, field, spec, conversion in parts:
+            if field is None:
+                continue
+            if field not in OUTPUT_FIELDS or spec or conversion:
+                shown = field + (f"!{conversion}" if conversion else "") + (f":{spec}" if spec else "")
+                raise ValueError(f"field {{{shown}}} is not allowed; allowed {allowed}")
         return v
 
 
@@ -167,12 +209,16 @@ FAULT_TYPES = ("supply_drop", "sensor_dropout", "sensor_stuck", "sensor_saturati
 
 
 class Fault(_Strict):
-    """A fault injected into the simulated rig at ``at_s`` (for ``duration_s``, or to the end)."""
+    """A fault injected into the simulated rig at ``at_s`` (for ``duration_s``, or to the end).
+
+    ``at_s`` and ``duration_s`` are at most 86 400 s of simulated time; a ``stall``'s
+    ``duration_s`` is wall time and at most 60 s.
+    """
 
     type: Literal["supply_drop", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
                   "noise_burst", "stall"]
-    at_s: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-    duration_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] | None = None
+    at_s: Annotated[float, Field(ge=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]
+    duration_s: Duration | None = None
     value: Annotated[float, Field(allow_inf_nan=False)] | None = None  #: see SimulatedRig.FAULTS
 
     @model_validator(mode="after")
@@ -184,6 +230,8 @@ class Fault(_Strict):
                 raise ValueError(f"{self.type} needs a value in [{lo:g}, {hi:g}] {unit}, got {self.value}")
         if self.type == "stall" and self.duration_s is None:
             raise ValueError("stall needs a duration_s (wall seconds the loop stalls)")
+        if self.type == "stall" and self.duration_s > MAX_STALL_S:
+            raise ValueError(f"a stall's duration_s must be <= {MAX_STALL_S:g} wall s, got {self.duration_s:g}")
         return self
 
 
@@ -203,4 +251,4 @@ class Protocol(_Strict):
     #: experiments), an additive excitation otherwise; held at its last value after its end
     command: list[CommandSegment] = Field(default_factory=list)
     metadata: dict[str, Any] = Field(default_factory=dict)
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=SEED_MAX, strict=True)] = 0  #: an integer in 0 .. 2^63 - 1
