@@ -82,19 +82,22 @@ SCHEDULE_FIXED, SCHEDULE_ADAPTIVE, SCHEDULE_POLE = 0, 1, 2
 
 
 def pack_controller(settings: ControllerSettings, dt_s: float, v0: float, k_ref: float,
-                    k_floor: float, tau_per_k: float) -> np.ndarray:
+                    k_floor: float, tau_per_k: float, u_min: float | None = None,
+                    u_max: float | None = None) -> np.ndarray:
     """Pack resolved settings into the kernel's parameter array.
 
     ``v0``, ``k_ref``, ``k_floor`` and ``tau_per_k`` are the values to use where the
-    settings leave them to the rig model (``None``).
+    settings leave them to the rig model (``None``). ``u_min`` and ``u_max`` (V), when
+    given, replace the command clamps: the rig keeps the lower clamp below its closing
+    command and the upper one at its flow-limit interlock.
     """
     s = settings
     p = np.zeros(N_PARAMS)
     p[P_OPEN_LOOP] = 1.0 if s.open_loop else 0.0
     p[P_KP] = s.kp_v_per_kpa
     p[P_KI0] = s.ki_v_per_kpa_s
-    p[P_UMIN] = s.command_min_v
-    p[P_UMAX] = s.command_max_v
+    p[P_UMIN] = s.command_min_v if u_min is None else u_min
+    p[P_UMAX] = s.command_max_v if u_max is None else u_max
     p[P_SCHEDULE] = SCHEDULES.index(s.gain_schedule)
     p[P_GAMMA] = s.estimator_gamma
     p[P_V0] = v0 if s.estimator_offset_v is None else s.estimator_offset_v
@@ -216,8 +219,8 @@ def controller_step(p, s, target_pa, measured_pa, excitation_v):
             s[S_INTEGRAL] += ki * error * dt
             if s[S_INTEGRAL] > p[P_UMAX]:
                 s[S_INTEGRAL] = p[P_UMAX]
-            elif s[S_INTEGRAL] < p[P_UMIN] - p[P_UMAX]:
-                s[S_INTEGRAL] = p[P_UMIN] - p[P_UMAX]
+            elif s[S_INTEGRAL] < 2.0 * p[P_UMIN] - p[P_UMAX]:  # one command span below the lower clamp
+                s[S_INTEGRAL] = 2.0 * p[P_UMIN] - p[P_UMAX]
         s[S_U_PI] = u
         u += excitation_v
 

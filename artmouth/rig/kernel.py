@@ -8,9 +8,12 @@ One call advances a block of control periods. Per period (dt = 1/25 kHz):
 2. the safety layer checks the reading (not a number, ADC at
    full scale, filtered pressure extrapolated by its rate over the valve's
    closing time above the maximum, filtered rate above the limit, a frozen
-   reading); on a trip the valve is commanded closed from that
-   very period and the controller no longer runs; otherwise the controller
-   computes the command (:func:`artmouth.regulate.law.controller_step`);
+   reading); on a trip (or once the host commanded it) the fail-safe command
+   (the amplifier's minimum current: closed at any supply pressure) is sent from
+   that very period and the controller no longer runs; otherwise the controller
+   computes the command (:func:`artmouth.regulate.law.controller_step`); the
+   flow-limit interlock caps it at the command whose steady flow holds the maximum
+   pressure (:func:`artmouth.rig.static_model.command_ceiling_v`);
 3. the DAC quantises and clamps it, the amplifier turns it into a coil current
    (20 mA/V around 200 mA) clipped to 0..400 mA;
 4. the supply pressure P1 (with its optional sinusoidal and random drift) sets
@@ -38,7 +41,7 @@ import numpy as np
 
 from artmouth import rng as _rng
 from artmouth.constants import PA_PER_BAR, PATM_PA
-from artmouth.regulate.law import S_K_HAT, S_KI, controller_step
+from artmouth.regulate.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.instruments import recorder_step
 from artmouth.rig.valve import valve_flow_m3s
 
@@ -100,7 +103,10 @@ Q_SAFE_LEAD = 52  # anticipation of the overpressure trip (s): trips on pressure
 Q_SUPPLY_A = 53  # one-pole coefficient of the supply line (P1 follows its set value)
 Q_SAFE_A_RS = 54  # one-pole coefficient of the slow rate filter of the rate trip (10 ms)
 Q_RATE_HZ = 55  # control rate, 1 / Q_DT (Hz)
-N_PLANT_PARAMS = 56
+Q_SAFE_CMD = 56  # the fail-safe command (V): the DAC's most negative code, the amplifier's minimum current
+Q_CEIL_FLOW = 57  # flow-limit interlock: the flow that holds max_pressure through the declared load (m^3/s)
+Q_CTRL_UMAX = 58  # the controller's own upper clamp (V); the interlock lowers it to the flow limit
+N_PLANT_PARAMS = 59
 
 # fault codes (state X_FAULT)
 FAULT_NONE, FAULT_OVERPRESSURE, FAULT_RATE, FAULT_NAN, FAULT_STUCK, FAULT_SATURATION = range(6)
@@ -130,7 +136,9 @@ X_HELD = 18  # reading held by an injected stuck-sensor fault (Pa)
 X_LAST_CMD = 19  # last command (V)
 X_P1 = 20  # supply pressure of the line, following its set value Q_P1 (bar, relative)
 X_RATE_SLOW = 21  # rate of the measured pressure, filtered 10 ms (Pa/s), for the rate trip
-N_PLANT_STATE = 22
+X_SAFE = 22  # 1 once the host commanded the fail-safe state (latched like a trip)
+X_CMD_CEIL = 23  # flow-limit interlock at the present supply pressure: highest command (V)
+N_PLANT_STATE = 24
 
 # rows of the output array
 OUT_TARGET, OUT_MEASURED, OUT_TRUE, OUT_COMMAND, OUT_CURRENT, OUT_OPENING, OUT_FLOW, OUT_KHAT, OUT_KI = range(9)
@@ -188,6 +196,9 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     p_max, rate_max, lead = q[Q_SAFE_PMAX], q[Q_SAFE_RATE], q[Q_SAFE_LEAD]
     stuck_n, stuck_v = q[Q_STUCK_N], q[Q_STUCK_V]
     supply_a, p1_set = q[Q_SUPPLY_A], q[Q_P1]
+    safe_cmd, ceil_flow, ctrl_umax = q[Q_SAFE_CMD], q[Q_CEIL_FLOW], q[Q_CTRL_UMAX]
+    cmd_ceil = x[X_CMD_CEIL]
+    safe = x[X_SAFE] > 0.5
 
     # state in registers for the block
     pm, y, ydot, z = x[X_PM], x[X_Y], x[X_YDOT], x[X_Z]
@@ -252,12 +263,14 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
                 x[X_FAULT_INDEX] = index
                 x[X_FAULT_VALUE] = value
 
-        # controller (not after a trip: the valve is commanded closed), DAC, amplifier
+        # controller (not after a trip or a host's close: the fail-safe command), DAC, amplifier
         target = target_pa[k]
-        if fault == 0.0:
+        if fault == 0.0 and not safe:
             command = controller_step(cp, cs, target, measured, excitation_v[k])
         else:
-            command = 0.0
+            command = safe_cmd
+        if safe_on and command > cmd_ceil:  # flow limit: the steady pressure stays below the maximum
+            command = cmd_ceil
         last_cmd = command
         command = _quantise(command, q[Q_DAC_LSB], q[Q_DAC_RANGE])
         current = q[Q_AMP_OFFSET] + q[Q_AMP_GAIN] * command
@@ -285,6 +298,14 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
             inv_span = 1.0 / (q[Q_I_FULL] - i_open)
             p1_abs = p1 * PA_PER_BAR + PATM_PA
             q_full_super = q[Q_SUPER_PER_PA] * p1_abs
+            if safe_on:  # flow limit from the supply pressure (read by the supply sensor)
+                q_full_at_max = valve_flow_m3s(q[Q_KV], 1.0, p1_abs, p_max + PATM_PA, q[Q_TEMP], q[Q_RHO])
+                if ceil_flow < q_full_at_max:
+                    i_ceil = i_open + ceil_flow / q_full_at_max * (q[Q_I_FULL] - i_open)
+                    cmd_ceil = (i_ceil - q[Q_AMP_OFFSET]) / q[Q_AMP_GAIN]
+                else:
+                    cmd_ceil = q[Q_DAC_RANGE]
+                cp[P_UMAX] = min(ctrl_umax, cmd_ceil)  # no wind-up against the interlock
 
         # 4. plant sub-steps
         pm_sampled = pm
@@ -337,3 +358,4 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     x[X_PF], x[X_RATE], x[X_RATE_SLOW] = pf, rate, rate_slow
     x[X_STUCK_COUNT], x[X_STUCK_LAST], x[X_STUCK_CMD] = stuck_count, stuck_last, stuck_cmd
     x[X_LAST_CMD], x[X_HELD] = last_cmd, held
+    x[X_CMD_CEIL] = cmd_ceil

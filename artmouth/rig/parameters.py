@@ -224,6 +224,45 @@ class RigParameters:
             area += self.load.recorder_area_m2
         return area * math.sqrt(2.0 / self.rho)
 
+    @property
+    def fail_safe_command_v(self) -> float:
+        """The fail-safe command (V): the DAC's most negative code.
+
+        Every end of a run (trip, abort, interrupt, exit) sends it. Through the
+        amplifier it gives the minimum current, at which the valve is closed
+        whatever the supply pressure; :meth:`validate` refuses a rig on which it
+        is not (0 V would be 200 mA, above the opening current at high P1).
+        """
+        return -self.dac.range_v
+
+    @property
+    def fail_safe_current_ma(self) -> float:
+        """Coil current of the fail-safe command (mA)."""
+        a = self.amplifier
+        return min(max(a.offset_ma + a.gain_ma_per_v * self.fail_safe_command_v, a.i_min_ma), a.i_max_ma)
+
+    @property
+    def highest_supply_bar(self) -> float:
+        """Highest supply pressure the configured supply reaches (bar, relative): P1 + fluctuation + 4 sigma drift."""
+        s = self.supply
+        return s.p1_rel_bar + s.fluctuation_amplitude_bar + 4.0 * s.drift_rms_bar
+
+    def check_valve_closes(self, p1_rel_bar: float, where: str = "rig.supply.p1_rel_bar") -> None:
+        """Refuse a supply pressure against which the fail-safe current cannot close the valve.
+
+        Closed means the armature, at the fail-safe current plus half the friction
+        play (the play can hold it that far above), stays below the opening current
+        by at least 1 mA.
+        """
+        v = self.valve
+        i_open = v.opening_current_ma(p1_rel_bar)
+        held = self.fail_safe_current_ma + 0.5 * v.hysteresis_width_ma(p1_rel_bar)
+        if not held + 1.0 <= i_open:
+            raise ParameterError(where, round(p1_rel_bar, 4),
+                                 f"a supply against which the valve closes: at this P1 the valve opens at "
+                                 f"{i_open:.1f} mA but the fail-safe current holds it at up to {held:.1f} mA "
+                                 f"(lower the supply, or the amplifier's minimum current)")
+
     def max_flow_m3s(self, p1_rel_bar: float | None = None) -> float:
         """Valve flow at full opening, supercritical law eq. 4 (m^3/s at ambient density)."""
         from artmouth.rig.valve import valve_flow_m3s  # local: avoids an import cycle
@@ -316,6 +355,7 @@ class RigParameters:
         _positive("rig.safety.stuck_sensor_s", sa.stuck_sensor_s, upper=60.0)
         _positive("rig.safety.stuck_command_v", sa.stuck_command_v, upper=20.0)
         _nonneg("rig.safety.trip_lead_s", sa.trip_lead_s, upper=0.1)
+        self.check_valve_closes(self.highest_supply_bar)
         return self
 
 

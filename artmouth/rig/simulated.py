@@ -20,6 +20,9 @@ from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 _EMPTY = np.zeros(1)
 
+#: The controller's lower clamp is never above V0 minus this (V): it can always close the valve.
+CLOSING_MARGIN_V = 0.5
+
 _ROWS = {
     "target_pa": K.OUT_TARGET, "pm_measured_pa": K.OUT_MEASURED, "pm_true_pa": K.OUT_TRUE,
     "command_v": K.OUT_COMMAND, "current_ma": K.OUT_CURRENT, "opening": K.OUT_OPENING,
@@ -87,6 +90,9 @@ def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
     q[K.Q_STUCK_N] = max(round(sa.stuck_sensor_s / dt), 2)
     q[K.Q_STUCK_V] = sa.stuck_command_v
     q[K.Q_NOISE_GAIN] = 1.0
+    q[K.Q_SAFE_CMD] = rig.fail_safe_command_v
+    q[K.Q_CEIL_FLOW] = sm.flow_limit_m3s(rig)
+    q[K.Q_CTRL_UMAX] = rig.dac.range_v
     if instrument is not None:
         per_control = instrument.acoustic_rate_hz / lo.control_rate_hz
         m = int(round(per_control))
@@ -103,9 +109,9 @@ def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
 
 
 def initial_plant_state(rig: RigParameters) -> np.ndarray:
-    """Rig at rest: valve closed with the amplifier at 0 V, mouth at atmospheric pressure."""
+    """Rig at rest: valve in its fail-safe state (minimum current), mouth at atmospheric pressure."""
     x = np.zeros(K.N_PLANT_STATE)
-    x[K.X_Y] = x[K.X_Z] = rig.amplifier.offset_ma
+    x[K.X_Y] = x[K.X_Z] = rig.fail_safe_current_ma
     x[K.X_STUCK_LAST] = np.nan
     x[K.X_STUCK_CMD] = np.nan
     x[K.X_P1] = rig.supply.p1_rel_bar
@@ -141,6 +147,8 @@ class SimulatedRig:
             self._acoustic_per_control = 0
         self.seed = seed
         self._index = 0
+        self._last_command_v = self.params.fail_safe_command_v
+        self._last_current_ma = self.params.fail_safe_current_ma
         self.controller: ControllerSettings | None = None
         self.configure(ControllerSettings())
 
@@ -157,15 +165,21 @@ class SimulatedRig:
         """Load controller settings; the controller's memory restarts from rest."""
         controller = controller.validate()
         rig = self.params
+        v0 = sm.opening_command_v(rig)
+        ceiling = sm.command_ceiling_v(rig) if rig.safety.interlocks else None
+        self._q[K.Q_CTRL_UMAX] = controller.command_max_v
+        self._x[K.X_CMD_CEIL] = self.params.dac.range_v if ceiling is None else ceiling
         self._cp = pack_controller(
             controller, 1.0 / self.control_rate_hz,
-            v0=sm.opening_command_v(rig),
+            v0=v0, u_min=min(controller.command_min_v, v0 - CLOSING_MARGIN_V),
+            u_max=controller.command_max_v if ceiling is None else min(controller.command_max_v, ceiling),
             k_ref=sm.k_static_kpa_per_v(rig, controller.reference_pressure_pa),
             k_floor=sm.k_static_kpa_per_v(rig, 10.0),
             tau_per_k=sm.tau_per_k_s_v_per_kpa(rig),
         )
         self._cs = initial_controller_state(self._cp)
         self.controller = controller
+        self._x[K.X_SAFE] = 0.0
         if self._index == 0 and not controller.open_loop:
             # before the run the controller's initial command has been held long enough for
             # the armature to settle there (the valve is still closed at V0)
@@ -192,11 +206,24 @@ class SimulatedRig:
                             acoustic_start_index=self._index * m, acoustic_rate_hz=self.control_rate_hz * m,
                             acoustic={"p_acoustic_pa": acoustic} if m else {})
         self._index += n
+        if n:
+            self._last_command_v = out[K.OUT_COMMAND, n - 1]
+            self._last_current_ma = out[K.OUT_CURRENT, n - 1]
         return block
 
     def close_valve(self) -> None:
-        """Safe state: controller in open loop with a zero command; the valve closes."""
-        self.configure(ControllerSettings(open_loop=True))
+        """Command the fail-safe state from the next control period on (latched like a trip).
+
+        The command is the DAC's most negative code, i.e. the amplifier's minimum
+        current, at which the valve is closed whatever the supply pressure (the
+        configuration was refused otherwise). :meth:`configure` re-arms the rig.
+        """
+        self._x[K.X_SAFE] = 1.0
+
+    def valve_state(self) -> dict:
+        """Measured state of the valve at the last control period: command (V), current (mA), opening."""
+        return {"command_v": float(self._last_command_v), "current_ma": float(self._last_current_ma),
+                "opening": float(self._x[K.X_OPENING])}
 
     def describe(self) -> dict:
         d = {"kind": "simulated", "seed": self.seed, "parameters": self.params.to_dict()}

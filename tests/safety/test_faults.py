@@ -46,8 +46,9 @@ CASES = [
      ["fault_injected", "regulation_lost"]),
     ("sudden leak absorbed", HOLD, "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 1.0e-6}", "complete", "",
      ["fault_injected", "fault_cleared"]),
-    ("leak closing at once trips", HOLD, "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 3.0e-6}", "aborted",
-     "overpressure", ["fault_injected", "fault_cleared", "safety_trip"]),
+    # the flow-limit interlock refuses the flow that would overpressure the recorder once the leak closes
+    ("leak beyond the flow limit", HOLD, "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 3.0e-6}", "aborted",
+     "regulation lost", ["fault_injected", "regulation_lost"]),
     ("leak too large", HOLD, "- {type: leak, at_s: 1.0, value: 1.0e-4}", "aborted", "regulation lost",
      ["fault_injected", "regulation_lost"]),
     ("supply drop absorbed (subcritical)", HOLD, "- {type: supply_drop, at_s: 1.0, duration_s: 1.0, value: 0.4}",
@@ -92,7 +93,7 @@ def test_trip_closes_valve_within_one_control_period(tmp_path):
     trip = run.events().query("kind == 'safety_trip'").iloc[0]
     k = int(round(trip["t_s"] * 25_000))
     assert k == 25_000  # the very first bad reading (fault at 1.0 s)
-    assert np.all(c["command_v"][k:] == 0.0)  # commanded closed from that period on
+    assert np.all(c["command_v"][k:] == -10.0)  # the fail-safe command (DAC minimum) from that period on
     assert np.all(c["command_v"][k - 100:k] > 2.0)
 
 
