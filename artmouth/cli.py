@@ -92,14 +92,30 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
              dither_shape, load, rig_file, no_friction, no_noise, seed, as_json):
     """Regulate the mouth pressure on the simulated rig and print the tracking error.
 
-    Errors are measured minus target over the second half of the run.
+    Errors are measured minus target over the second half of the run. The run lasts
+    at least two control periods and at most 86 400 s (24 h) of simulated time.
     """
+    import math
+
     from artmouth.engine.regulation import run_regulation
+    from artmouth.errors import ParameterError
+    from artmouth.protocol.schema import MAX_DURATION_S
     from artmouth.regulate import controller_preset
     from artmouth.regulate import targets as tg
     from artmouth.rig import RigParameters, SimulatedRig, load_rig_parameters
+    from artmouth.rng import check_seed
+
+    _finite_option("--target", target_pa, 0.0, math.inf, "Pa")
+    _finite_option("--duration", duration_s, 0.0, MAX_DURATION_S, "s (24 h)", strict_lo=True)
+    _finite_option("--ramp-from", ramp_from_pa, 0.0, math.inf, "Pa")
+    # --dither-amplitude / --dither-frequency: checked (NaN too) by ControllerSettings.validate
+    seed = check_seed("--seed", seed)
 
     params = load_rig_parameters(rig_file) if rig_file else RigParameters()
+    period = 1.0 / params.loop.control_rate_hz
+    if duration_s < 2 * period * (1 - 1e-9):  # the statistics need a second half
+        raise ParameterError("--duration", duration_s,
+                             f">= two control periods ({2 * period:g} s at {params.loop.control_rate_hz:g} Hz)")
     overrides: dict = {"load": {"kind": load}}
     if load == "leak" and params.load.leak_area_m2 == 0.0:
         overrides["load"]["leak_area_m2"] = params.load.recorder_area_m2
@@ -136,6 +152,18 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
                f"max |error| {result['max_abs_error_pa']:.3f} Pa")
     click.echo(f"  wall {result['wall_s']:.3f} s ({result['real_time_factor']:.0f}x real time)")
 
+
+def _finite_option(name: str, value: float | None, lo: float, hi: float, unit: str, strict_lo: bool = False) -> None:
+    """Refuse a NaN, infinite or out-of-range numeric option of ``regulate`` (None: not given)."""
+    import math
+
+    from artmouth.errors import ParameterError
+
+    if value is None:
+        return
+    if not (lo < value if strict_lo else lo <= value) or not value <= hi or not math.isfinite(value):
+        bound = f"{'>' if strict_lo else '>='} {lo:g}" + (f" and <= {hi:g}" if math.isfinite(hi) else "")
+        raise ParameterError(name, value, f"a finite number {bound} {unit}")
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -84,7 +84,8 @@ class ControllerSettings:
             value = getattr(self, name)
             if value is None and optional:
                 return
-            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            # -inf < x < inf refuses NaN and inf (math.isfinite would overflow on a huge int)
+            ok = isinstance(value, (int, float)) and not isinstance(value, bool) and -math.inf < value < math.inf
             ok = ok and (value > lo if strict_lo else value >= lo) and value <= hi
             if not ok:
                 op = ">" if strict_lo else ">="

@@ -315,7 +315,9 @@ class RigParameters:
         _int_range("rig.dac.bits", d.bits, 4, 32)
         _positive("rig.dac.range_v", d.range_v, upper=100.0)
         _positive("rig.amplifier.gain_ma_per_v", a.gain_ma_per_v)
+        _finite("rig.amplifier.offset_ma", a.offset_ma, -10_000.0, 10_000.0)
         _nonneg("rig.amplifier.i_min_ma", a.i_min_ma)
+        _positive("rig.amplifier.i_max_ma", a.i_max_ma, upper=10_000.0)
         if not a.i_max_ma > a.i_min_ma:
             raise ParameterError("rig.amplifier.i_max_ma", a.i_max_ma, f"> i_min_ma = {a.i_min_ma}")
         _positive("rig.valve.kv", v.kv, upper=10.0)
@@ -323,6 +325,10 @@ class RigParameters:
         _positive("rig.valve.armature_damping", v.armature_damping, upper=10.0)
         _positive("rig.valve.i_full_ma", v.i_full_ma)
         _nonneg("rig.valve.hysteresis_ma", v.hysteresis_ma, upper=v.i_full_ma)
+        _finite("rig.valve.i_open_ma", v.i_open_ma)
+        _finite("rig.valve.i_open_slope_ma_per_bar", v.i_open_slope_ma_per_bar, -1000.0, 1000.0)
+        _finite("rig.valve.hysteresis_slope_ma_per_bar", v.hysteresis_slope_ma_per_bar, -1000.0, 1000.0)
+        _nonneg("rig.valve.p1_ref_rel_bar", v.p1_ref_rel_bar, upper=10.0)
         for p1 in (s.p1_rel_bar, max(s.p1_rel_bar - s.fluctuation_amplitude_bar, 0.0)):
             i_open = v.opening_current_ma(p1)
             if not 0.0 <= i_open < v.i_full_ma:
@@ -376,13 +382,17 @@ def _coerce(name: str, value: Any, type_name: Any) -> Any:
             return value
         raise ParameterError(name, value, "true or false")
     if t == "int":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or float(value) != int(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
+                (isinstance(value, float) and not value.is_integer()):  # also NaN and inf
             raise ParameterError(name, value, "an integer")
         return int(value)
     if t == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ParameterError(name, value, "a number")
-        return float(value)
+        try:
+            return float(value)
+        except OverflowError:  # an integer beyond 1.8e308
+            raise ParameterError(name, value, "a finite number") from None
     if t == "str":
         if not isinstance(value, str):
             raise ParameterError(name, value, "a string")
@@ -390,9 +400,11 @@ def _coerce(name: str, value: Any, type_name: Any) -> Any:
     return value
 
 
-def _finite(name: str, value: float) -> None:
+def _finite(name: str, value: float, lower: float = -math.inf, upper: float = math.inf) -> None:
     if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
         raise ParameterError(name, value, "a finite number")
+    if not lower <= value <= upper:
+        raise ParameterError(name, value, f"{lower:g} <= value <= {upper:g}")
 
 
 def _positive(name: str, value: float, upper: float = math.inf) -> None:
