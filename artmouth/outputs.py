@@ -73,11 +73,13 @@ def partial_path(path: str | os.PathLike, keep_suffix: bool = False) -> Path:
     return p.with_name(p.name + PARTIAL + (p.suffix if keep_suffix else ""))
 
 
-def check_output(path: str | os.PathLike, *, inputs=(), force: bool = False, what: str = "-o") -> Path:
+def check_output(path: str | os.PathLike, *, inputs=(), force: bool = False, what: str = "-o",
+                 missing_parent_ok: bool = False) -> Path:
     """Refuse an output path that must not be written; returns it as a :class:`Path`.
 
     ``inputs``: the command's input files (refused as outputs, even with ``force``);
-    ``what``: how the path is named in messages (the option, e.g. ``"--json"``).
+    ``what``: how the path is named in messages (the option, e.g. ``"--json"``);
+    ``missing_parent_ok``: the caller creates a missing directory itself.
     """
     p = Path(path)
     label = _label(p, what)
@@ -102,6 +104,8 @@ def check_output(path: str | os.PathLike, *, inputs=(), force: bool = False, wha
         elif not force:
             raise OutputExistsError(f"cannot write {label}: the file exists (--force replaces it)")
     parent = p.parent
+    if missing_parent_ok and not os.path.lexists(parent):
+        return p
     if not parent.is_dir():
         why = "is not a directory" if parent.exists() else "does not exist"
         raise OutputFileError(f"cannot write {label}: directory {str(parent)!r} {why}")

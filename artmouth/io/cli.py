@@ -38,6 +38,9 @@ def inspect_command(run: str, as_json: bool):
     """Show channels, message counts, sample rates, duration, metadata and run status."""
     r = open_run(run)
     d = r.describe()
+    if d["integrity"]:
+        click.echo(f"warning: {r.path}: damaged summary section ({'; '.join(d['integrity'])}); its counts may be "
+                   f"wrong: `artmouth recover {r.path} FIXED.mcap` rebuilds it from the data", err=True)
     if as_json:
         click.echo(json.dumps(d, indent=2, ensure_ascii=False))
         return
@@ -46,6 +49,8 @@ def inspect_command(run: str, as_json: bool):
         status += f" ({d['run_end']['reason']})"
     if d["run_end"] and d["run_end"].get("recovered"):
         status += " [recovered]"
+    if d["integrity"]:
+        status += " [summary damaged]"
     click.echo(f"file      {d['path']} ({_size(d['size_bytes'])})")
     click.echo(f"status    {status}")
     click.echo(f"duration  {d['duration_s']:.3f} s")
@@ -80,9 +85,11 @@ def inspect_command(run: str, as_json: bool):
 @click.option("-o", "--output", "out", required=True, help="Output file.")
 @click.option("--wav-format", type=click.Choice(WAV_FORMATS), default="pcm16", show_default=True,
               help="pcm16: normalised 16-bit; float32: pressure in Pa, unscaled.")
-def export_command(run, to, signals, start_s, end_s, out, wav_format):
+@click.option("--force", is_flag=True, help="Replace an existing output file.")
+def export_command(run, to, signals, start_s, end_s, out, wav_format, force):
     """Export a run (or a time window of it) to parquet, CSV or WAV."""
-    res = export(run, to=to, signals=signals, start_s=start_s, end_s=end_s, out=out, wav_format=wav_format)
+    res = export(run, to=to, signals=signals, start_s=start_s, end_s=end_s, out=out, wav_format=wav_format,
+                 force=force)
     line = f"wrote {res['output']} ({res['format']}, {res['rows']} rows of {','.join(res['signals'])} at {res['rate_hz']:g} Hz, {_size(res['size_bytes'])})"
     if res.get("pa_full_scale"):
         line += f"; full scale = {res['pa_full_scale']:.4g} Pa"
@@ -92,9 +99,10 @@ def export_command(run, to, signals, start_s, end_s, out, wav_format):
 @click.command("recover", cls=OneLineCommand)
 @click.argument("broken", metavar="BROKEN.mcap")
 @click.argument("fixed", metavar="FIXED.mcap")
-def recover_command(broken, fixed):
-    """Rewrite the readable part of an unfinished run file as a normal file."""
-    res = recover(broken, fixed)
+@click.option("--force", is_flag=True, help="Replace an existing FIXED.mcap.")
+def recover_command(broken, fixed, force):
+    """Rewrite the readable part of an unfinished run file (e.g. RUN.mcap.partial) as a normal file."""
+    res = recover(broken, fixed, force=force)
     msgs = ", ".join(f"{t} {n}" for t, n in res["messages"].items()) or "no messages"
     how = "file was complete" if res["complete"] else (
         f"cut at byte {res['truncated_at']}" if res["truncated_at"] is not None else "no footer"

@@ -12,23 +12,26 @@
   analysis programs; most players clip values beyond +-1).
 
 The run is read in 10 s windows, so memory stays flat for long runs.  Output is
-written to ``OUT.part`` and renamed when complete: a failed export leaves no
-half-written file.
+written to ``OUT.partial`` and renamed when complete: a failed export leaves no
+half-written file; an existing output is refused unless ``force`` (see
+:mod:`artmouth.outputs`).  A run whose summary section is damaged is refused (its
+indexes may hide part of the data: ``artmouth recover`` rebuilds them), and a
+whole-run export whose row count differs from the run's ``run_end`` count is
+refused too, so a partial table is never written silently.
 """
 
 from __future__ import annotations
 
-import os
 import struct
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from artmouth import outputs
 from artmouth.errors import InputFileError, ParameterError
 
 from . import schemas as S
-from ._common import OutputFileError, one_line
 from .reader import Run, _check_window, open_run
 
 FORMATS = ("parquet", "csv", "wav")
@@ -44,6 +47,7 @@ def export(
     end_s: float | None = None,
     out=None,
     wav_format: str = "pcm16",
+    force: bool = False,
 ) -> dict:
     """Export ``run_path``; returns ``output``, ``format``, ``rows``, ``signals``,
     ``rate_hz``, ``start_s``, ``end_s``, ``size_bytes`` (and ``pa_full_scale`` for
@@ -57,7 +61,10 @@ def export(
     if isinstance(signals, str):
         signals = [s.strip() for s in signals.split(",") if s.strip()]
     start_s, end_s = _check_window(start_s, end_s)
+    src = run_path.path if isinstance(run_path, Run) else run_path
+    outputs.check_output(out, inputs=(src,), force=force)
     run = run_path if isinstance(run_path, Run) else open_run(run_path)
+    run.check_integrity()
     topic, names = _choose(run, to, signals)
     rate = _rate(run, topic)
     duration = run.duration_s
@@ -67,15 +74,8 @@ def export(
     t1 = end_s if end_s is not None else max(duration, 0.0) + 1.0  # +1 s: whatever follows
 
     out = Path(out)
-    if out.is_dir():
-        raise OutputFileError(f"cannot write {str(out)!r}: is a directory")
-    tmp = out.with_name(out.name + ".part")
-    try:
-        tmp.touch()
-    except OSError as e:
-        raise OutputFileError(f"cannot write {str(out)!r}: {e.strerror or one_line(e)}") from None
     windows = lambda: _windows(run, topic, names, t0, t1)  # noqa: E731
-    try:
+    with outputs.atomic_output(out, inputs=(src,), force=force) as tmp:
         if to == "csv":
             rows = _csv(tmp, windows(), names)
             extra = {}
@@ -84,13 +84,8 @@ def export(
             extra = {}
         else:
             rows, extra = _wav(tmp, windows, names[0], rate, wav_format)
-        os.replace(tmp, out)
-    except OSError as e:
-        tmp.unlink(missing_ok=True)
-        raise OutputFileError(f"cannot write {str(out)!r}: {e.strerror or one_line(e)}") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+        if start_s is None and end_s is None:
+            _check_rows(run, topic, rows)
     return {
         "output": str(out),
         "format": to if to != "wav" else f"wav ({wav_format})",
@@ -102,6 +97,16 @@ def export(
         "size_bytes": out.stat().st_size,
         **extra,
     }
+
+
+def _check_rows(run: Run, topic: str, rows: int) -> None:
+    """A whole-run export must hold every sample the writer counted in ``run_end``."""
+    key = "acoustic_samples" if topic == S.ACOUSTIC_TOPIC else "control_samples"
+    expected = (run.run_end or {}).get(key)
+    if isinstance(expected, int) and rows != expected:
+        raise InputFileError(f"{run.path}: read {rows} of the {expected} samples its run_end counts; "
+                             f"refusing to export part of the run: `artmouth recover {run.path} FIXED.mcap` "
+                             "rebuilds it from the data")
 
 
 def _choose(run: Run, to: str, signals) -> tuple[str, tuple[str, ...]]:

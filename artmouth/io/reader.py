@@ -100,24 +100,36 @@ def check_mcap(path: Path) -> int:
 
 
 class Run:
-    """A run file opened for reading (see :func:`open_run`)."""
+    """A run file opened for reading (see :func:`open_run`).
+
+    ``integrity`` lists what is wrong with the summary section (its CRC, and its
+    chunk index and statistics cross-checked against the data section); empty for
+    a sound file.  :meth:`check_integrity` raises on any of it.
+    """
 
     def __init__(self, path: str | os.PathLike):
         self.path = Path(path)
         self.size_bytes = check_mcap(self.path)
         name = str(self.path)
+        crc_problem = None
         try:
             with open(self.path, "rb") as f:
+                crc_problem = _summary_crc_problem(f, self.size_bytes)
+                f.seek(0)
                 reader = SeekingReader(f)
                 summary = reader.get_summary()
                 if summary is None:
                     raise ValueError("no summary section")
                 records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
                 self._attachment_names = [a.name for a in summary.attachment_indexes]
+                self.integrity: tuple[str, ...] = tuple(
+                    ([crc_problem] if crc_problem else []) + _cross_check(f, summary, self.size_bytes))
         except InputFileError:
             raise
         except Exception as e:  # noqa: BLE001 - any parse failure means a corrupt file
-            raise InputFileError(f"{name}: corrupt MCAP file ({type(e).__name__}: {one_line(e)})") from None
+            what = crc_problem or f"{type(e).__name__}: {one_line(e)}"
+            raise InputFileError(f"{name}: corrupt MCAP file ({what}); "
+                                 f"`artmouth recover {name} FIXED.mcap` rebuilds it from its data") from None
         self._summary = summary
         self.metadata: dict = decode_record(records.get(RUN_RECORD, {}))
         self.recording: dict = decode_record(records.get(RECORDING_RECORD, {}))
@@ -133,8 +145,10 @@ class Run:
             if schema is not None and schema.encoding == "protobuf":
                 try:
                     self._specs[topic] = S.MessageSpec.from_descriptor_set(schema.data, schema.name)
-                except S.WireError as e:
-                    raise InputFileError(f"{name}: bad schema {schema.name!r} on {topic} ({e})") from None
+                except Exception as e:  # noqa: BLE001 - WireError, or garbage from a damaged summary
+                    why = "; ".join(self.integrity) or f"{type(e).__name__}: {one_line(e)}"
+                    raise InputFileError(f"{name}: bad schema {schema.name!r} on {topic} ({why}); "
+                                         f"`artmouth recover {name} FIXED.mcap` rebuilds it from its data") from None
 
     # ------------------------------------------------------------------ summary
     @property
@@ -372,11 +386,19 @@ class Run:
         cols = ["t_s", "kind"] + [c for c in df.columns if c not in ("t_s", "kind")]
         return df[cols].sort_values("t_s", kind="stable").reset_index(drop=True)
 
+    def check_integrity(self) -> None:
+        """Raise :class:`InputFileError` (one line) if the summary section is damaged."""
+        if self.integrity:
+            raise InputFileError(
+                f"{self.path}: damaged summary section ({'; '.join(self.integrity)}): what it indexes may be "
+                f"incomplete; `artmouth recover {self.path} FIXED.mcap` rebuilds it from the data")
+
     def describe(self) -> dict:
         """Everything ``artmouth inspect`` shows, as plain JSON types."""
         return {
             "path": str(self.path),
             "size_bytes": self.size_bytes,
+            "integrity": list(self.integrity),
             "status": self.status,
             "duration_s": self.duration_s,
             "start_ns": self.start_ns,
@@ -390,6 +412,78 @@ class Run:
 
     def __repr__(self) -> str:
         return f"Run({str(self.path)!r}, status={self.status!r}, duration_s={self.duration_s:.3f})"
+
+
+_FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary_start, summary_offset_start, summary_crc
+
+
+def _summary_crc_problem(f, size: int) -> str | None:
+    """Check the footer's CRC of the summary section; a message, or None when it matches (or is 0)."""
+    f.seek(size - 8 - _FOOTER.size)
+    op, length, start, _, crc = _FOOTER.unpack(f.read(_FOOTER.size))
+    if op != 0x02 or length != 20:
+        return "bad footer record"
+    end = size - 8 - 4  # up to and including the footer's summary_offset_start
+    if crc == 0 or start == 0:
+        return None
+    if not 8 <= start <= end:
+        return "footer points outside the file"
+    f.seek(start)
+    got, todo = 0, end - start
+    while todo > 0:
+        data = f.read(min(todo, 1 << 20))
+        if not data:
+            break
+        got = zlib.crc32(data, got)
+        todo -= len(data)
+    return None if got == crc else "summary CRC mismatch"
+
+
+def _cross_check(f, summary, size: int) -> list[str]:
+    """Chunk index and statistics against the records actually in the file (no decompression)."""
+    problems = []
+    data_chunks, pos = [], 8
+    while pos + 9 <= size:  # walk the data section's record headers
+        f.seek(pos)
+        op, length = _REC_HEAD.unpack(f.read(9))
+        if op == 0x0F or op == 0x02:  # DataEnd (or a footer: no summary)
+            break
+        if pos + 9 + length > size:
+            problems.append(f"record at offset {pos} runs past the end of the file")
+            break
+        if op == 0x06:
+            data_chunks.append(pos)
+        pos += 9 + length
+    indexed = sorted(ci.chunk_start_offset for ci in summary.chunk_indexes)
+    if indexed != data_chunks:
+        missing = len(set(data_chunks) - set(indexed))
+        extra = len(set(indexed) - set(data_chunks))
+        problems.append(f"chunk index lists {len(indexed)} chunks, the data holds {len(data_chunks)}"
+                        + (f" ({missing} not indexed)" if missing else "")
+                        + (f" ({extra} indexed chunks not found)" if extra else ""))
+    stats = summary.statistics
+    if stats is None:
+        return problems
+    if stats.chunk_count != len(indexed):
+        problems.append(f"statistics count {stats.chunk_count} chunks, the chunk index {len(indexed)}")
+    if stats.message_count != sum(stats.channel_message_counts.values()):
+        problems.append("statistics message counts do not add up")
+    counts: dict[int, int] = {}
+    for ci in summary.chunk_indexes:
+        for cid, off in ci.message_index_offsets.items():
+            if not 0 < off < size - 15:
+                problems.append(f"message index offset {off} outside the file")
+                return problems
+            f.seek(off)
+            iop, _, c, n = struct.unpack("<BQHI", f.read(15))
+            if iop != 0x07 or c != cid:
+                problems.append(f"no message index at offset {off}")
+                return problems
+            counts[cid] = counts.get(cid, 0) + n // 16
+    if counts and any(counts.get(c, 0) != n for c, n in stats.channel_message_counts.items()):
+        problems.append(f"statistics count {stats.message_count} messages, the message indexes "
+                        f"{sum(counts.values())}")
+    return problems
 
 
 def _read_chunk(f, offset: int, name: str) -> bytes:

@@ -4,11 +4,8 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 import click
-
-from artmouth.errors import ArtmouthError
 
 
 @click.group()
@@ -53,16 +50,23 @@ def _human_size(n: int) -> str:
               help="Write the run summary as JSON to this file.")
 @click.option("--dry-run", is_flag=True, help="Validate and describe the run without running it.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def run(file, output, seed, json_summary, dry_run, quiet):
+@click.option("--force", is_flag=True, help="Replace existing output files (-o, --json-summary).")
+def run(file, output, seed, json_summary, dry_run, quiet, force):
     """Run a protocol on the simulated rig, logging everything to MCAP.
 
     FILE is a path, or the name of a shipped protocol (see `artmouth protocol list`).
+    SIGINT/SIGTERM at any moment end it with the valve in its fail-safe state and the
+    file finished (exit 130/143); during start-up nothing is written.
     """
+    from artmouth.engine.interrupts import STOP
+
+    STOP.guard()  # first: a signal from here on is a flag, never an exception mid-clean-up
     from artmouth.engine.progress import ProgressBar
     from artmouth.engine.runner import dry_run as describe, run_protocol
     from artmouth.protocol.loader import load_protocol
 
     loaded = load_protocol(file)
+    _check_outputs(loaded, output, json_summary, force)
     if dry_run:
         d = describe(loaded)
         click.echo(f"{d['file']}: {d['description'] or d['protocol']}")
@@ -76,12 +80,12 @@ def run(file, output, seed, json_summary, dry_run, quiet):
         click.echo("  segments        " + ", ".join(f"{s['type']} {s['duration_s']:g} s" for s in d["segments"]))
         click.echo(f"  expected output ~{_human_size(d['expected_size_bytes'])}")
         if json_summary:
-            _write_json(json_summary, d)
+            _write_json(json_summary, d, force)
         return
-    _check_writable(json_summary)
     bar = None if quiet else ProgressBar(loaded.name)
     try:
-        result = run_protocol(loaded, output=output, seed=seed, on_progress=bar)
+        result = run_protocol(loaded, output=output, seed=seed, force=force, on_progress=bar,
+                              on_warning=lambda m: click.echo(f"warning: {m}", err=True))
     finally:
         if bar is not None:
             bar.close()
@@ -95,23 +99,26 @@ def run(file, output, seed, json_summary, dry_run, quiet):
                    f"{d['max_abs_error_pa']:>11.3f}{extra}")
     click.echo(f"output: {result.output} ({_human_size(result.size_bytes)})")
     if json_summary:
-        _write_json(json_summary, result.to_dict())
+        _write_json(json_summary, result.to_dict(), force, inputs=(loaded.path, result.output))
+    if result.status != "interrupted" and STOP.set:
+        click.echo(f"note: a signal arrived after the run's file was finished ({result.status}); "
+                   f"exit code {result.exit_code} as the file says", err=True)
     if result.exit_code:
         sys.exit(result.exit_code)
 
 
-def _check_writable(path: str | None) -> None:
-    if path is None:
-        return
-    p = Path(path)
-    if p.exists() and p.is_dir():
-        raise ArtmouthError(f"--json-summary {path!r} is a directory")
-    if not p.parent.exists():
-        raise ArtmouthError(f"--json-summary {path!r}: directory {str(p.parent)!r} does not exist")
+def _check_outputs(loaded, output, json_summary, force: bool) -> None:
+    """Refuse, before the run, outputs that name the protocol file, each other, or existing files."""
+    from artmouth.outputs import check_output
+
+    if output is not None:
+        check_output(output, inputs=(loaded.path,), force=force, missing_parent_ok=True)  # the run creates it
+    if json_summary is not None:
+        check_output(json_summary, inputs=(loaded.path, output), force=force, what="--json-summary")
 
 
-def _write_json(path: str, data: dict) -> None:
-    try:
-        Path(path).write_text(json.dumps(data, indent=2, default=float) + "\n")
-    except OSError as exc:
-        raise ArtmouthError(f"cannot write {path!r}: {exc.strerror}") from None
+def _write_json(path: str, data: dict, force: bool, inputs=()) -> None:
+    from artmouth.outputs import atomic_output
+
+    with atomic_output(path, inputs=inputs, force=force, what="--json-summary") as tmp:
+        tmp.write_text(json.dumps(data, indent=2, default=float) + "\n")
