@@ -2,10 +2,14 @@
 
 The run loop pulls the trajectory in blocks, drives the rig, and fans every
 signal block out to the sinks (the MCAP writer, a progress display, the per-segment
-regulation statistics). SIGINT and SIGTERM only set a flag, checked once per
-block (the MCAP notes measured that catching the interrupt inside compression
-damages files); the loop then stops, the valve is commanded closed and the file is
-finished with ``run_end = interrupted``.
+regulation statistics). SIGINT and SIGTERM only set a flag
+(:mod:`artmouth.engine.interrupts`), installed before the run starts and kept
+until the file is finished: start-up stops at its next stage with nothing
+written, the loop at its next block. Whatever ends a run (its end, a trip, an
+abort, a signal, a crash), the clean-up runs whole: the fail-safe command, 0.1 s
+of log with the valve in that state, a ``fail_safe`` event with the valve's
+*measured* state (a valve that did not close makes the run ``aborted``), and the
+finished file. The file's status and the exit code always agree.
 """
 
 from __future__ import annotations
@@ -13,7 +17,6 @@ from __future__ import annotations
 import datetime as _dt
 import platform
 import signal
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -22,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 import artmouth
+from artmouth.engine import interrupts
 from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, Watchdog
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ArtmouthError, ParameterError
@@ -31,8 +35,10 @@ from artmouth.regulate.commands import evaluate_command
 from artmouth.rig.simulated import SimulatedRig
 from artmouth.signals import SignalBlock
 
-EXIT_CODES = {signal.SIGINT: 130, signal.SIGTERM: 143}
 EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks
+
+#: A valve is "closed" when its measured opening at the end of the closing log is at most this.
+CLOSED_OPENING = 1e-6
 
 
 @dataclass
@@ -75,30 +81,6 @@ class RunResult:
         return {"output": str(self.output), "size_bytes": self.size_bytes, "status": self.status,
                 "reason": self.reason, "duration_s": self.duration_s, "wall_s": self.wall_s, "seed": self.seed,
                 "segments": [s.to_dict() for s in self.segments]}
-
-
-class _StopFlag:
-    """Set by SIGINT/SIGTERM; the run loop checks it once per block."""
-
-    def __init__(self):
-        self.signum: int | None = None
-        self._previous: dict[int, object] = {}
-
-    def __enter__(self):
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self._previous[sig] = signal.signal(sig, self._handle)
-            except ValueError:  # not the main thread: no handlers, the caller stops us
-                pass
-        return self
-
-    def _handle(self, signum, frame):
-        self.signum = signum
-
-    def __exit__(self, *exc):
-        for sig, handler in self._previous.items():
-            signal.signal(sig, handler)
-        return False
 
 
 def output_path(plan: Plan, name: str, seed: int, override: str | Path | None) -> Path:
@@ -151,52 +133,95 @@ def run_metadata(loaded: LoadedProtocol, plan: Plan, rig: SimulatedRig, seed: in
 
 
 def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, seed: int | None = None,
+                 force: bool = False, stop: interrupts.StopFlag | None = None,
                  on_progress: Callable[[float, float, ErrorStats], None] | None = None,
                  on_segment: Callable[[SegmentResult], None] | None = None,
+                 on_warning: Callable[[str], None] | None = None,
                  extra_sinks: tuple[Callable[[SignalBlock], None], ...] = ()) -> RunResult:
     """Run a protocol on the simulated rig and log it to MCAP.
 
-    on_progress(t_s, duration_s, stats) is called after every block;
-    on_segment(result) when a segment ends.
+    on_progress(t_s, duration_s, stats) is called after every block; on_segment(result)
+    when a segment ends; on_warning(message) for what the operator must know (e.g.
+    interlocks off); every sink gets every block, the closing log's included.
+    ``stop`` is the SIGINT/SIGTERM flag (default: the process's, installed for the
+    run and its clean-up when the caller has not). A signal during start-up raises
+    :class:`~artmouth.engine.interrupts.Interrupted` before anything is written.
     """
     from artmouth.io import RunWriter
 
-    plan = make_plan(loaded.protocol)
-    seed = loaded.protocol.seed if seed is None else seed
-    if seed < 0:
-        raise ParameterError("--seed", seed, ">= 0")
-    path = output_path(plan, loaded.name, seed, output)
+    own_handlers = stop is None and not interrupts.STOP.installed
+    stop = interrupts.STOP if stop is None else stop
+    if own_handlers:
+        stop.guard()
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ArtmouthError(f"cannot create the output directory {str(path.parent)!r}: {exc.strerror}") from None
-    rig = build_rig(plan, seed)
-    writer = RunWriter(path, run_metadata(loaded, plan, rig, seed),
-                       attachments={loaded.path.name if loaded.path.suffix else "protocol.yaml":
-                                    loaded.text.encode()},
-                       telemetry=plan.protocol.recording.telemetry,
-                       control_signals=None if plan.protocol.recording.signals == "all"
-                       else tuple(plan.protocol.recording.signals))
+        plan = make_plan(loaded.protocol)
+        seed = loaded.protocol.seed if seed is None else seed
+        if seed < 0:
+            raise ParameterError("--seed", seed, ">= 0")
+        path = output_path(plan, loaded.name, seed, output)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise ArtmouthError(f"cannot create the output directory {str(path.parent)!r}: {exc.strerror}") from None
+        stop.check("while planning")
+        rig = build_rig(plan, seed)
+        _check_fault_supplies(plan, rig)
+        rig.warm_up()  # compile (or load) the loop before any file exists
+        stop.check("while compiling the loop")
+        writer = RunWriter(path, run_metadata(loaded, plan, rig, seed),
+                           attachments={loaded.path.name if loaded.path.suffix else "protocol.yaml":
+                                        loaded.text.encode()},
+                           telemetry=plan.protocol.recording.telemetry, force=force,
+                           control_signals=None if plan.protocol.recording.signals == "all"
+                           else tuple(plan.protocol.recording.signals))
+        return _run(loaded, plan, rig, writer, seed, stop, on_progress, on_segment, on_warning, extra_sinks)
+    finally:
+        if own_handlers:
+            stop.uninstall()
+
+
+def _check_fault_supplies(plan: Plan, rig) -> None:
+    """A supply step injected by the protocol must still let the valve close."""
+    for k, f in enumerate(plan.protocol.faults):
+        if f.type == "supply_drop":
+            plan.rig.check_valve_closes(f.value, where=f"faults[{k}].value")
+
+
+def _run(loaded, plan, rig, writer, seed, stop, on_progress, on_segment, on_warning, extra_sinks) -> RunResult:
+    """The run loop and its clean-up (see the module docstring)."""
     rate = rig.control_rate_hz
     block_samples = max(int(round(plan.protocol.recording.block_ms * 1e-3 * rate)), 1)
     keep_acoustic = plan.protocol.recording.acoustic
-    status, reason, exit_code = "complete", "", 0
+    status, reason = "complete", ""
     segments: list[SegmentResult] = []
     overall = ErrorStats()
     t_run, n_run = 0.0, 0
     wall0 = time.perf_counter()
+    safety = plan.protocol.safety
+    peak_measured = [0.0, 0.0]  # Pa, s
 
-    def push(block: SignalBlock, seg: SegmentResult) -> np.ndarray:
+    def push(block: SignalBlock, seg: SegmentResult | None) -> np.ndarray:
         err = block.control["pm_measured_pa"] - block.control["target_pa"]
-        seg.stats.add(err)
-        overall.add(err)
-        out = block if keep_acoustic else SignalBlock(block.start_index, block.control_rate_hz, block.control)
-        writer.write_block(out)
+        if seg is not None:
+            seg.stats.add(err)
+            overall.add(err)
+        if not safety.interlocks:  # nothing trips: the engine still sees a run that exceeds the limit
+            pm = np.nan_to_num(block.control["pm_measured_pa"], nan=0.0)
+            if pm.size and pm.max() > peak_measured[0]:
+                k = int(np.argmax(pm))
+                peak_measured[:] = float(pm[k]), (block.start_index + k) / rate
+        writer.write_block(block if keep_acoustic else SignalBlock(block.start_index, block.control_rate_hz,
+                                                                   block.control))
         for sink in extra_sinks:
             sink(block)
         return err
 
-    safety = plan.protocol.safety
+    if not safety.interlocks:
+        message = ("interlocks are off (safety.interlocks: false): no trip will close the valve; a run that "
+                   f"exceeds max_pressure_pa = {safety.max_pressure_pa:g} Pa ends aborted")
+        writer.write_event("warning", 0.0, message=message, interlocks=False)
+        if on_warning is not None:
+            on_warning(message)
     faults = FaultSchedule(list(plan.protocol.faults), rate)
     tracking = TrackingMonitor(safety.track_error_pa, safety.track_time_s, rate)
     abort: list[str] = []  # reason of an abort decided by the safety checks
@@ -205,105 +230,140 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
 
     def stalled(idle_s: float) -> None:  # watchdog thread: the loop is not delivering blocks
         rig.close_valve()
-        abort.append(f"watchdog: loop stalled for {idle_s:.1f} s, valve commanded closed")
+        abort.append(f"watchdog: loop stalled for {idle_s:.1f} s, valve commanded to its fail-safe state")
 
-    watchdog = Watchdog(safety.watchdog_s, stalled)
+    watchdog = Watchdog(safety.watchdog_s, stalled)  # armed from t = 0
     try:
-        with _StopFlag() as stop:
-            for planned in plan.segments:
-                seg = SegmentResult(planned.index, planned.kind, t_run, start_index=n_run)
-                segments.append(seg)
-                writer.write_event("segment_start", t_run, index=planned.index, type=planned.kind)
-                done = False
-                for block_target in _segment_blocks(planned, rate, block_samples):
-                    pos = 0
-                    while pos < block_target.size and not abort and not done:
-                        for act in faults.due(n_run):
-                            _apply_fault(rig, act, writer, n_run / rate)
-                        nxt = faults.next_index()
-                        m = block_target.size - pos if nxt is None else min(block_target.size - pos, nxt - n_run)
-                        excitation = None
-                        if command:
-                            excitation = evaluate_command(command, (n_run + np.arange(m)) / rate)
-                        block = rig.run_block(block_target[pos:pos + m], excitation)
-                        watchdog.kick()
-                        err = push(block, seg)
-                        pos += m
-                        n_run += block.n
-                        t_run = n_run / rate
-                        trip = rig.fault if hasattr(rig, "fault") else None
-                        if trip is not None and not abort:
-                            abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
-                                         f"valve commanded closed")
-                            writer.write_event("safety_trip", trip["t_s"], reason=trip["reason"],
-                                               value=trip["value"])
-                        elif closed_loop and tracking.update(err, block.control["target_pa"]) and not abort:
-                            abort.append(f"regulation lost: |error| above max({safety.track_error_pa:g} Pa, 10 % of "
-                                         f"target) for {safety.track_time_s:g} s (worst {tracking.worst:.1f} Pa) "
-                                         f"at t = {t_run:.3f} s")
-                            writer.write_event("regulation_lost", t_run, worst_error_pa=tracking.worst)
-                        done = planned.settle is not None and _settle_check(seg, planned, err, rate)
-                    if on_progress is not None:
-                        on_progress(t_run, plan.duration_s, overall)
-                    if done or abort or stop.signum is not None:
+        for planned in plan.segments:
+            seg = SegmentResult(planned.index, planned.kind, t_run, start_index=n_run)
+            segments.append(seg)
+            writer.write_event("segment_start", t_run, index=planned.index, type=planned.kind)
+            done = False
+            for block_target in _segment_blocks(planned, rate, block_samples):
+                pos = 0
+                while pos < block_target.size and not abort and not done and not stop.set:
+                    for act in faults.due(n_run):
+                        _apply_fault(rig, act, writer, n_run / rate, stop)
+                    if abort or stop.set:
                         break
-                if planned.settle is not None and not seg.settled:
-                    seg.settled = False
-                    if stop.signum is None and not abort:
-                        writer.write_event("warning", t_run, message="not settled before timeout",
-                                           segment=planned.index, tolerance_pa=planned.settle.tolerance_pa)
-                seg.n_samples = n_run - seg.start_index
-                seg.duration_s = seg.n_samples / rate
-                writer.write_event("segment_end", t_run, index=planned.index, type=planned.kind,
-                                   **{k: v for k, v in seg.to_dict().items() if k not in ("index", "type")})
-                writer.flush()
-                if on_segment is not None:
-                    on_segment(seg)
-                if abort:
-                    status, reason, exit_code = "aborted", abort[0], EXIT_ABORTED
-                    if abort[0].startswith("watchdog"):
-                        writer.write_event("watchdog", t_run, reason=abort[0])
+                    nxt = faults.next_index()
+                    m = block_target.size - pos if nxt is None else min(block_target.size - pos, nxt - n_run)
+                    excitation = None
+                    if command:
+                        excitation = evaluate_command(command, (n_run + np.arange(m)) / rate)
+                    block = rig.run_block(block_target[pos:pos + m], excitation)
+                    watchdog.kick()
+                    err = push(block, seg)
+                    pos += m
+                    n_run += block.n
+                    t_run = n_run / rate
+                    trip = rig.safety_status()
+                    if trip is not None and not abort:
+                        abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
+                                     f"valve commanded to its fail-safe state")
+                        writer.write_event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
+                    elif closed_loop and tracking.update(err, block.control["target_pa"]) and not abort:
+                        abort.append(f"regulation lost: |error| above max({safety.track_error_pa:g} Pa, 10 % of "
+                                     f"target) for {safety.track_time_s:g} s (worst {tracking.worst:.1f} Pa) "
+                                     f"at t = {t_run:.3f} s" + _at_flow_limit(rig, block))
+                        writer.write_event("regulation_lost", t_run, worst_error_pa=tracking.worst)
+                    done = planned.settle is not None and _settle_check(seg, planned, err, rate)
+                if on_progress is not None:
+                    on_progress(t_run, plan.duration_s, overall)
+                if done or abort or stop.set:
                     break
-                if stop.signum is not None:
-                    name = signal.Signals(stop.signum).name
-                    status, reason, exit_code = "interrupted", f"{name} received", EXIT_CODES[stop.signum]
-                    writer.write_event("interrupted", t_run, signal=name)
-                    break
-    except BaseException as exc:  # an unexpected error: still end safe, file finished
+            if planned.settle is not None and not seg.settled:
+                seg.settled = False
+                if not stop.set and not abort:
+                    writer.write_event("warning", t_run, message="not settled before timeout",
+                                       segment=planned.index, tolerance_pa=planned.settle.tolerance_pa)
+            seg.n_samples = n_run - seg.start_index
+            seg.duration_s = seg.n_samples / rate
+            writer.write_event("segment_end", t_run, index=planned.index, type=planned.kind,
+                               **{k: v for k, v in seg.to_dict().items() if k not in ("index", "type")})
+            writer.flush()
+            if on_segment is not None:
+                on_segment(seg)
+            if abort or stop.set:
+                break
+        if abort:
+            status, reason = "aborted", abort[0]
+    except BaseException as exc:  # an unexpected error: still end safe, file finished, then re-raise
         status, reason = "aborted", f"{type(exc).__name__}: {exc}"
         raise
     finally:
         watchdog.stop()
-        rig.close_valve()
-        writer.write_event("valve_closed", t_run)
-        if status != "complete":
-            t_run = _log_closing(rig, writer, keep_acoustic, n_run, rate)
+        if abort and status == "complete":  # the watchdog fired while the loop was ending
+            status, reason = "aborted", abort[0]
+        if abort and abort[0].startswith("watchdog"):
+            writer.write_event("watchdog", t_run, reason=abort[0])
+        t_run, valve = _close_and_log(rig, writer, push, n_run, rate)
+        if valve is not None and not valve["closed"]:
+            message = (f"the valve did not close: opening {valve['opening']:.4f} after the fail-safe command "
+                       f"({valve['current_ma']:.1f} mA)")
+            writer.write_event("valve_not_closed", t_run, **valve)
+            if status != "aborted":
+                status, reason = "aborted", message
+            else:
+                reason = f"{reason}; {message}"
+        if not safety.interlocks and peak_measured[0] > safety.max_pressure_pa and status == "complete":
+            status, reason = "aborted", (f"max_pressure_pa = {safety.max_pressure_pa:g} Pa exceeded with the "
+                                         f"interlocks off ({peak_measured[0]:.1f} Pa at t = {peak_measured[1]:.3f} s)")
+        if status == "complete" and stop.set:  # a signal before the file is finished ends the run as interrupted
+            name = signal.Signals(stop.signum).name
+            status, reason = "interrupted", f"{name} received"
+            writer.write_event("interrupted", t_run, signal=name, signals_received=stop.count)
         writer.finish(status, reason)
-    return RunResult(path, status, reason, t_run, time.perf_counter() - wall0, segments, seed, exit_code)
+    exit_code = {"complete": 0, "aborted": EXIT_ABORTED}[status] if status != "interrupted" \
+        else interrupts.exit_code(stop.signum)
+    return RunResult(writer.path, status, reason, t_run, time.perf_counter() - wall0, segments, seed, exit_code)
 
 
-#: After an abort or an interruption the log goes on this long with the valve closed (s).
+#: Whatever ends a run, the log goes on this long with the valve in its fail-safe state (s).
 CLOSING_TAIL_S = 0.1
 
 
-def _log_closing(rig, writer, keep_acoustic: bool, n_run: int, rate: float) -> float:
-    """Log the valve closing (so the file shows the safe state); returns the run's end time (s)."""
+def _close_and_log(rig, writer, push, n_run: int, rate: float) -> tuple[float, dict | None]:
+    """Fail-safe command, 0.1 s of log in that state, the ``fail_safe`` event with the measured valve state.
+
+    Returns the run's end time (s) and the measured state (None if the rig could not be read).
+    """
+    rig.close_valve()
     n = int(round(CLOSING_TAIL_S * rate))
     try:
         block = rig.run_block(np.zeros(n))
-        writer.write_block(block if keep_acoustic else SignalBlock(block.start_index, block.control_rate_hz,
-                                                                   block.control))
-        return (n_run + n) / rate
+        push(block, None)
+        n_run += n
     except Exception:  # noqa: BLE001 - the rig or the writer is what failed: keep the file as it is
-        return n_run / rate
+        pass
+    t = n_run / rate
+    try:
+        valve = rig.valve_state()
+    except Exception:  # noqa: BLE001
+        writer.write_event("fail_safe", t, measured=False)
+        return t, None
+    valve = {**valve, "closed": bool(valve["opening"] <= CLOSED_OPENING)}
+    writer.write_event("fail_safe", t, measured=True, **valve)
+    return t, valve
 
 
-def _apply_fault(rig, act: FaultAction, writer, t_s: float) -> None:
+def _at_flow_limit(rig, block: SignalBlock) -> str:
+    """Why the regulation may be lost: the command sits at the flow-limit interlock."""
+    ceiling = rig.flow_limit_command_v()
+    if ceiling is None or block.control["command_v"][-1] < ceiling - 1e-3:
+        return ""
+    return (f"; the command is at the flow-limit interlock ({ceiling:.3f} V: the flow that holds max_pressure_pa "
+            f"through the declared load): declare a leak (rig.load.leak_area_m2) or raise max_pressure_pa")
+
+
+def _apply_fault(rig, act: FaultAction, writer, t_s: float, stop: interrupts.StopFlag) -> None:
     """Start or end an injected fault on the rig and log it."""
     f = act.fault
-    if f.type == "stall":  # the loop itself stalls (wall time): the watchdog must act
+    if f.type == "stall":  # the loop itself stalls (wall time): the watchdog must act; a signal ends it
         writer.write_event("fault_injected", t_s, type=f.type, duration_s=f.duration_s)
-        time.sleep(f.duration_s)
+        deadline = time.monotonic() + f.duration_s
+        while not stop.set and time.monotonic() < deadline:
+            time.sleep(min(0.01, max(deadline - time.monotonic(), 0.0)))
         return
     if act.action == "inject":
         rig.inject(f.type, f.value)
@@ -356,6 +416,3 @@ def dry_run(loaded: LoadedProtocol) -> dict:
         "seed": loaded.protocol.seed,
     }
 
-
-def stderr_is_tty() -> bool:
-    return sys.stderr.isatty()

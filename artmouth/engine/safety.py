@@ -74,14 +74,14 @@ class Watchdog:
     def __init__(self, timeout_s: float, on_stall: Callable[[float], None]):
         self.timeout_s, self.on_stall = timeout_s, on_stall
         self._last = time.monotonic()
-        self._armed = False
+        self._armed = True  # from t = 0: a loop that never delivers its first block is stalled too
         self._done = threading.Event()
         self.tripped_after_s: float | None = None
         self._thread = threading.Thread(target=self._watch, name="artmouth-watchdog", daemon=True)
         self._thread.start()
 
     def kick(self) -> None:
-        """The loop completed a block (arms the watchdog on the first call)."""
+        """The loop completed a block."""
         self._last = time.monotonic()
         self._armed = True
 

@@ -4,7 +4,8 @@ A rig runs the controller in its own real-time loop (the simulated rig in a
 compiled kernel, a hardware rig on its real-time target) and exchanges blocks
 with Python: a block of pressure targets (and an optional additive command
 excitation) in, a :class:`~artmouth.signals.SignalBlock` out. Whatever ends a
-run, the caller calls :meth:`Rig.close_valve`.
+run, the caller calls :meth:`Rig.close_valve`, logs a little longer and reads
+:meth:`Rig.valve_state` to record that the valve really closed.
 """
 
 from __future__ import annotations
@@ -35,8 +36,20 @@ class Rig(Protocol):
     def run_block(self, target_pa: np.ndarray, excitation_v: np.ndarray | None = None) -> SignalBlock:
         """Run one block of control periods and return its signals."""
 
+    def warm_up(self) -> None:
+        """Be ready to run (compile, connect, handshake) without moving the valve."""
+
     def close_valve(self) -> None:
-        """Command the valve closed (the safe state)."""
+        """Command the fail-safe state (minimum current: valve closed at any supply), latched until configured."""
+
+    def valve_state(self) -> dict:
+        """Measured valve state at the last period: ``command_v``, ``current_ma``, ``opening``."""
+
+    def safety_status(self) -> dict | None:
+        """The rig's safety trip (``reason``, ``value``, ``t_s``), or None while healthy."""
+
+    def flow_limit_command_v(self) -> float | None:
+        """The command ceiling of the flow-limit interlock (V), or None when there is none."""
 
     def describe(self) -> dict:
         """Parameters of the rig, for the run's metadata."""

@@ -231,7 +231,21 @@ class SimulatedRig:
             d["instrument"] = self.instrument.metadata()
         return d
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) the loop, advancing nothing."""
+        self.run_block(np.zeros(0))
+
+    def flow_limit_command_v(self) -> float | None:
+        """The flow-limit interlock's command ceiling at the present supply (V); None when interlocks are off."""
+        if not self.params.safety.interlocks:
+            return None
+        return float(self._x[K.X_CMD_CEIL])
+
     # -------------------------------------------------------- safety, faults
+    def safety_status(self) -> dict | None:
+        """The safety layer's trip, if any: code, reason, time (s) and the offending value."""
+        return self.fault
+
     @property
     def fault(self) -> dict | None:
         """The safety layer's trip, if any: code, reason, time (s) and the offending value."""

@@ -1,9 +1,8 @@
-"""Running protocols: what is logged, how runs end (complete, interrupted), recovery."""
+"""Running protocols: what is logged, how runs end, recovery (signals: tests/safety/test_interrupts.py)."""
 
 import json
 import re
 import os
-import random
 import signal
 import subprocess
 import sys
@@ -53,7 +52,7 @@ def test_round_trip_bit_exact_and_self_describing(tmp_path, short_protocol):
     check_same_as_python(result.output)
     kinds = list(run.events()["kind"])
     assert kinds.count("segment_start") == 4 and kinds.count("segment_end") == 4
-    assert "valve_closed" in kinds
+    assert "fail_safe" in kinds
 
 
 def test_segment_statistics_and_settling(tmp_path, short_protocol):
@@ -110,28 +109,10 @@ def _start(tmp_path, name):
                           "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                          start_new_session=True)
     t0 = time.monotonic()
-    while (not out.exists() or out.stat().st_size < 200_000) and time.monotonic() - t0 < 120:
+    partial = out.with_name(out.name + ".partial")
+    while (not partial.exists() or partial.stat().st_size < 200_000) and time.monotonic() - t0 < 120:
         time.sleep(0.05)
-    return p, out
-
-
-@pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_signal_finishes_file_as_interrupted(tmp_path, sig, code):
-    p, out = _start(tmp_path, sig.name)
-    time.sleep(random.uniform(0.0, 1.5))
-    p.send_signal(sig)
-    stdout, stderr = p.communicate(timeout=120)
-    assert p.returncode == code, stderr
-    assert "Traceback" not in stderr
-    run = open_run(out)
-    assert run.run_end["status"] == "interrupted" and sig.name in run.run_end["reason"]
-    control = run.control_arrays()
-    n = control["t_s"].size
-    assert n > 0 and np.all(np.diff(control["t_s"]) > 0)
-    assert np.allclose(np.diff(control["t_s"]), 1 / 25_000)  # every block up to the interruption
-    kinds = list(run.events()["kind"])
-    assert "interrupted" in kinds and "valve_closed" in kinds
-    check_same_as_python(out)  # the TypeScript reader agrees on counts and decoded values
+    return p, partial
 
 
 def test_sigkill_then_recover(tmp_path):

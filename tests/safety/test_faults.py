@@ -75,14 +75,21 @@ def test_fault(tmp_path, name, trajectory, faults, status, reason, events):
     assert result.status == status and run.run_end["status"] == status, result.reason
     assert reason in result.reason and reason in run.run_end["reason"]
     assert result.exit_code == (EXIT_ABORTED if status == "aborted" else 0)
-    kinds = list(run.events()["kind"])
-    for kind in events + ["valve_closed"]:
+    ev = run.events()
+    kinds = list(ev["kind"])
+    for kind in events + ["fail_safe"]:
         assert kind in kinds, (name, kinds)
-    if status == "aborted":
-        # valve commanded closed at the end: the command of the last samples is at or below
-        # the opening offset (dither aside), the pressure is falling
-        cmd = run.control_arrays()["command_v"]
-        assert cmd[-1] <= 2.6
+    # every end: the fail-safe command, and the valve's measured state logged after it
+    c = run.control_arrays()
+    assert c["command_v"][-1] == -10.0 and c["current_ma"][-1] == 0.0
+    fail_safe = ev[ev["kind"] == "fail_safe"].iloc[-1]
+    stuck = "valve_stuck" in faults
+    assert bool(fail_safe["closed"]) is (not stuck), (name, fail_safe.to_dict())
+    assert ("valve_not_closed" in kinds) is stuck
+    if stuck:
+        assert "the valve did not close" in result.reason
+    else:
+        assert c["opening"][-1] == 0.0
 
 
 def test_trip_closes_valve_within_one_control_period(tmp_path):
