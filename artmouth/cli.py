@@ -46,8 +46,14 @@ class ArtmouthGroup(click.Group):
         return super().get_command(ctx, cmd_name)
 
     def main(self, args=None, prog_name=None, **kwargs):  # noqa: D401 - click API
+        from artmouth.engine.interrupts import STOP, Interrupted
+
+        installed = STOP.install()  # SIGTERM ends a command like SIGINT; run commands switch to guarded mode
         try:
             rv = super().main(args=args, prog_name=prog_name, standalone_mode=False, **kwargs)
+        except Interrupted as exc:
+            click.echo(f"error: {exc}", err=True)
+            sys.exit(exc.exit_code)
         except click.exceptions.Exit as exc:
             sys.exit(exc.exit_code)
         except click.exceptions.Abort:
@@ -59,6 +65,14 @@ class ArtmouthGroup(click.Group):
         except ArtmouthError as exc:
             click.echo(f"error: {exc}", err=True)
             sys.exit(exc.exit_code)
+        finally:
+            # a program (args from sys.argv) stays guarded until it exits; in-process callers (tests,
+            # scripts passing args) get their own handlers back
+            if installed and (args is not None or not STOP.guarded):
+                STOP.uninstall()
+                STOP.reset()
+            elif STOP.guarded:  # the program is done: a late signal must not kill it mid-exit with
+                STOP.ignore()   # Python's default action (which interpreter teardown restores)
         sys.exit(rv if isinstance(rv, int) else 0)
 
 
@@ -97,6 +111,9 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     """
     import math
 
+    from artmouth.engine.interrupts import STOP
+
+    STOP.guard()  # first: a signal is a flag from here on; the valve is closed at every end
     from artmouth.engine.regulation import run_regulation
     from artmouth.errors import ParameterError
     from artmouth.protocol.schema import MAX_DURATION_S
@@ -141,7 +158,14 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
         target = tg.ramp(ramp_from_pa, target_pa, duration_s)
     rig = SimulatedRig(params, seed=seed)
     rig.configure(settings)
-    summary = run_regulation(rig, target)
+    STOP.check("while setting up the rig")
+    summary = run_regulation(rig, target, stop=STOP)
+    if summary.interrupted:
+        from artmouth.engine.interrupts import exit_code
+
+        click.echo(f"interrupted by {__import__('signal').Signals(STOP.signum).name}: valve in its fail-safe state",
+                   err=True)
+        sys.exit(exit_code(STOP.signum))
     result = {"target_pa": target_pa, "controller": controller, "load": load, "seed": seed, **summary.to_dict()}
     if as_json:
         click.echo(json.dumps(result))

@@ -1,6 +1,6 @@
 """A regulation run: a target followed on a rig, streamed in blocks.
 
-This is the main job until protocols exist, and the building block they use.
+The ``artmouth regulate`` command and the Python experiments use it.
 Memory does not grow with the run length: blocks go to the callbacks and are
 dropped; only the error statistics accumulate.
 """
@@ -33,6 +33,7 @@ class RegulationSummary:
     second_half: ErrorStats = field(default_factory=ErrorStats)
     whole: ErrorStats = field(default_factory=ErrorStats)
     true_second_half: ErrorStats = field(default_factory=ErrorStats)
+    interrupted: bool = False  #: a signal ended the run early
 
     def to_dict(self) -> dict:
         d = {"duration_s": self.duration_s, "wall_s": self.wall_s,
@@ -45,10 +46,12 @@ class RegulationSummary:
 
 def run_regulation(rig: Rig, target: PiecewiseLinear, *, block_samples: int = DEFAULT_BLOCK_SAMPLES,
                    callbacks: Iterable[BlockCallback] = (), excitation_v: Callable[[np.ndarray], np.ndarray] | None = None,
-                   ) -> RegulationSummary:
+                   stop=None) -> RegulationSummary:
     """Follow ``target`` on ``rig``; call each callback with every block; close the valve at the end.
 
     ``excitation_v``, if given, maps the block's times (s) to an additive command (V).
+    ``stop`` (a :class:`~artmouth.engine.interrupts.StopFlag`), if given, is checked once
+    per block: a signal ends the run early (``summary.interrupted``), valve closed.
     The summary's main statistics are over the second half of the run, on the
     measured pressure (what a hardware rig reports too).
     """
@@ -73,6 +76,9 @@ def run_regulation(rig: Rig, target: PiecewiseLinear, *, block_samples: int = DE
             for cb in callbacks:
                 cb(block)
             start += block_target.size
+            if stop is not None and stop.set:
+                summary.interrupted = True
+                break
     finally:
         rig.close_valve()
         summary.wall_s = time.perf_counter() - t0
