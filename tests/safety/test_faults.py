@@ -110,3 +110,78 @@ def test_interlocks_can_be_configured_off_and_limits_apply(tmp_path):
         "safety: {", "safety: {interlocks: false, ")
     result = run_protocol(load_protocol_text(text, "nolocks"), output=tmp_path / "run.mcap")
     assert "safety" not in result.reason
+
+
+def high_supply(text: str, kp: float = 1.0) -> str:
+    """The same protocol at the schema's 10 bar supply (kp lowered: the valve gain is ~2.6x the 1.5 bar one)."""
+    return text.replace("controller: {type: adaptive-dither}",
+                        f"rig: {{overrides: {{supply: {{p1_rel_bar: 10.0}}}}}}\n"
+                        f"controller: {{type: adaptive-dither, settings: {{kp_v_per_kpa: {kp}}}}}")
+
+
+HIGH_SUPPLY_CASES = [
+    ("stuck sensor", RAMP, "- {type: sensor_stuck, at_s: 1.0}"),
+    ("sensor dropout", HOLD, "- {type: sensor_dropout, at_s: 1.0}"),
+    ("valve stuck", RAMP, "- {type: valve_stuck, at_s: 1.0}"),
+    ("leak clears", HOLD, "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 0.8e-6}"),
+]
+
+
+@pytest.mark.parametrize("name,trajectory,faults", HIGH_SUPPLY_CASES, ids=[c[0] for c in HIGH_SUPPLY_CASES])
+def test_fault_at_10_bar_supply_stays_below_the_limit(tmp_path, name, trajectory, faults):
+    """At 10 bar the fail-safe current still closes the valve and the flow limit bounds the pressure."""
+    text = high_supply(protocol(trajectory, faults))
+    result = run_protocol(load_protocol_text(text, "high"), output=tmp_path / "run.mcap")
+    run = open_run(result.output)
+    c = run.control_arrays()
+    assert c["pm_true_pa"].max() <= 1.05 * MAX_PA, f"{name}: {c['pm_true_pa'].max():.1f} Pa ({result.reason})"
+    assert c["command_v"][-1] == -10.0
+    fs = run.events().query("kind == 'fail_safe'").iloc[-1]
+    assert bool(fs["closed"]) is ("valve_stuck" not in faults)
+
+
+def test_supply_step_to_10_bar_trips_below_the_limit(tmp_path):
+    text = protocol("- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n- {type: hold, duration_s: 2.0}",
+                    "- {type: supply_drop, at_s: 1.0, value: 10.0}")
+    result = run_protocol(load_protocol_text(text, "step"), output=tmp_path / "run.mcap")
+    pm = open_run(result.output).control_arrays()["pm_true_pa"]
+    assert pm.max() <= 1.05 * MAX_PA and result.status == "aborted"
+
+
+def test_a_supply_the_valve_cannot_close_against_is_refused(tmp_path):
+    """With a 150 mA minimum current the valve cannot close at 10 bar (it opens at 148 mA): refused before the run."""
+    from artmouth.errors import ParameterError
+
+    text = protocol(HOLD, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 2}").replace(
+        "controller: {type: adaptive-dither}",
+        "rig: {overrides: {supply: {p1_rel_bar: 10.0}, amplifier: {i_min_ma: 150.0}}}\n"
+        "controller: {type: adaptive-dither}")
+    with pytest.raises(ParameterError, match="valve closes"):
+        run_protocol(load_protocol_text(text, "unsafe"), output=tmp_path / "run.mcap")
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_supply_step_the_valve_cannot_close_against_is_refused(tmp_path):
+    from artmouth.errors import ParameterError
+
+    text = protocol(HOLD, "- {type: supply_drop, at_s: 1.0, value: 10.0}").replace(
+        "controller: {type: adaptive-dither}",
+        "rig: {overrides: {amplifier: {i_min_ma: 150.0}}}\ncontroller: {type: adaptive-dither}")
+    with pytest.raises(ParameterError, match=r"faults\[0\]\.value"):
+        run_protocol(load_protocol_text(text, "unsafe"), output=tmp_path / "run.mcap")
+
+
+def test_interlocks_off_warns_records_and_a_run_over_the_limit_is_not_complete(tmp_path):
+    text = protocol("- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n- {type: hold, duration_s: 1.0}",
+                    "- {type: noise_burst, at_s: 1.0, duration_s: 0.3, value: 400}").replace(
+        "safety: {", "safety: {interlocks: false, ")
+    warnings = []
+    result = run_protocol(load_protocol_text(text, "nolocks"), output=tmp_path / "run.mcap",
+                          on_warning=warnings.append)
+    assert warnings and "interlocks are off" in warnings[0]
+    run = open_run(result.output)
+    ev = run.events()
+    assert "interlocks are off" in ev.query("kind == 'warning'").iloc[0]["message"]
+    assert run.metadata["rig"]["parameters"]["safety"]["interlocks"] is False
+    assert result.status == "aborted" and "exceeded with the interlocks off" in result.reason
+    assert result.exit_code == EXIT_ABORTED
