@@ -1,0 +1,348 @@
+"""Wire protocol codec, the Python twin of ``firmware/src/protocol.c`` (``docs/wire-protocol.md``).
+
+A frame on the wire is ``COBS(raw) + b"\\x00"`` where ``raw = type u8 | seq u32 | payload |
+crc16 u16`` (little-endian; CRC-16/CCITT-FALSE over type, seq and payload). The firmware's
+replies set bit 7 of the request type and echo its sequence number.
+"""
+
+from __future__ import annotations
+
+import struct
+import zlib
+from dataclasses import dataclass
+
+import numpy as np
+
+from artmouth.errors import ArtmouthError
+
+PROTOCOL_VERSION = 1
+HEADER_LEN = 5
+CRC_LEN = 2
+PAYLOAD_MAX = 480
+RAW_MAX = HEADER_LEN + PAYLOAD_MAX + CRC_LEN
+WIRE_MAX = RAW_MAX + RAW_MAX // 254 + 2
+
+# frame types
+HELLO, SETTINGS, SET_STATE, GET_STATE, EXCHANGE, HEARTBEAT, CLOSE, STOP = 0x01, 0x02, 0x03, 0x04, 0x10, 0x20, 0x30, 0x31
+REPLY_BIT = 0x80
+BANNER, SETTINGS_ACK, STATE_SET_ACK, STATE = 0x81, 0x82, 0x83, 0x84
+EXCHANGE_REPLY, HEARTBEAT_ACK, CLOSE_ACK, STOP_ACK, ERROR = 0x90, 0xA0, 0xB0, 0xB1, 0xFF
+TYPE_NAMES = {HELLO: "hello", SETTINGS: "settings", SET_STATE: "set_state", GET_STATE: "get_state",
+              EXCHANGE: "exchange", HEARTBEAT: "heartbeat", CLOSE: "close", STOP: "stop",
+              BANNER: "banner", SETTINGS_ACK: "settings_ack", STATE_SET_ACK: "state_set_ack", STATE: "state",
+              EXCHANGE_REPLY: "exchange_reply", HEARTBEAT_ACK: "heartbeat_ack", CLOSE_ACK: "close_ack",
+              STOP_ACK: "stop_ack", ERROR: "error"}
+
+# error codes (ERROR frames, SETTINGS_ACK.reason)
+E_OK, E_CRC, E_FRAMING, E_TOO_LONG, E_UNKNOWN_TYPE, E_LENGTH, E_NOT_CONFIGURED, E_VERSION, E_LINK_LOST, \
+    E_SETTINGS_HASH, E_SETTINGS_INVALID, E_BUFFER = range(12)
+ERROR_NAMES = ("ok", "CRC mismatch", "bad framing (COBS or too short)", "frame too long", "unknown frame type",
+               "wrong payload length", "not configured", "protocol version mismatch", "link lost",
+               "settings hash mismatch", "settings invalid", "buffer too small")
+
+# status flags of the firmware (control.h)
+ST_CONFIGURED, ST_RUNNING, ST_FAULT, ST_CLOSED, ST_LINK_LOST, ST_CEILING, ST_SEQ_GAP = (1 << i for i in range(7))
+
+# fault codes: the kernel's FAULT_* and the link watchdog
+FAULT_NAMES = ("none", "overpressure", "pressure rate", "sensor reading not a number", "sensor reading stuck",
+               "sensor at full scale", "link lost")
+FAULT_LINK_LOST = 6
+
+N_LAW = 33
+N_SAFETY = 18
+#: the safety layer's parameters, in the order of ``am_safety_params`` (firmware/src/safety.h)
+SAFETY_FIELDS = ("enabled", "p_max_pa", "rate_max_pa_s", "lead_s", "a_p", "a_r", "a_rs", "rate_hz", "stuck_n",
+                 "stuck_v", "sens_fs_pa", "sens_lsb_pa", "noise_expected", "safe_cmd_v", "ctrl_umax_v",
+                 "dac_lsb_v", "dac_range_v", "link_timeout")
+assert len(SAFETY_FIELDS) == N_SAFETY
+
+LEN_BANNER = 2 + 3 + 1 + 16 + 16 + 2 + 1 + 1
+LEN_SETTINGS = 4 + 8 * (N_LAW + N_SAFETY) + 4
+LEN_STATE = 8 * 10 + 8 * 8 + 4 + 4 + 1 + 1 + 2
+_EXCHANGE = struct.Struct("<4d")
+_REPLY = struct.Struct("<3dHB")
+_BANNER = struct.Struct("<H3BB16s16sHBB")
+_HEARTBEAT_ACK = struct.Struct("<HBBIII")
+_STATUS = struct.Struct("<HB")
+_ERROR = struct.Struct("<BBH")
+_SETTINGS_ACK = struct.Struct("<IBB")
+_STATE = struct.Struct("<10d8dIIBBH")
+assert _BANNER.size == LEN_BANNER and _STATE.size == LEN_STATE
+
+
+class WireError(ArtmouthError):
+    """A frame that cannot be decoded, or an error the firmware reported."""
+
+    def __init__(self, code: int, message: str):
+        self.code = code
+        super().__init__(message)
+
+
+# ------------------------------------------------------------------ checksums, COBS
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF)."""
+    crc = 0xFFFF
+    for byte in data:
+        crc ^= byte << 8
+        for _ in range(8):
+            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
+    return crc
+
+
+def crc32(data: bytes) -> int:
+    """CRC-32 (zlib's): the settings hash."""
+    return zlib.crc32(data) & 0xFFFFFFFF
+
+
+def cobs_encode(data: bytes) -> bytes:
+    out = bytearray([0])
+    code_at, code = 0, 1
+    for byte in data:
+        if byte == 0:
+            out[code_at] = code
+            code_at, code = len(out), 1
+            out.append(0)
+        else:
+            out.append(byte)
+            code += 1
+            if code == 0xFF:
+                out[code_at] = code
+                code_at, code = len(out), 1
+                out.append(0)
+    out[code_at] = code
+    return bytes(out)
+
+
+def cobs_decode(data: bytes) -> bytes:
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        i += 1
+        if code == 0 or i + code - 1 > n or 0 in data[i:i + code - 1]:
+            raise WireError(E_FRAMING, "bad COBS block")
+        out += data[i:i + code - 1]
+        i += code - 1
+        if code != 0xFF and i < n:
+            out.append(0)
+    return bytes(out)
+
+
+# ------------------------------------------------------------------ frames
+def encode_frame(ftype: int, seq: int, payload: bytes = b"") -> bytes:
+    """One frame on the wire, its 0x00 delimiter included."""
+    if len(payload) > PAYLOAD_MAX:
+        raise WireError(E_TOO_LONG, f"payload of {len(payload)} bytes > {PAYLOAD_MAX}")
+    raw = struct.pack("<BI", ftype, seq & 0xFFFFFFFF) + bytes(payload)
+    raw += struct.pack("<H", crc16(raw))
+    return cobs_encode(raw) + b"\x00"
+
+
+def decode_frame(block: bytes) -> tuple[int, int, bytes]:
+    """Decode one COBS block (with or without its delimiter): (type, seq, payload)."""
+    if block.endswith(b"\x00"):
+        block = block[:-1]
+    raw = cobs_decode(block)
+    if len(raw) < HEADER_LEN + CRC_LEN:
+        raise WireError(E_FRAMING, f"frame of {len(raw)} bytes is shorter than a header and its CRC")
+    body, crc = raw[:-CRC_LEN], struct.unpack("<H", raw[-CRC_LEN:])[0]
+    if crc16(body) != crc:
+        raise WireError(E_CRC, "CRC mismatch")
+    ftype, seq = struct.unpack("<BI", body[:HEADER_LEN])
+    return ftype, seq, body[HEADER_LEN:]
+
+
+class FrameReader:
+    """Accumulates received bytes and yields complete COBS blocks."""
+
+    def __init__(self):
+        self._buf = bytearray()
+
+    def feed(self, data: bytes) -> list[bytes]:
+        self._buf += data
+        blocks = []
+        while True:
+            i = self._buf.find(0)
+            if i < 0:
+                if len(self._buf) > WIRE_MAX:
+                    self._buf.clear()
+                    raise WireError(E_TOO_LONG, "no delimiter within the longest frame")
+                return blocks
+            block = bytes(self._buf[:i])
+            del self._buf[:i + 1]
+            if block:
+                blocks.append(block)
+
+
+# ------------------------------------------------------------------ payloads
+@dataclass(frozen=True)
+class Banner:
+    protocol_version: int
+    firmware_version: tuple[int, int, int]
+    build_id: str
+    board: str
+    max_payload: int
+    n_law: int
+    n_safety: int
+
+
+def encode_hello(version: int = PROTOCOL_VERSION) -> bytes:
+    return struct.pack("<H", version)
+
+
+def decode_hello(payload: bytes) -> int:
+    _check_len(payload, 2, HELLO)
+    return struct.unpack("<H", payload)[0]
+
+
+def encode_banner(b: Banner) -> bytes:
+    return _BANNER.pack(b.protocol_version, *b.firmware_version, 0, b.build_id.encode().ljust(16, b"\0")[:16],
+                        b.board.encode().ljust(16, b"\0")[:16], b.max_payload, b.n_law, b.n_safety)
+
+
+def decode_banner(payload: bytes) -> Banner:
+    _check_len(payload, LEN_BANNER, BANNER)
+    v, a, b, c, _, bid, board, mp, nl, ns = _BANNER.unpack(payload)
+    return Banner(v, (a, b, c), bid.rstrip(b"\0").decode(errors="replace"),
+                  board.rstrip(b"\0").decode(errors="replace"), mp, nl, ns)
+
+
+def settings_bytes(law: np.ndarray, safety: np.ndarray) -> bytes:
+    """The parameter bytes the settings hash covers (33 + 18 float64, little-endian)."""
+    law = np.ascontiguousarray(law, dtype="<f8")
+    safety = np.ascontiguousarray(safety, dtype="<f8")
+    if law.shape != (N_LAW,) or safety.shape != (N_SAFETY,):
+        raise WireError(E_LENGTH, f"settings need {N_LAW} law and {N_SAFETY} safety parameters, "
+                                  f"got {law.shape} and {safety.shape}")
+    return law.tobytes() + safety.tobytes()
+
+
+def settings_hash(law: np.ndarray, safety: np.ndarray) -> int:
+    return crc32(settings_bytes(law, safety))
+
+
+def encode_settings(law: np.ndarray, safety: np.ndarray, hash_: int | None = None) -> bytes:
+    body = settings_bytes(law, safety)
+    h = crc32(body) if hash_ is None else hash_
+    return struct.pack("<BBH", N_LAW, N_SAFETY, 0) + body + struct.pack("<I", h)
+
+
+def decode_settings(payload: bytes) -> tuple[np.ndarray, np.ndarray, int]:
+    """(law, safety, hash carried); raises on a count or hash mismatch."""
+    _check_len(payload, LEN_SETTINGS, SETTINGS)
+    nl, ns, _ = struct.unpack("<BBH", payload[:4])
+    if (nl, ns) != (N_LAW, N_SAFETY):
+        raise WireError(E_LENGTH, f"settings counts {nl}/{ns}, expected {N_LAW}/{N_SAFETY}")
+    body = payload[4:-4]
+    h = struct.unpack("<I", payload[-4:])[0]
+    if crc32(body) != h:
+        raise WireError(E_SETTINGS_HASH, "settings hash mismatch")
+    v = np.frombuffer(body, dtype="<f8").astype(np.float64)
+    return v[:N_LAW].copy(), v[N_LAW:].copy(), h
+
+
+def encode_settings_ack(hash_: int, accepted: bool, reason: int) -> bytes:
+    return _SETTINGS_ACK.pack(hash_, 1 if accepted else 0, reason)
+
+
+def decode_settings_ack(payload: bytes) -> tuple[int, bool, int]:
+    _check_len(payload, _SETTINGS_ACK.size, SETTINGS_ACK)
+    h, ok, reason = _SETTINGS_ACK.unpack(payload)
+    return h, bool(ok), reason
+
+
+def encode_law_state(state: np.ndarray) -> bytes:
+    s = np.ascontiguousarray(state, dtype="<f8")
+    if s.shape != (10,):
+        raise WireError(E_LENGTH, "the law state has 10 values")
+    return s.tobytes()
+
+
+def decode_law_state(payload: bytes) -> np.ndarray:
+    _check_len(payload, 80, SET_STATE)
+    return np.frombuffer(payload, dtype="<f8").astype(np.float64)
+
+
+def decode_state(payload: bytes) -> dict:
+    _check_len(payload, LEN_STATE, STATE)
+    v = _STATE.unpack(payload)
+    return {"law": np.array(v[:10]), "safety": np.array(v[10:18]), "index": v[18], "fault_index": v[19],
+            "fault": v[20], "closed": v[21], "status": v[22]}
+
+
+def encode_state(law: np.ndarray, safety: np.ndarray, index: int, fault_index: int, fault: int, closed: int,
+                 status: int) -> bytes:
+    return _STATE.pack(*map(float, law), *map(float, safety), index, fault_index, fault, closed, status)
+
+
+def encode_exchange(target_pa: float, measured_pa: float, excitation_v: float, ceiling_v: float) -> bytes:
+    return _EXCHANGE.pack(target_pa, measured_pa, excitation_v, ceiling_v)
+
+
+def decode_exchange(payload: bytes) -> tuple[float, float, float, float]:
+    _check_len(payload, _EXCHANGE.size, EXCHANGE)
+    return _EXCHANGE.unpack(payload)
+
+
+@dataclass(frozen=True)
+class Reply:
+    command_v: float
+    k_hat: float
+    ki: float
+    status: int
+    fault: int
+
+
+def encode_exchange_reply(r: Reply) -> bytes:
+    return _REPLY.pack(r.command_v, r.k_hat, r.ki, r.status, r.fault)
+
+
+def decode_exchange_reply(payload: bytes) -> Reply:
+    _check_len(payload, _REPLY.size, EXCHANGE_REPLY)
+    return Reply(*_REPLY.unpack(payload))
+
+
+def encode_heartbeat_ack(status: int, fault: int, frames_ok: int, frames_bad: int, periods: int) -> bytes:
+    return _HEARTBEAT_ACK.pack(status, fault, 0, frames_ok, frames_bad, periods)
+
+
+def decode_heartbeat_ack(payload: bytes) -> dict:
+    _check_len(payload, _HEARTBEAT_ACK.size, HEARTBEAT_ACK)
+    st, fault, _, ok, bad, periods = _HEARTBEAT_ACK.unpack(payload)
+    return {"status": st, "fault": fault, "frames_ok": ok, "frames_bad": bad, "periods": periods}
+
+
+def encode_status(status: int, fault: int) -> bytes:
+    return _STATUS.pack(status, fault)
+
+
+def decode_status(payload: bytes) -> tuple[int, int]:
+    _check_len(payload, _STATUS.size, CLOSE_ACK)
+    return _STATUS.unpack(payload)
+
+
+def encode_error(code: int, ref_type: int, detail: int) -> bytes:
+    return _ERROR.pack(code, ref_type, detail)
+
+
+def decode_error(payload: bytes) -> tuple[int, int, int]:
+    _check_len(payload, _ERROR.size, ERROR)
+    return _ERROR.unpack(payload)
+
+
+def error_message(code: int) -> str:
+    return ERROR_NAMES[code] if 0 <= code < len(ERROR_NAMES) else f"error {code}"
+
+
+def _check_len(payload: bytes, n: int, ftype: int) -> None:
+    if len(payload) != n:
+        raise WireError(E_LENGTH, f"{TYPE_NAMES.get(ftype, hex(ftype))} payload of {len(payload)} bytes, expected {n}")
+
+
+def pack_safety(**values: float) -> np.ndarray:
+    """The safety parameters in firmware order from named values (:data:`SAFETY_FIELDS`; all required)."""
+    missing = [f for f in SAFETY_FIELDS if f not in values]
+    extra = [k for k in values if k not in SAFETY_FIELDS]
+    if missing or extra:
+        raise ArtmouthError(f"safety parameters: missing {missing}, unknown {extra}")
+    return np.array([float(values[f]) for f in SAFETY_FIELDS])

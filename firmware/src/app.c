@@ -1,0 +1,276 @@
+#include "app.h"
+
+static void copy_str(char *dst, const char *src, int n)
+{
+    int i = 0;
+    for (; i < n && src[i]; i++)
+        dst[i] = src[i];
+    for (; i < n; i++)
+        dst[i] = 0;
+}
+
+void am_app_init(am_app *a, const char *board, am_write_fn write, int lockstep)
+{
+    a->ctrl.configured = 0;
+    am_safety_init(&a->ctrl.safety_state);
+    am_rx_init(&a->rx);
+    a->write = write;
+    a->board = board;
+    a->lockstep = lockstep;
+    a->next_seq = 0;
+    a->have_seq = 0;
+    a->seq_gap = 0;
+    a->frames_ok = a->frames_bad = 0;
+    a->stop_requested = 0;
+    a->link_reported = 0;
+    a->latest.target_pa = 0.0;
+    a->latest.measured_pa = 0.0;
+    a->latest.excitation_v = 0.0;
+    a->latest.ceiling_v = 0.0;
+    a->out.command_v = AM_FAILSAFE_DEFAULT_V;
+    a->out.k_hat = a->out.ki = 0.0;
+    a->out.fault = 0;
+    a->out.status = 0;
+}
+
+static void send(am_app *a, uint8_t type, uint32_t seq, const uint8_t *payload, size_t n)
+{
+    size_t w = am_frame_encode(type, seq, payload, n, a->tx, sizeof a->tx);
+    if (w)
+        a->write(a->tx, w);
+}
+
+static void send_error(am_app *a, uint8_t code, uint8_t ref_type, uint32_t seq, uint16_t detail)
+{
+    uint8_t b[AM_LEN_ERROR];
+    b[0] = code;
+    b[1] = ref_type;
+    am_put_u16(b + 2, detail);
+    send(a, AM_T_ERROR, seq, b, sizeof b);
+}
+
+void am_app_send_banner(am_app *a, uint32_t seq)
+{
+    am_banner x;
+    x.protocol_version = AM_PROTOCOL_VERSION;
+    x.fw_major = AM_FW_VERSION_MAJOR;
+    x.fw_minor = AM_FW_VERSION_MINOR;
+    x.fw_patch = AM_FW_VERSION_PATCH;
+    copy_str(x.build_id, AM_BUILD_ID, AM_BUILD_ID_LEN);
+    copy_str(x.board, a->board, AM_BOARD_LEN);
+    x.max_payload = AM_PAYLOAD_MAX;
+    x.n_law = AM_SETTINGS_N_LAW;
+    x.n_safety = AM_SETTINGS_N_SAFETY;
+    uint8_t b[AM_LEN_BANNER];
+    am_encode_banner(&x, b);
+    send(a, AM_T_BANNER, seq, b, sizeof b);
+}
+
+static uint16_t status16(am_app *a)
+{
+    uint32_t st = am_control_status(&a->ctrl);
+    if (a->seq_gap)
+        st |= AM_STATUS_SEQ_GAP;
+    a->seq_gap = 0;
+    return (uint16_t)st;
+}
+
+static void send_status(am_app *a, uint8_t type, uint32_t seq)
+{
+    uint8_t b[AM_LEN_STATUS];
+    am_put_u16(b, status16(a));
+    b[2] = (uint8_t)a->ctrl.safety_state.fault;
+    send(a, type, seq, b, sizeof b);
+}
+
+static void send_state(am_app *a, uint32_t seq)
+{
+    uint8_t b[AM_LEN_STATE];
+    const double *ls = (const double *)&a->ctrl.law_state;
+    const am_safety_state *s = &a->ctrl.safety_state;
+    for (int i = 0; i < 10; i++)
+        am_put_f64(b + 8 * i, ls[i]);
+    const double sd[8] = {s->pf, s->rate, s->rate_slow, s->stuck_count, s->stuck_last, s->stuck_cmd,
+                          s->last_cmd, s->fault_value};
+    for (int i = 0; i < 8; i++)
+        am_put_f64(b + 80 + 8 * i, sd[i]);
+    am_put_u32(b + 144, s->index);
+    am_put_u32(b + 148, s->fault_index);
+    b[152] = (uint8_t)s->fault;
+    b[153] = (uint8_t)s->closed;
+    am_put_u16(b + 154, status16(a));
+    send(a, AM_T_STATE, seq, b, sizeof b);
+}
+
+static void reply_exchange(am_app *a, uint32_t seq)
+{
+    am_exchange_reply r;
+    r.command_v = a->out.command_v;
+    r.k_hat = a->out.k_hat;
+    r.ki = a->out.ki;
+    r.status = (uint16_t)(a->out.status | (a->seq_gap ? AM_STATUS_SEQ_GAP : 0));
+    a->seq_gap = 0;
+    r.fault = (uint8_t)a->out.fault;
+    uint8_t b[AM_LEN_EXCHANGE_REPLY];
+    am_encode_exchange_reply(&r, b);
+    send(a, AM_T_EXCHANGE_REPLY, seq, b, sizeof b);
+}
+
+static int expect_len(am_app *a, uint8_t type, uint32_t seq, size_t n, size_t want)
+{
+    if (n == want)
+        return 1;
+    send_error(a, AM_E_LENGTH, type, seq, (uint16_t)n);
+    return 0;
+}
+
+static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size_t n)
+{
+    am_control *c = &a->ctrl;
+    switch (type) {
+    case AM_T_HELLO:
+        if (!expect_len(a, type, seq, n, AM_LEN_HELLO))
+            return;
+        if (am_get_u16(p) != AM_PROTOCOL_VERSION) {
+            send_error(a, AM_E_VERSION, type, seq, AM_PROTOCOL_VERSION);
+            return;
+        }
+        am_app_send_banner(a, seq);
+        return;
+    case AM_T_SETTINGS: {
+        if (!expect_len(a, type, seq, n, AM_LEN_SETTINGS))
+            return;
+        double law[AM_SETTINGS_N_LAW], safety[AM_SETTINGS_N_SAFETY];
+        uint32_t hash;
+        int rc = am_decode_settings(p, law, safety, &hash);
+        if (rc == AM_E_OK && !am_control_configure(c, (const am_law_params *)law, (const am_safety_params *)safety))
+            rc = AM_E_SETTINGS_INVALID;
+        if (rc == AM_E_OK)
+            a->link_reported = 0;
+        uint8_t b[AM_LEN_SETTINGS_ACK];
+        am_put_u32(b, hash);
+        b[4] = rc == AM_E_OK;
+        b[5] = (uint8_t)rc;
+        send(a, AM_T_SETTINGS_ACK, seq, b, sizeof b);
+        return;
+    }
+    case AM_T_SET_STATE:
+        if (!expect_len(a, type, seq, n, AM_LEN_LAW_STATE))
+            return;
+        if (!c->configured) {
+            send_error(a, AM_E_NOT_CONFIGURED, type, seq, 0);
+            return;
+        }
+        for (int i = 0; i < 10; i++)
+            ((double *)&c->law_state)[i] = am_get_f64(p + 8 * i);
+        send_status(a, AM_T_STATE_SET_ACK, seq);
+        return;
+    case AM_T_GET_STATE:
+        if (expect_len(a, type, seq, n, 0))
+            send_state(a, seq);
+        return;
+    case AM_T_EXCHANGE: {
+        if (!expect_len(a, type, seq, n, AM_LEN_EXCHANGE))
+            return;
+        if (!c->configured) {
+            send_error(a, AM_E_NOT_CONFIGURED, type, seq, 0);
+            return;
+        }
+        am_exchange x;
+        am_decode_exchange(p, &x);
+        if (a->lockstep) {
+            am_control_step(c, x.target_pa, x.measured_pa, x.excitation_v, x.ceiling_v, &a->out);
+        } else {
+            a->latest = x; /* board: the timer's periods pick it up */
+        }
+        reply_exchange(a, seq);
+        return;
+    }
+    case AM_T_HEARTBEAT: {
+        if (!expect_len(a, type, seq, n, 0))
+            return;
+        uint8_t b[AM_LEN_HEARTBEAT_ACK];
+        am_put_u16(b, status16(a));
+        b[2] = (uint8_t)c->safety_state.fault;
+        b[3] = 0;
+        am_put_u32(b + 4, a->frames_ok);
+        am_put_u32(b + 8, a->frames_bad);
+        am_put_u32(b + 12, c->safety_state.index);
+        send(a, AM_T_HEARTBEAT_ACK, seq, b, sizeof b);
+        return;
+    }
+    case AM_T_CLOSE:
+        if (!expect_len(a, type, seq, n, 0))
+            return;
+        am_safety_close(&c->safety_state);
+        send_status(a, AM_T_CLOSE_ACK, seq);
+        return;
+    case AM_T_STOP:
+        if (!expect_len(a, type, seq, n, 0))
+            return;
+        am_safety_close(&c->safety_state);
+        a->out.command_v = c->configured ? c->safety.safe_cmd_v : AM_FAILSAFE_DEFAULT_V;
+        send_status(a, AM_T_STOP_ACK, seq);
+        c->configured = 0;
+        a->stop_requested = 1;
+        return;
+    default:
+        send_error(a, AM_E_UNKNOWN_TYPE, type, seq, 0);
+        return;
+    }
+}
+
+void am_app_rx_byte(am_app *a, uint8_t byte)
+{
+    int r = am_rx_push(&a->rx, byte);
+    if (r == 0)
+        return;
+    if (r < 0) {
+        a->frames_bad++;
+        send_error(a, AM_E_TOO_LONG, 0, 0, 0);
+        return;
+    }
+    uint8_t type;
+    uint32_t seq;
+    const uint8_t *p;
+    size_t n;
+    int rc = am_frame_decode(a->rx.buf, a->rx.n, a->scratch, &type, &seq, &p, &n);
+    a->rx.n = 0;
+    if (rc != AM_E_OK) {
+        a->frames_bad++;
+        send_error(a, (uint8_t)rc, 0, 0, 0);
+        return;
+    }
+    a->frames_ok++;
+    if (type != AM_T_HELLO && a->have_seq && seq != a->next_seq)
+        a->seq_gap = 1;
+    a->have_seq = 1;
+    a->next_seq = seq + 1;
+    am_safety_link_ok(&a->ctrl.safety_state);
+    for (size_t i = 0; i < n; i++) /* the payload lives in scratch, which replies do not touch */
+        a->payload[i] = p[i];
+    handle(a, type, seq, a->payload, n);
+}
+
+void am_app_tick(am_app *a, uint32_t periods)
+{
+    am_control *c = &a->ctrl;
+    if (!c->configured)
+        return;
+    am_safety_link_elapsed(&c->safety, &c->safety_state, periods);
+    if (c->safety_state.fault == AM_FAULT_LINK_LOST && !a->link_reported) {
+        a->link_reported = 1;
+        a->out.command_v = c->safety.safe_cmd_v;
+        a->out.fault = AM_FAULT_LINK_LOST;
+        a->out.status = am_control_status(c);
+        send_error(a, AM_E_LINK_LOST, 0, 0, (uint16_t)c->safety_state.fault);
+    }
+}
+
+double am_app_period(am_app *a, double measured_pa)
+{
+    am_control *c = &a->ctrl;
+    am_safety_link_elapsed(&c->safety, &c->safety_state, 1);
+    am_control_step(c, a->latest.target_pa, measured_pa, a->latest.excitation_v, a->latest.ceiling_v, &a->out);
+    return a->out.command_v;
+}

@@ -1,0 +1,48 @@
+/* One control period of the firmware: safety check, controller (or fail-safe), flow-limit
+ * ceiling, DAC quantisation. The same sequence as artmouth.rig.kernel.run_block between
+ * "1. sensor" and the amplifier; the ceiling (the kernel's X_CMD_CEIL) is an input here,
+ * because the supply-pressure sensor is simulated on the host for now. */
+#ifndef AM_CONTROL_H
+#define AM_CONTROL_H
+
+#include "law.h"
+#include "safety.h"
+
+/* the command before any settings arrived: -10 V, the most negative code of a +-10 V DAC */
+#define AM_FAILSAFE_DEFAULT_V (-10.0)
+
+typedef struct {
+    am_law_params law;
+    am_law_state law_state;
+    am_safety_params safety;
+    am_safety_state safety_state;
+    uint32_t configured;
+} am_control;
+
+typedef struct {
+    double command_v;    /* quantised DAC command (V) */
+    double k_hat;        /* law state K_hat (kPa/V) */
+    double ki;           /* law state ki (V/(kPa s)) */
+    uint32_t fault;      /* AM_FAULT_* */
+    uint32_t status;     /* AM_STATUS_* flags */
+} am_control_out;
+
+/* status flags (the exchange reply's status field) */
+enum {
+    AM_STATUS_CONFIGURED = 1u << 0, /* settings accepted */
+    AM_STATUS_RUNNING = 1u << 1,    /* the controller computed this command */
+    AM_STATUS_FAULT = 1u << 2,      /* a trip is latched (fault code says which) */
+    AM_STATUS_CLOSED = 1u << 3,     /* the host's close is latched */
+    AM_STATUS_LINK_LOST = 1u << 4,  /* the link watchdog tripped */
+    AM_STATUS_CEILING = 1u << 5,    /* the flow-limit ceiling cut the command */
+    AM_STATUS_SEQ_GAP = 1u << 6,    /* a sequence number was skipped since the last reply */
+};
+
+/* Load parameters (returns 0 when invalid: nothing changes) and reset law and safety state. */
+int am_control_configure(am_control *c, const am_law_params *law, const am_safety_params *safety);
+/* One period. */
+void am_control_step(am_control *c, double target_pa, double measured_pa, double excitation_v,
+                     double ceiling_v, am_control_out *out);
+uint32_t am_control_status(const am_control *c);
+
+#endif

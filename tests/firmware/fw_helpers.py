@@ -1,0 +1,113 @@
+"""Shared helpers of the firmware tests: tool skips, recorded rig runs, the numba replay, the cases."""
+
+from __future__ import annotations
+
+import numba as nb
+import numpy as np
+import pytest
+
+from artmouth.firmware import build as fwbuild
+from artmouth.regulate import controller_preset
+from artmouth.regulate import law as L
+from artmouth.regulate import targets as tg
+from artmouth.rig import RigParameters
+
+
+def skip_unless(target: str) -> None:
+    missing = fwbuild.missing_tools(target)
+    if missing:
+        hint = fwbuild.HOST_HINT if target in ("host-lib", "host-tests") else fwbuild.INSTALL_HINT
+        pytest.skip(f"needs {', '.join(missing)}: {hint}")
+
+
+@nb.njit(cache=True)
+def numba_replay(p, s, target_pa, measured_pa, excitation_v, u_out, states_out):
+    """controller_step over recorded inputs, called from compiled code as the kernel does."""
+    for k in range(target_pa.shape[0]):
+        u_out[k] = L.controller_step(p, s, target_pa[k], measured_pa[k], excitation_v[k])
+        for i in range(s.shape[0]):
+            states_out[k, i] = s[i]
+
+
+def reference(p, s, target, measured, excitation):
+    n = target.shape[0]
+    u = np.empty(n)
+    states = np.empty((n, L.N_STATE))
+    numba_replay(p.copy(), s.copy(), target, measured, excitation, u, states)
+    return u, states
+
+
+def bits(a: np.ndarray) -> np.ndarray:
+    return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
+
+
+def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None, inject=None):
+    """Run a SimulatedRig; return its controller arrays before the run and the per-period record.
+
+    inject: (period, kind, value) to start an injected fault during the run.
+    """
+    from artmouth.rig import SimulatedRig
+    from artmouth.rig import kernel as K
+
+    rig = SimulatedRig(rig_params, seed=seed)
+    rig.configure(settings)
+    if start_pa is not None:
+        rig.set_pressure(start_pa)
+    cp0, cs0 = rig._cp.copy(), rig._cs.copy()
+    ceiling0 = float(rig._x[K.X_CMD_CEIL])
+    target_pa = np.concatenate(list(target.blocks(rig.control_rate_hz, 1 << 20)))
+    n = target_pa.shape[0]
+    exc = np.zeros(n) if excitation is None else np.asarray(excitation, dtype=np.float64)
+    cut = [0, 1, n]  # period 0 alone: the kernel recomputes its ceiling in it
+    if inject is not None:
+        cut = sorted(set(cut + [inject[0]]))
+    blocks, ceilings = [], np.empty(n)
+    for a, b in zip(cut[:-1], cut[1:]):
+        if inject is not None and a == inject[0]:
+            rig.inject(inject[1], inject[2])
+        ceilings[a:b] = rig._x[K.X_CMD_CEIL] if a > 0 else ceiling0
+        blocks.append(rig.run_block(target_pa[a:b], exc[a:b]))
+    sig = {k: np.concatenate([blk.control[k] for blk in blocks]) for k in blocks[0].control}
+    q = rig._q
+    return {"rig": rig, "cp": cp0, "cs": cs0, "target_pa": sig["target_pa"], "measured_pa": sig["pm_measured_pa"],
+            "command_v": sig["command_v"], "excitation_v": exc, "ceiling_v": ceilings, "q": q,
+            "k_hat": sig["k_hat_kpa_per_v"], "ki": sig["ki_v_per_kpa_s"]}
+
+
+def safety_params_from_rig(q, link_timeout=0.0):
+    """The firmware's safety parameters from the kernel's plant array."""
+    from artmouth.firmware import wire
+    from artmouth.rig import kernel as K
+
+    return wire.pack_safety(
+        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
+        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
+        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
+        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
+        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout)
+
+
+
+
+FULL = RigParameters()  # friction and noise on
+CLEAN = RigParameters().with_overrides({"valve": {"friction": False}, "sensor": {"noise": False}})
+
+# name -> (rig, settings, target, start_pa)
+LAW_CASES = {
+    "step-10pa-fixed": (FULL, controller_preset("fixed"), tg.constant(10.0, 0.6), None),
+    "step-10pa-adaptive": (FULL, controller_preset("adaptive"), tg.constant(10.0, 0.6), None),
+    "step-3kpa-fixed": (FULL, controller_preset("fixed"), tg.constant(3000.0, 0.6), None),
+    "step-3kpa-adaptive": (FULL, controller_preset("adaptive"), tg.constant(3000.0, 0.6), None),
+    "ramp-0-3kpa-adaptive-dither": (FULL, controller_preset("adaptive-dither"), tg.ramp(0.0, 3000.0, 3.0), None),
+    "hold-500pa-adaptive-dither": (FULL, controller_preset("adaptive-dither"), tg.constant(500.0, 1.0), 500.0),
+    "step-3kpa-pole-compensating": (FULL, controller_preset("pole-compensating"), tg.constant(3000.0, 0.6), None),
+    "ramp-pole-compensating-dither": (FULL, controller_preset("pole-compensating-dither"),
+                                      tg.ramp(0.0, 2000.0, 1.0), None),
+    # the remaining branches: sine dither, feed-forward + Coulomb offset, clamps, open loop
+    "sine-dither-feedforward-coulomb": (FULL, controller_preset(
+        "adaptive", dither_shape="sine", dither_amplitude_v=0.1, coulomb_offset_v=0.2,
+        feedforward_derivative_v_per_kpa_s=0.05, feedforward_static_v=0.1, estimator_lowpass_s=0.01),
+        tg.up_down_ramp(0.0, 1500.0, 0.4, 0.4), None),
+    "saturating": (FULL.with_overrides({"supply": {"p1_rel_bar": 0.3}}), controller_preset("fixed"),
+                         tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0)), None),
+}

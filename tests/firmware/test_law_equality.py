@@ -1,0 +1,75 @@
+"""(a) The firmware's C control law (host build) equals numba's controller_step bit for bit.
+
+Inputs are recorded from SimulatedRig runs of the paper's experiments (measured pressure,
+target, per period); both implementations replay them from the same initial state.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from artmouth.regulate import law as L
+from artmouth.rig import kernel as K
+
+from fw_helpers import FULL, LAW_CASES, bits, record, reference
+
+DAC_LSB = 20.0 / 2**16
+
+
+@pytest.fixture(scope="module", params=sorted(LAW_CASES))
+def case(request):
+    rig, settings, target, start = LAW_CASES[request.param]
+    return request.param, record(rig, settings, target, start_pa=start)
+
+
+def test_reference_replay_is_the_kernel(case):
+    """Sanity of the reference: the numba replay, clamped and quantised like the kernel, gives the rig's commands."""
+    name, r = case
+    u, _ = reference(r["cp"], r["cs"], r["target_pa"], r["measured_pa"], r["excitation_v"])
+    q = r["q"]
+    cmd = np.minimum(u, r["ceiling_v"])  # the flow-limit clamp
+    cmd = np.floor(np.clip(cmd, -q[K.Q_DAC_RANGE], q[K.Q_DAC_RANGE]) * (1.0 / q[K.Q_DAC_LSB]) + 0.5) * q[K.Q_DAC_LSB]
+    assert np.array_equal(bits(cmd), bits(r["command_v"])), name
+
+
+def test_c_law_equals_numba(case, hostlib, record_property):
+    name, r = case
+    u_ref, s_ref = reference(r["cp"], r["cs"], r["target_pa"], r["measured_pa"], r["excitation_v"])
+    law = hostlib.HostLaw(r["cp"], r["cs"])
+    u_c, s_c = law.run(r["target_pa"], r["measured_pa"], r["excitation_v"], record_state=True)
+    diff_lsb = float(np.max(np.abs(u_c - u_ref)) / DAC_LSB)
+    record_property("max_command_diff_lsb", diff_lsb)
+    print(f"{name}: {len(u_c)} periods, max |command diff| = {diff_lsb:.3g} LSB")
+    assert diff_lsb < 1.0
+    # bit for bit: every command and every state variable after every period
+    assert np.array_equal(bits(u_c), bits(u_ref)), f"{name}: first differing period {np.argmax(bits(u_c) != bits(u_ref))}"
+    assert np.array_equal(bits(s_c), bits(s_ref)), f"{name}: state differs"
+
+
+def test_c_initial_state_equals_python(hostlib):
+    from artmouth.regulate import controller_preset
+
+    for name in ("fixed", "adaptive", "adaptive-dither", "pole-compensating"):
+        p = L.pack_controller(controller_preset(name), 40e-6, v0=0.9, k_ref=2.0, k_floor=0.05, tau_per_k=0.01,
+                              u_min=-0.5, u_max=7.0)
+        s_py = L.initial_controller_state(p)
+        s_c = hostlib.HostLaw(p).state
+        assert np.array_equal(bits(s_c), bits(s_py)), name
+
+
+def test_quantise_equals_kernel(hostlib):
+    rng = np.random.default_rng(3)
+    lsb = 20.0 / 2**16
+    for x in np.concatenate([rng.uniform(-12, 12, 2000), [10.0, -10.0, 0.0, lsb / 2, -lsb / 2, 9.99999]]):
+        assert hostlib.quantise(float(x), lsb, 10.0) == K._quantise(float(x), lsb, 10.0)
+
+
+def test_a_one_ulp_change_is_detected(hostlib):
+    """The comparison can fail: one ulp on kp changes the C commands bit-wise (the test above would fail)."""
+    r = record(FULL, LAW_CASES["step-3kpa-fixed"][1], LAW_CASES["step-3kpa-fixed"][2])
+    u_ref, _ = reference(r["cp"], r["cs"], r["target_pa"], r["measured_pa"], r["excitation_v"])
+    p = r["cp"].copy()
+    p[L.P_KP] = np.nextafter(p[L.P_KP], np.inf)
+    u_c = hostlib.HostLaw(p, r["cs"]).run(r["target_pa"], r["measured_pa"], r["excitation_v"])
+    assert not np.array_equal(bits(u_c), bits(u_ref))
