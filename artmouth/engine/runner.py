@@ -297,11 +297,11 @@ def _run(loaded, plan, rig, writer, seed, stop, on_progress, on_segment, on_warn
             status, reason = "aborted", abort[0]
         if abort and abort[0].startswith("watchdog"):
             writer.write_event("watchdog", t_run, reason=abort[0])
-        t_run, valve = _close_and_log(rig, writer, push, n_run, rate)
+        t_end, valve = _close_and_log(rig, writer, push, n_run, rate)  # the file goes on to t_end
         if valve is not None and not valve["closed"]:
             message = (f"the valve did not close: opening {valve['opening']:.4f} after the fail-safe command "
                        f"({valve['current_ma']:.1f} mA)")
-            writer.write_event("valve_not_closed", t_run, **valve)
+            writer.write_event("valve_not_closed", t_end, **valve)
             if status != "aborted":
                 status, reason = "aborted", message
             else:
@@ -312,7 +312,7 @@ def _run(loaded, plan, rig, writer, seed, stop, on_progress, on_segment, on_warn
         if status == "complete" and stop.set:  # a signal before the file is finished ends the run as interrupted
             name = signal.Signals(stop.signum).name
             status, reason = "interrupted", f"{name} received"
-            writer.write_event("interrupted", t_run, signal=name, signals_received=stop.count)
+            writer.write_event("interrupted", t_end, signal=name, signals_received=stop.count, at_s=t_run)
         writer.finish(status, reason)
     exit_code = {"complete": 0, "aborted": EXIT_ABORTED}[status] if status != "interrupted" \
         else interrupts.exit_code(stop.signum)
