@@ -159,3 +159,21 @@ def test_signal_during_clean_up(tmp_path, count, signame):
     kinds = list(run.events()["kind"])
     assert kinds[-2:] == ["fail_safe", "interrupted"]
     check_same_as_python(out)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_regulate_is_interruptible(sig):
+    """`artmouth regulate` drives the valve too: guarded, it stops at its next block with the valve closed."""
+    p = subprocess.Popen([sys.executable, "-m", "artmouth.cli", "regulate", "--target", "300", "--duration", "3000"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        _wait_for_handlers(p)
+        time.sleep(3.0)  # start-up and some regulation (3000 s would take ~10 s of wall time)
+        assert p.poll() is None
+        p.send_signal(sig)
+        stdout, stderr = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGKILL)
+    assert p.returncode == 128 + sig, stderr
+    assert "Traceback" not in stderr and ("fail-safe" in stderr or "nothing was run" in stderr), stderr
