@@ -17,6 +17,10 @@ VECTORS ?= ../tests/firmware/vectors/wire_vectors.txt
 ID_FILES := $(sort $(wildcard src/*.c src/*.h hal/*.c hal/*.h hal/*.ld) Makefile)
 BUILD_ID := $(shell for f in $(ID_FILES); do printf '%s\000' "$$f"; cat "$$f"; done | sha256sum | cut -c1-16)
 
+# a stamp that changes with the id: every object depends on it, so no artifact keeps a stale id
+ID_STAMP := $(B)/build_id
+$(shell mkdir -p $(B) && (echo '$(BUILD_ID)' | cmp -s - $(ID_STAMP) || echo '$(BUILD_ID)' > $(ID_STAMP)))
+
 WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wno-unused-parameter
 MATH := -ffp-contract=off -fno-fast-math
 COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"'
@@ -32,18 +36,18 @@ build-id:
 # ---- QEMU mps2-an500 ----
 PIL_OBJ := $(patsubst src/%.c,$(B)/pil/%.o,$(CORE)) $(B)/pil/pil_mps2.o
 pil: $(B)/pil/artmouth-pil.elf
-$(B)/pil/%.o: src/%.c $(HDRS) Makefile | $(B)/pil
+$(B)/pil/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
-$(B)/pil/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile | $(B)/pil
+$(B)/pil/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
 $(B)/pil/artmouth-pil.elf: $(PIL_OBJ) hal/mps2_an500.ld
 	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PIL_OBJ) -lm -o $@ -Wl,-Map,$(B)/pil/artmouth-pil.map
 
 PILSH_OBJ := $(patsubst src/%.c,$(B)/pil-sh/%.o,$(CORE)) $(B)/pil-sh/pil_mps2.o
 pil-sh: $(B)/pil-sh/artmouth-pil-sh.elf
-$(B)/pil-sh/%.o: src/%.c $(HDRS) Makefile | $(B)/pil-sh
+$(B)/pil-sh/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-sh
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
-$(B)/pil-sh/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile | $(B)/pil-sh
+$(B)/pil-sh/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-sh
 	$(CROSS)gcc $(COMMON) $(M7) -DAM_PIL_SEMIHOSTING=1 -c $< -o $@
 $(B)/pil-sh/artmouth-pil-sh.elf: $(PILSH_OBJ) hal/mps2_an500.ld
 	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PILSH_OBJ) -lm -o $@
@@ -51,9 +55,9 @@ $(B)/pil-sh/artmouth-pil-sh.elf: $(PILSH_OBJ) hal/mps2_an500.ld
 # ---- Nucleo-H743ZI (STM32H743ZI, 480 MHz Cortex-M7) ----
 NUC_OBJ := $(patsubst src/%.c,$(B)/nucleo/%.o,$(CORE)) $(B)/nucleo/nucleo_h743.o
 nucleo-h743: $(B)/nucleo/artmouth-nucleo-h743.elf
-$(B)/nucleo/%.o: src/%.c $(HDRS) Makefile | $(B)/nucleo
+$(B)/nucleo/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/nucleo
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
-$(B)/nucleo/nucleo_h743.o: hal/nucleo_h743.c $(HDRS) Makefile | $(B)/nucleo
+$(B)/nucleo/nucleo_h743.o: hal/nucleo_h743.c $(HDRS) Makefile $(ID_STAMP) | $(B)/nucleo
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
 $(B)/nucleo/artmouth-nucleo-h743.elf: $(NUC_OBJ) hal/stm32h743.ld
 	$(CROSS)gcc $(M7) $(M7LD) -T hal/stm32h743.ld $(NUC_OBJ) -lm -o $@
@@ -61,12 +65,12 @@ $(B)/nucleo/artmouth-nucleo-h743.elf: $(NUC_OBJ) hal/stm32h743.ld
 
 # ---- host ----
 host-lib: $(B)/host/libartmouth_fw.so
-$(B)/host/libartmouth_fw.so: $(CORE) src/hostapi.c $(HDRS) Makefile | $(B)/host
+$(B)/host/libartmouth_fw.so: $(CORE) src/hostapi.c $(HDRS) Makefile $(ID_STAMP) | $(B)/host
 	$(HOSTCC) $(COMMON) -fPIC -shared -fvisibility=hidden $(CORE) src/hostapi.c -lm -o $@
 
 host-tests: $(B)/host/test_codec
 	$(B)/host/test_codec $(VECTORS)
-$(B)/host/test_codec: tests/test_codec.c $(CORE) $(HDRS) Makefile | $(B)/host
+$(B)/host/test_codec: tests/test_codec.c $(CORE) $(HDRS) Makefile $(ID_STAMP) | $(B)/host
 	$(HOSTCC) $(WARN) $(MATH) -O2 -DAM_BUILD_ID='"$(BUILD_ID)"' tests/test_codec.c $(CORE) -lm -o $@
 
 $(B)/pil $(B)/pil-sh $(B)/nucleo $(B)/host:

@@ -47,7 +47,7 @@ def load(path: str | None = None) -> C.CDLL:
         "am_host_frame_encode": (C.c_long, [C.c_uint, C.c_uint, _B, C.c_long, C.c_char_p, C.c_long]),
         "am_host_frame_decode": (C.c_int, [_B, C.c_long, C.POINTER(C.c_uint), C.POINTER(C.c_uint),
                                            C.c_char_p, C.POINTER(C.c_long)]),
-        "am_host_app_init": (None, [C.c_int]),
+        "am_host_app_init": (C.c_long, [C.c_int, C.c_char_p, C.c_long]),
         "am_host_app_feed": (C.c_long, [_B, C.c_long, C.c_char_p, C.c_long]),
         "am_host_app_tick": (C.c_long, [C.c_uint, C.c_char_p, C.c_long]),
     }
@@ -144,8 +144,9 @@ class HostApp:
 
     def __init__(self, lockstep: bool = True):
         self.lib = load()
-        self.lib.am_host_app_init(1 if lockstep else 0)
         self._out = C.create_string_buffer(1 << 16)
+        n = self.lib.am_host_app_init(1 if lockstep else 0, self._out, len(self._out))
+        self.boot = self._out.raw[:n]  #: the banner the firmware sent at boot
 
     def feed(self, data: bytes) -> bytes:
         n = self.lib.am_host_app_feed(data, len(data), self._out, len(self._out))

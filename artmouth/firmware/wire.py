@@ -7,6 +7,7 @@ replies set bit 7 of the request type and echo its sequence number.
 
 from __future__ import annotations
 
+import binascii
 import struct
 import zlib
 from dataclasses import dataclass
@@ -80,13 +81,8 @@ class WireError(ArtmouthError):
 
 # ------------------------------------------------------------------ checksums, COBS
 def crc16(data: bytes) -> int:
-    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF)."""
-    crc = 0xFFFF
-    for byte in data:
-        crc ^= byte << 8
-        for _ in range(8):
-            crc = ((crc << 1) ^ 0x1021) & 0xFFFF if crc & 0x8000 else (crc << 1) & 0xFFFF
-    return crc
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF): binascii's CRC-CCITT from 0xFFFF."""
+    return binascii.crc_hqx(data, 0xFFFF)
 
 
 def crc32(data: bytes) -> int:
@@ -95,21 +91,20 @@ def crc32(data: bytes) -> int:
 
 
 def cobs_encode(data: bytes) -> bytes:
-    out = bytearray([0])
-    code_at, code = 0, 1
-    for byte in data:
-        if byte == 0:
-            out[code_at] = code
-            code_at, code = len(out), 1
-            out.append(0)
+    """Consistent overhead byte stuffing (no delimiter appended)."""
+    out = bytearray()
+    for part in bytes(data).split(b"\x00"):
+        while len(part) >= 254:  # a full block of 254 non-zero bytes: code 0xFF, no implied zero
+            out.append(0xFF)
+            out += part[:254]
+            part = part[254:]
+            if not part:
+                break
         else:
-            out.append(byte)
-            code += 1
-            if code == 0xFF:
-                out[code_at] = code
-                code_at, code = len(out), 1
-                out.append(0)
-    out[code_at] = code
+            out.append(len(part) + 1)
+            out += part
+            continue
+        out.append(1)  # the zero after a full block (or the end) starts an empty block
     return bytes(out)
 
 

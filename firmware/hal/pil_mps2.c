@@ -80,6 +80,9 @@ static volatile uint32_t ring_head, ring_tail;
 
 void UART0RX_Handler(void)
 {
+    /* clear first, then drain: a byte that lands after the drain raises the interrupt again
+       (clearing after the drain could swallow that byte's interrupt and stall the link) */
+    UART0_INTSTATUS = UART_INT_RX;
     while (UART0_STATE & UART_STATE_RXFULL) {
         uint8_t b = (uint8_t)UART0_DATA;
         uint32_t h = ring_head;
@@ -88,7 +91,6 @@ void UART0RX_Handler(void)
             ring_head = h + 1;
         }
     }
-    UART0_INTSTATUS = UART_INT_RX;
 }
 
 void SysTick_Handler(void) { ticks++; }

@@ -122,10 +122,16 @@ static void host_write(const uint8_t *d, size_t n)
         host_out[host_out_n++] = d[i];
 }
 static am_app host_app;
-API void am_host_app_init(int lockstep)
+/* returns the boot banner the firmware sends */
+API long am_host_app_init(int lockstep, uint8_t *out, long cap)
 {
     host_out_n = 0;
     am_app_init(&host_app, "host", host_write, lockstep);
+    am_app_send_banner(&host_app, 0);
+    long m = (long)host_out_n < cap ? (long)host_out_n : cap;
+    for (long i = 0; i < m; i++)
+        out[i] = host_out[i];
+    return m;
 }
 API long am_host_app_feed(const uint8_t *d, long n, uint8_t *out, long cap)
 {
