@@ -73,6 +73,10 @@ static void io_write(const uint8_t *d, size_t n)
 #define BOARD "mps2-an500"
 #endif
 
+void Default_Handler(void);
+void SysTick_Handler(void) { ticks++; }
+
+#if !AM_PIL_SEMIHOSTING
 /* ---- RX ring (UART interrupt -> main loop) ---- */
 #define RING 1024u
 static volatile uint8_t ring[RING];
@@ -93,7 +97,6 @@ void UART0RX_Handler(void)
     }
 }
 
-void SysTick_Handler(void) { ticks++; }
 
 static void uart_init(void)
 {
@@ -102,6 +105,9 @@ static void uart_init(void)
     (void)UART0_DATA; /* QEMU: wakes the host-side watch after enabling RX (else ~1 s stall) */
     NVIC_ISER(0) = 1u << 0;
 }
+#else
+#define UART0RX_Handler Default_Handler
+#endif
 
 static void systick_init(void)
 {
@@ -113,6 +119,7 @@ static void systick_init(void)
 int main(void)
 {
     uint32_t ticks_seen = 0;
+    (void)ticks_seen;
 #if AM_PIL_SEMIHOSTING
     static const char in_path[] = "fw.in", out_path[] = "fw.out";
     fd_in = sh_open(in_path, sizeof in_path - 1, 0);   /* "r" */

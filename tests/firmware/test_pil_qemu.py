@@ -132,3 +132,23 @@ def test_qemu_is_gone_after_close(pil_elf):
     assert q.proc.poll() is not None
     with pytest.raises(ProcessLookupError):
         os.killpg(pid, 0)
+
+
+def test_pil_semihosting_a_whole_ramp(hostlib):
+    """Over semihosting (two host FIFOs) lockstep is ~15x faster: the whole 3 s ramp (75 000 periods)."""
+    from fw_helpers import skip_unless
+
+    skip_unless("pil-sh")
+    from artmouth.firmware import build as fwbuild
+    from artmouth.firmware.qemu import QemuSemihosting
+
+    elf = fwbuild.build("pil-sh")
+    rig, s, t, _ = LAW_CASES["ramp-0-3kpa-adaptive-dither"]
+    r = record(rig, s, t)
+    r["sp"] = safety_params_from_rig(r["q"])
+    n = len(r["target_pa"])
+    pil, out, state, rate = _run_pil(QemuSemihosting(elf, cpu=0), r, n)
+    print(f"semihosting: {n} lockstep periods at {rate:.0f} steps/s")
+    assert pil.banner.board == "mps2-an500-sh"
+    assert np.array_equal(bits(out["command_v"]), bits(r["command_v"]))
+    assert state["index"] == n
