@@ -4,6 +4,7 @@
 #   make nucleo-h743  ELF for a Nucleo-H743ZI (compiled, not run) -> build/nucleo/artmouth-nucleo-h743.elf
 #   make host-lib     the same sources as build/host/libartmouth_fw.so (ctypes)
 #   make host-tests   build and run the C tests on the host (codec vectors)
+#   make plugin       QEMU TCG plugin counting instructions -> build/host/libinsn_count.so
 # Bit-exactness with the numba reference needs -ffp-contract=off (no fused multiply-add) and no fast-math.
 
 CROSS ?= arm-none-eabi-
@@ -27,7 +28,7 @@ COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"'
 M7 := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 M7LD := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
 
-.PHONY: all pil pil-sh nucleo-h743 host-lib host-tests build-id clean
+.PHONY: all pil pil-sh nucleo-h743 host-lib host-tests plugin build-id clean
 all: host-lib pil nucleo-h743
 
 build-id:
@@ -72,6 +73,11 @@ host-tests: $(B)/host/test_codec
 	$(B)/host/test_codec $(VECTORS)
 $(B)/host/test_codec: tests/test_codec.c $(CORE) $(HDRS) Makefile $(ID_STAMP) | $(B)/host
 	$(HOSTCC) $(WARN) $(MATH) -O2 -DAM_BUILD_ID='"$(BUILD_ID)"' tests/test_codec.c $(CORE) -lm -o $@
+
+# QEMU TCG plugin counting instructions (bench/bench_firmware.py)
+plugin: $(B)/host/libinsn_count.so
+$(B)/host/libinsn_count.so: tools/insn_count.c Makefile | $(B)/host
+	$(HOSTCC) -std=c11 -Wall -Wextra -Werror -O2 -fPIC -shared -fvisibility=hidden $< -o $@
 
 $(B)/pil $(B)/pil-sh $(B)/nucleo $(B)/host:
 	mkdir -p $@

@@ -25,7 +25,9 @@ TARGETS = {
     "pil-sh": "build/pil-sh/artmouth-pil-sh.elf",
     "nucleo-h743": "build/nucleo/artmouth-nucleo-h743.elf",
     "host-tests": None,
+    "plugin": "build/host/libinsn_count.so",
 }
+_HOST_TARGETS = ("host-lib", "host-tests", "plugin")
 
 
 class ToolMissing(ArtmouthError):
@@ -56,7 +58,7 @@ def _have(tool: str) -> str | None:
 def missing_tools(target: str) -> list[str]:
     """Tools the target needs that are not installed (empty: all there)."""
     missing = [t for t in ("make",) if not _have(t)]
-    if target in ("host-lib", "host-tests"):
+    if target in _HOST_TARGETS:
         if not _have(os.environ.get("HOSTCC", "gcc")):
             missing.append("gcc")
         return missing
@@ -76,7 +78,7 @@ def missing_tools(target: str) -> list[str]:
 def require_tools(target: str) -> None:
     missing = missing_tools(target)
     if missing:
-        hint = HOST_HINT if target in ("host-lib", "host-tests") else INSTALL_HINT
+        hint = HOST_HINT if target in _HOST_TARGETS else INSTALL_HINT
         raise ToolMissing(f"the firmware target {target!r} needs {', '.join(missing)}, not found: {hint}")
 
 

@@ -1,0 +1,172 @@
+"""The firmware's cost: instructions per control step in QEMU, and lockstep speed.
+
+- instructions per control step, counted by a TCG plugin (firmware/tools/insn_count.c) on the
+  Cortex-M7 code the linker groups between __control_start and __control_end (law, safety layer,
+  period pipeline), and for the whole lockstep period (frame in, COBS, CRC, step, frame out,
+  UART interrupts; the 1 ms SysTick's idle share subtracted), with the share of a 480 MHz M7's
+  19 200 cycles per 40 us period. Instructions are not cycles: the M7 dual-issues simple
+  instructions, a double-precision divide takes ~30 cycles (one per step in the adaptive and
+  pole-compensating schedules), flash wait states and cache misses add; treat the count as a
+  rough estimate of cycles, within about a factor of two;
+- lockstep steps/s and round trips over UART0 (QEMU -serial stdio) and over Arm semihosting,
+  QEMU and the host pinned to one core (taskset), median of three runs;
+- the host library's step time (the same C on x86-64).
+
+    python bench/bench_firmware.py [--steps 5000] [--no-speed]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from artmouth.firmware import build as fwbuild
+from artmouth.firmware import wire as W
+from artmouth.firmware.hostlib import HostLaw
+from artmouth.firmware.pil import FirmwareLink, PilController
+from artmouth.firmware.qemu import QemuSemihosting, QemuUart
+from artmouth.regulate import controller_preset
+from artmouth.regulate import targets as tg
+from artmouth.rig import RigParameters, SimulatedRig
+from artmouth.rig import kernel as K
+
+CYCLES_480 = 480e6 / 25e3  # 19 200 cycles per control period
+
+CASES = {
+    "fixed, 3 kPa step": ("fixed", tg.constant(3000.0, 0.4)),
+    "adaptive, 3 kPa step": ("adaptive", tg.constant(3000.0, 0.4)),
+    "adaptive-dither (notch), ramp": ("adaptive-dither", tg.ramp(0.0, 3000.0, 0.4)),
+    "pole-compensating, ramp": ("pole-compensating", tg.ramp(0.0, 3000.0, 0.4)),
+}
+
+
+def record(preset: str, target) -> dict:
+    rig = SimulatedRig(RigParameters(), seed=0)
+    rig.configure(controller_preset(preset))
+    cp, cs = rig._cp.copy(), rig._cs.copy()
+    t = np.concatenate(list(target.blocks(rig.control_rate_hz, 1 << 20)))
+    blk = rig.run_block(t)
+    q = rig._q
+    sp = W.pack_safety(
+        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
+        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
+        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
+        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
+        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=0)
+    return {"cp": cp, "cs": cs, "sp": sp, "target": t, "measured": blk.control["pm_measured_pa"],
+            "ceiling": float(rig._x[K.X_CMD_CEIL]), "command": blk.control["command_v"]}
+
+
+def control_range(elf: Path) -> tuple[int, int]:
+    syms = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    addr = {line.split()[2]: int(line.split()[0], 16) for line in syms.splitlines() if len(line.split()) == 3}
+    return addr["__control_start"], addr["__control_end"]
+
+
+def counted_run(elf: Path, plugin: Path, r: dict, n: int) -> tuple[int, int, float]:
+    """(total, control) instructions and the wall time of a run of n lockstep periods."""
+    lo, hi = control_range(elf)
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "counts"
+        q = QemuUart(elf, cpu=0, plugin=f"{plugin},start={lo:#x},end={hi:#x},out={out}")
+        t0 = time.perf_counter()
+        try:
+            pil = PilController(FirmwareLink(q, timeout_s=60.0), r["cp"], r["sp"], law_state=r["cs"])
+            if n:
+                res = pil.run_block(r["target"][:n], r["measured"][:n], ceiling_v=r["ceiling"])
+                assert np.array_equal(res["command_v"], r["command"][:n]), "PIL commands differ from the rig's"
+            pil.stop()
+            wall = time.perf_counter() - t0
+        finally:
+            q.close()
+        counts = dict(line.split() for line in out.read_text().splitlines())
+    return int(counts["total"]), int(counts["control"]), wall
+
+
+def idle_rate(elf: Path, plugin: Path, seconds: float = 1.0) -> float:
+    """Instructions per second the firmware runs while waiting (SysTick wake-ups)."""
+    lo, hi = control_range(elf)
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "counts"
+        q = QemuUart(elf, cpu=0, plugin=f"{plugin},start={lo:#x},end={hi:#x},out={out}")
+        FirmwareLink(q).wait_banner()
+        time.sleep(seconds)
+        q.close()
+        a = int(dict(line.split() for line in out.read_text().splitlines())["total"])
+    with tempfile.TemporaryDirectory() as d:
+        out = Path(d) / "counts"
+        q = QemuUart(elf, cpu=0, plugin=f"{plugin},start={lo:#x},end={hi:#x},out={out}")
+        FirmwareLink(q).wait_banner()
+        time.sleep(2 * seconds)
+        q.close()
+        b = int(dict(line.split() for line in out.read_text().splitlines())["total"])
+    return max(b - a, 0) / seconds
+
+
+def speed(make_transport, r: dict, n: int, runs: int = 3) -> tuple[float, float]:
+    rates, rtts = [], []
+    for _ in range(runs):
+        with make_transport() as t:
+            link = FirmwareLink(t, timeout_s=60.0)
+            pil = PilController(link, r["cp"], r["sp"], law_state=r["cs"])
+            rt0, rs0 = link.stats.round_trips, link.stats.round_trip_s
+            t0 = time.perf_counter()
+            pil.run_block(r["target"][:n], r["measured"][:n], ceiling_v=r["ceiling"])
+            rates.append(n / (time.perf_counter() - t0))
+            pil.stop()
+            rtts.append(1e6 / rates[-1])
+    return statistics.median(rates), statistics.median(rtts)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=5000)
+    ap.add_argument("--no-speed", action="store_true", help="skip the lockstep speed runs")
+    args = ap.parse_args()
+    n = args.steps
+    elf, plugin = fwbuild.build("pil"), fwbuild.build("plugin")
+    print(f"firmware {elf.name}, build {fwbuild.build_id()}; {n} lockstep periods per run")
+    idle = idle_rate(elf, plugin)
+    print(f"idle (SysTick) {idle:.0f} instructions/s, subtracted from the whole-period counts\n")
+    print(f"{'case':34s} {'control insn/step':>17s} {'% of 19200':>10s} {'whole period':>13s} {'% of 19200':>10s}")
+    recs = {}
+    for name, (preset, target) in CASES.items():
+        r = recs[name] = record(preset, target)
+        tot0, ctl0, w0 = counted_run(elf, plugin, r, 0)
+        tot1, ctl1, w1 = counted_run(elf, plugin, r, n)
+        ctl = (ctl1 - ctl0) / n
+        whole = (tot1 - tot0 - idle * (w1 - w0)) / n
+        print(f"{name:34s} {ctl:17.1f} {100 * ctl / CYCLES_480:9.2f}% {whole:13.0f} {100 * whole / CYCLES_480:9.1f}%")
+
+    r = recs["adaptive-dither (notch), ramp"]
+    law = HostLaw(r["cp"], r["cs"])
+    t, m = np.tile(r["target"], 10), np.tile(r["measured"], 10)
+    t0 = time.perf_counter()
+    law.run(t, m)
+    print(f"\nhost library (x86-64): {1e9 * (time.perf_counter() - t0) / len(t):.0f} ns per law step")
+
+    if args.no_speed:
+        return
+    me = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {0})  # QEMU and the host on one core (the design note's finding)
+    try:
+        print("\nlockstep, QEMU and host pinned to core 0 (median of 3):")
+        rate, rtt = speed(lambda: QemuUart(elf, cpu=0), r, n)
+        print(f"  UART0 -serial stdio : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
+        sh = fwbuild.build("pil-sh")
+        rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=0), r, 5 * n)
+        print(f"  semihosting FIFOs   : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
+    finally:
+        os.sched_setaffinity(0, me)
+    print(f"\nload average now: {os.getloadavg()[0]:.1f} (other work on this machine slows the lockstep figures)")
+
+
+if __name__ == "__main__":
+    main()
