@@ -114,12 +114,15 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     from artmouth.engine.interrupts import STOP
 
     STOP.guard()  # first: a signal is a flag from here on; the valve is closed at every end
-    from artmouth.engine.regulation import run_regulation
+    from artmouth.engine import HalfStats, run
     from artmouth.errors import ParameterError
+    from artmouth.experiments.build import protocol_for
+    from artmouth.protocol.plan import make_plan
+    from artmouth.rig.factory import make_rig
     from artmouth.protocol.schema import MAX_DURATION_S
     from artmouth.regulate import controller_preset
     from artmouth.regulate import targets as tg
-    from artmouth.rig import RigParameters, SimulatedRig, load_rig_parameters
+    from artmouth.rig import RigParameters, load_rig_parameters
     from artmouth.rng import check_seed
 
     _finite_option("--target", target_pa, 0.0, math.inf, "Pa")
@@ -156,17 +159,17 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
         target = tg.constant(target_pa, duration_s)
     else:
         target = tg.ramp(ramp_from_pa, target_pa, duration_s)
-    rig = SimulatedRig(params, seed=seed)
-    rig.configure(settings)
-    STOP.check("while setting up the rig")
-    summary = run_regulation(rig, target, stop=STOP)
-    if summary.interrupted:
-        from artmouth.engine.interrupts import exit_code
-
-        click.echo(f"interrupted by {__import__('signal').Signals(STOP.signum).name}: valve in its fail-safe state",
-                   err=True)
-        sys.exit(exit_code(STOP.signum))
-    result = {"target_pa": target_pa, "controller": controller, "load": load, "seed": seed, **summary.to_dict()}
+    plan = make_plan(protocol_for(params, settings, target, seed=seed, description="artmouth regulate"))
+    stats = HalfStats()
+    ended = run(plan, make_rig(plan, seed), [stats], stop=STOP)
+    if ended.status == "interrupted":
+        click.echo(f"{ended.reason}: stopped, valve in its fail-safe state", err=True)
+        sys.exit(ended.exit_code)
+    if ended.status != "complete":
+        click.echo(f"error: {ended.reason}", err=True)
+        sys.exit(ended.exit_code)
+    result = {"target_pa": target_pa, "controller": controller, "load": load, "seed": seed,
+              **stats.to_dict(ended.duration_s, ended.wall_s)}
     if as_json:
         click.echo(json.dumps(result))
         return

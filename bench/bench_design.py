@@ -18,7 +18,7 @@ import argparse
 import statistics
 import time
 
-from artmouth.design import experiments as ex
+from artmouth.experiments import identification as ex
 from artmouth.regulate import describing as dsc
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset
@@ -92,7 +92,7 @@ def main() -> int:
         s = controller_preset("fixed", kp_v_per_kpa=kp, ki_v_per_kpa_s=ki)
         an, dt = timed(dsc.predict_limit_cycles, rig, pm, s)
         t_df.append(dt)
-        sim = ex.limit_cycle_run(quiet, pm, s)
+        sim = limit_cycle_run(quiet, pm, s)
         p = an.predicted
         agree = an.oscillates == sim.oscillates()
         line = f"   kp {kp:<4g} ki {ki:<5g} {pm:>5g} Pa: "

@@ -63,7 +63,7 @@ def _rss_mb() -> float:
 
 
 def hour(tmp: Path) -> None:
-    from artmouth.engine.runner import run_protocol
+    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol_text
 
     text = textwrap.dedent("""\
@@ -96,7 +96,7 @@ def hour(tmp: Path) -> None:
 
 
 def hundred(tmp: Path) -> None:
-    from artmouth.engine.runner import run_protocol
+    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol_text
 
     text = textwrap.dedent("""\

@@ -25,8 +25,10 @@ import time
 
 import numpy as np
 
-from artmouth.engine import experiments as ex
-from artmouth.engine.regulation import run_regulation
+from artmouth.experiments import regulation as ex
+from artmouth.engine import HalfStats, run
+from artmouth.experiments.build import protocol_for
+from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
@@ -129,21 +131,23 @@ def _python_control_closed_loop(window_s: float) -> float:
     return time.perf_counter() - t0
 
 
+def _regulate(rig, params, settings, target) -> float:
+    """Wall time (s) of ``target`` on ``rig`` through the engine (statistics only, no log)."""
+    plan = make_plan(protocol_for(params, settings, target, seed=1))
+    return run(plan, rig, [HalfStats()]).wall_s
+
+
 def speed(quick: bool) -> None:
     print("speed: 120 s up/down ramp, adaptive-dither, friction and noise on, one core")
     target = tg.up_down_ramp(0.0, 300.0, 60.0, 60.0)
     walls = []
     for _ in range(2 if quick else 5):
-        rig = SimulatedRig(FULL, seed=1)
-        rig.configure(controller_preset("adaptive-dither"))
-        walls.append(run_regulation(rig, target).wall_s)
+        walls.append(_regulate(SimulatedRig(FULL, seed=1), FULL, controller_preset("adaptive-dither"), target))
     wall = float(np.median(walls[1:] if len(walls) > 1 else walls))
     line("120 s of regulation: wall (median)", f"{wall:.3f} s = {120 / wall:.0f}x RT", "<= 0.6 s", wall <= 0.6)
     window = 0.05
     peer = _python_control_closed_loop(window)
-    rig = SimulatedRig(CLEAN)
-    rig.configure(controller_preset("fixed"))
-    ours = run_regulation(rig, tg.constant(500.0, 10.0)).wall_s / 10.0 * window
+    ours = _regulate(SimulatedRig(CLEAN), CLEAN, controller_preset("fixed"), tg.constant(500.0, 10.0)) / 10.0 * window
     line(f"python-control input_output_response, {window * 1e3:g} ms window",
          f"{peer:.2f} s = {peer / window:.0f} s/s", "(peer)", None)
     line("speed ratio artmouth / python-control (same loop)", f"{peer / ours:.0f}x", "(print)", None)
@@ -158,19 +162,19 @@ def coupled(quick: bool) -> None:
     walls = []
     for _ in range(2 if quick else 4):
         rig = SimulatedRig(FULL, seed=1, instrument=make_instrument("G4", "chamfered", seed=1))
-        rig.configure(controller_preset("adaptive-dither"))
-        walls.append(run_regulation(rig, target).wall_s)
+        walls.append(_regulate(rig, rig.params, controller_preset("adaptive-dither"), target))
     wall = float(np.median(walls[1:]))
     line("120 s of coupled rig + recorder: wall (median)", f"{wall:.3f} s = {120 / wall:.0f}x RT", "<= 2 s",
          wall <= 2.0)
 
 
 def _rss_child(duration: float) -> int:
-    code = ("import resource, json; from artmouth.rig import SimulatedRig; "
+    code = ("import resource, json; from artmouth.rig import SimulatedRig, RigParameters; "
             "from artmouth.regulate import controller_preset; from artmouth.regulate import targets as tg; "
-            "from artmouth.engine.regulation import run_regulation; "
-            "rig = SimulatedRig(seed=1); rig.configure(controller_preset('adaptive-dither')); "
-            f"run_regulation(rig, tg.constant(300.0, {duration})); "
+            "from artmouth.engine import HalfStats, run; from artmouth.experiments.build import protocol_for; "
+            "from artmouth.protocol.plan import make_plan; "
+            "plan = make_plan(protocol_for(RigParameters(), controller_preset('adaptive-dither'), "
+            f"tg.constant(300.0, {duration}))); run(plan, SimulatedRig(seed=1), [HalfStats()]); "
             "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
     return int(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 

@@ -38,7 +38,7 @@ def bench_reproduce(out: Path) -> None:
 
 
 def bench_compare(out: Path) -> None:
-    from artmouth.engine.runner import run_protocol
+    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
     from artmouth.report import compare, load_runs
     from artmouth.report.html import write_html

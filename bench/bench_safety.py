@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from artmouth.engine.runner import run_protocol
+from artmouth.runner import run_protocol
 from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol_text
 

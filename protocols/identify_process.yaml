@@ -1,14 +1,17 @@
-# Identification experiment 'process' (artmouth.design.experiments), as a protocol:
+# Identification experiment 'process' (artmouth.experiments.identification), as a protocol;
+# written by `artmouth design experiment process --profile`. Run and fit it with
 #   artmouth protocol run identify_process.yaml -o process.mcap && artmouth identify process process.mcap
-# The valve is driven open loop by the `command` profile (V); the target is unused.
+# The valve is driven open loop by the `command` profile (V); the trajectory only sets the length.
 version: 1
-description: 'identification: process gain and time constant vs operating point, command steps (figs. 6-8) (open
-  loop)'
-rig: {preset: default}
-instrument: {model: recorder, acoustic: false}
+description: 'identification: process gain and time constant (figs. 6-8): 12 operating points 10-3000 Pa, command
+  steps of 0.1 V (open loop)'
+rig:
+  overrides:
+    sensor: {flow_meter_noise_m3s: 1.6666666666666667e-06, position_noise: 0.002}
+instrument: {acoustic: false}
 controller: {type: open-loop}
 trajectory:
-- {type: hold, pressure_pa: 0.0, duration_s: 2.22}
+- {type: hold, pressure_pa: 0.0, duration_s: 2.21}
 command:
 - {type: hold, command_v: 2.3, duration_s: 0.05}
 - {type: ramp, from_v: 2.3, to_v: 2.947, duration_s: 0.02}
@@ -47,6 +50,5 @@ command:
 - {type: ramp, from_v: 6.7194, to_v: 7.7942, duration_s: 0.02}
 - {type: hold, command_v: 7.7942, duration_s: 0.08}
 - {type: hold, command_v: 7.8942, duration_s: 0.08}
-safety: {max_pressure_pa: 4000.0}
 metadata: {experiment: process, identify_with: artmouth identify process RUN.mcap}
 seed: 1

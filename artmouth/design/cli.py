@@ -91,14 +91,48 @@ def _fmt(x, spec=".3g"):
     return "inf" if isinstance(x, float) and math.isinf(x) else ("nan" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec))
 
 
+def _output_context() -> tuple[bool, tuple]:
+    """``(--force, input files)`` of the running command (outputs must not overwrite its inputs)."""
+    ctx = click.get_current_context(silent=True)
+    if ctx is None:
+        return False, ()
+    inputs = [ctx.params.get("run")] + list(ctx.params.get("runs") or ()) + [ctx.params.get("rig_file")]
+    return bool(ctx.meta.get("artmouth.force")), tuple(i for i in inputs if i)
+
+
 def _save(fig, out):
     from artmouth.design import figures
+    from artmouth.outputs import atomic_output
 
-    try:
-        figures.save(fig, out)
-    except (OSError, ValueError) as exc:
-        raise ArtmouthError(f"cannot write the figure {str(out)!r}: {exc}") from None
+    force, inputs = _output_context()
+    with atomic_output(out, inputs=inputs, force=force, keep_suffix=True) as tmp:
+        try:
+            figures.save(fig, tmp)
+        except ValueError as exc:
+            raise ArtmouthError(f"cannot write the figure {str(out)!r}: {exc}") from None
     click.echo(f"figure written to {out}")
+
+
+def _save_run(run, path: Path) -> None:
+    """Write an experiment run as MCAP (never over a file unless --force; never onto an input)."""
+    from artmouth.outputs import check_output, commit
+
+    force, inputs = _output_context()
+    check_output(path, inputs=inputs, force=force)
+    if not (force and path.exists()):
+        run.save(path)
+        return
+    fresh = path.with_name(f".{path.name}.forced")  # RunWriter never replaces: write aside, then swap
+    run.save(fresh)
+    commit(fresh, path, force=True, label=f"-o {str(path)!r}")
+
+
+def _remember_force(ctx, param, value):
+    ctx.meta["artmouth.force"] = value
+
+
+_force_opt = click.option("--force", is_flag=True, expose_value=False, callback=_remember_force,
+                          help="Replace existing output files.")
 
 
 _points_opt = click.option("--points", default="10,3000", show_default=True,
@@ -108,8 +142,10 @@ _controller_opt = click.option("--controller", default=None,
                                     "preset,key=value,... or kp=...,ki=...[,kd=...,tf=...].")
 _rig_opt = click.option("--rig", "rig_file", type=click.Path(dir_okay=False), default=None,
                         help="YAML file of rig parameter overrides.")
-_out_opt = click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
-                        help="Write the figure to this file (png, pdf, svg).")
+def _out_opt(f):
+    f = _force_opt(f)
+    return click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
+                        help="Write the figure to this file (png, pdf, svg).")(f)
 _json_opt = click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 
 
@@ -180,7 +216,7 @@ def nichols_command(points, controller, rig_file, simulate, out, as_json):
     analyses = [dsc.predict_limit_cycles(rig, p, ctrl) for p in pts]
     result = {"analyses": [a.to_dict() for a in analyses]}
     if simulate:
-        from artmouth.design.experiments import limit_cycle_run
+        from artmouth.experiments.regulation import limit_cycle_run
         from artmouth.regulate.settings import ControllerSettings
 
         settings = ctrl if isinstance(ctrl, ControllerSettings) else None
@@ -247,7 +283,7 @@ def step_command(points, controller, rig_file, simulate, out, as_json):
 
 
 def _simulated_steps(rig, pts, ctrl):
-    from artmouth.engine.experiments import step_response
+    from artmouth.experiments.regulation import step_response
     from artmouth.regulate.settings import ControllerSettings
 
     if not isinstance(ctrl, ControllerSettings):
@@ -301,19 +337,18 @@ def tune_command(reference_pa, gm_db, pm_deg, points, all_points, rig_file, as_j
 @click.argument("kind", type=click.Choice(["kv", "valve", "armature", "process"]))
 @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
               help="Write the run as MCAP (valve: one file per supply pressure, suffixed -<P1>bar).")
-@click.option("--profile", is_flag=True, help="Print the experiment as a protocol-like YAML mapping.")
+@click.option("--profile", is_flag=True, help="Print the experiment as a protocol file (protocol validate accepts it).")
+@_force_opt
 @_rig_opt
 @click.option("--seed", type=int, default=0, show_default=True)
 def experiment_command(kind, out, profile, rig_file, seed):
-    """Run an identification experiment on the simulated rig (and/or print its command profile)."""
-    import yaml
-
-    from artmouth.design import experiments as ex
+    """Run an identification experiment on the simulated rig (and/or print it as a protocol)."""
+    from artmouth.experiments import identification as ex
 
     rig = _rig(rig_file)
     exps = ex.EXPERIMENTS[kind](rig)
     if profile:
-        click.echo(yaml.safe_dump_all([e.to_protocol() for e in exps], sort_keys=False), nl=False)
+        click.echo("---\n".join(ex.protocol_yaml(e, seed) for e in exps), nl=False)
     if not out:
         if not profile:
             raise click.UsageError("give -o RUN.mcap to run the experiment, or --profile to print it")
@@ -322,18 +357,19 @@ def experiment_command(kind, out, profile, rig_file, seed):
         path = Path(out)
         if len(exps) > 1:
             path = path.with_name(f"{path.stem}-{e.name.split('-', 1)[1]}{path.suffix or '.mcap'}")
-        e.run(rig, seed=seed).save(path)
+        _save_run(e.run(rig, seed=seed), path)
         click.echo(f"{e.name}: {e.duration_s:g} s written to {path}")
 
 
 @design.command("figure")
 @click.argument("number", type=click.Choice(FIGURES))
 @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), required=True, help="Figure file.")
+@_force_opt
 @_rig_opt
 @click.option("--seed", type=int, default=0, show_default=True)
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
-    from artmouth.design import experiments as ex
+    from artmouth.experiments import identification as ex
     from artmouth.design import figures
     from artmouth.regulate import tuning
     from artmouth.regulate.settings import controller_preset
@@ -380,7 +416,7 @@ def _print_estimates(title: str, d: dict, keys, as_json: bool, extra: dict | Non
 @_out_opt
 def identify_kv_command(run, as_json, out):
     """kv from the flow at full opening against the supply pressure (fig. 4)."""
-    from artmouth.design import experiments as ex
+    from artmouth.experiments import identification as ex
 
     fit = ex.identify_kv(ex.load_run(run))
     _print_estimates(f"kv from {fit.p1_rel_bar.size} supply pressures "
@@ -397,7 +433,7 @@ def identify_kv_command(run, as_json, out):
 @_out_opt
 def identify_valve_command(runs, as_json, out):
     """Opening onset, Ksv and hysteresis width from slow command sweeps, one run per supply pressure (fig. 5)."""
-    from artmouth.design import experiments as ex
+    from artmouth.experiments import identification as ex
 
     fits = [ex.identify_valve(ex.load_run(r)) for r in runs]
     if as_json:
@@ -420,7 +456,7 @@ def identify_valve_command(runs, as_json, out):
 @_out_opt
 def identify_armature_command(run, as_json, out):
     """Armature resonance omega_r and damping xi (eq. 5) from a chirp of the command."""
-    from artmouth.design import experiments as ex
+    from artmouth.experiments import identification as ex
 
     fit = ex.identify_armature(ex.load_run(run))
     _print_estimates("armature (chirp, output-error fit with the play):", fit.to_dict(),
@@ -437,7 +473,7 @@ def identify_armature_command(run, as_json, out):
 @_out_opt
 def identify_process_command(run, as_json, out):
     """Process gain ri vs Pm0 (square-root law) and tau proportional to ri from a step series (figs. 6-8)."""
-    from artmouth.design import experiments as ex
+    from artmouth.experiments import identification as ex
 
     fit = ex.identify_process(ex.load_run(run))
     _print_estimates(f"process from {len(fit.steps)} steps ({fit.steps[0].pm_mid_pa:.3g}-{fit.steps[-1].pm_mid_pa:.4g} Pa): "

@@ -62,7 +62,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force):
 
     STOP.guard()  # first: a signal from here on is a flag, never an exception mid-clean-up
     from artmouth.engine.progress import ProgressBar
-    from artmouth.engine.runner import dry_run as describe, run_protocol
+    from artmouth.runner import dry_run as describe, run_protocol
     from artmouth.protocol.loader import load_protocol
 
     loaded = load_protocol(file)

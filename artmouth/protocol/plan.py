@@ -212,8 +212,10 @@ def make_plan(protocol: Protocol) -> Plan:
     for k, fault in enumerate(protocol.faults):
         if fault.at_s >= total:
             raise ParameterError(f"faults[{k}].at_s", fault.at_s, f"< the run's duration {total:g} s")
-    try:
-        instrument = instrument_constants(protocol, rig.loop.control_rate_hz)
-    except (InputFileError, ParameterError):
-        raise
+        if fault.type == "supply_drop":  # an injected supply step must still let the valve close
+            rig.check_valve_closes(fault.value, where=f"faults[{k}].value")
+    if protocol.start is not None and protocol.start.equilibrium_pa > protocol.safety.max_pressure_pa:
+        raise ParameterError("start.equilibrium_pa", protocol.start.equilibrium_pa,
+                             f"<= safety.max_pressure_pa = {protocol.safety.max_pressure_pa:g} Pa")
+    instrument = instrument_constants(protocol, rig.loop.control_rate_hz)
     return Plan(protocol, rig, controller, segments, instrument)

@@ -235,6 +235,17 @@ class Fault(_Strict):
         return self
 
 
+class StartSection(_Strict):
+    """How the run starts: by default from rest (atmospheric pressure, valve closed).
+
+    ``equilibrium_pa``: start at equilibrium at this pressure (the simulated rig's
+    cavity, valve, integrator and K estimate set to match; a hardware rig refuses it:
+    use a hold instead). The paper's step responses (figs. 12-13) start so.
+    """
+
+    equilibrium_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+
+
 class Protocol(_Strict):
     """A whole experiment."""
 
@@ -250,5 +261,6 @@ class Protocol(_Strict):
     #: DAC command profile (V): the whole command with the open-loop controller (identification
     #: experiments), an additive excitation otherwise; held at its last value after its end
     command: list[CommandSegment] = Field(default_factory=list)
+    start: StartSection | None = None  #: None: from rest
     metadata: dict[str, Any] = Field(default_factory=dict)
     seed: Annotated[int, Field(ge=0, le=SEED_MAX, strict=True)] = 0  #: an integer in 0 .. 2^63 - 1

@@ -1,7 +1,7 @@
 """Identification of the rig's parameters from measured arrays (paper III), each with an uncertainty.
 
 Pure computation: arrays in, fits out. The experiments that produce the data are
-in :mod:`artmouth.design.experiments`. Uncertainties are one standard error from
+in :mod:`artmouth.experiments.identification`. Uncertainties are one standard error from
 the fit's covariance (residual variance times (J^T J)^-1), propagated to derived
 quantities to first order; they cover the measurement noise, not model errors.
 

@@ -2,7 +2,7 @@
 its claims, each with the paper's value, artmouth's value, the tolerance and pass/fail.
 
 Every value is computed here and now (the instrument model and the controllers may
-move): section IV from :mod:`artmouth.engine.experiments`, section V from protocol
+move): section IV from :mod:`artmouth.experiments.regulation`, section V from protocol
 runs (``ramp_G4``, ``ramp_G4_straight``, ``ramp_Eb``) analysed by
 :mod:`artmouth.acoustics` and compared by :mod:`.compare`. The control-design rows
 (eq. 19) need :mod:`artmouth.regulate.linear` (issue 7), imported lazily; while it
@@ -130,7 +130,7 @@ def _bode_figure(linear, rig) -> Figure:
 
 def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
     """Figs. 12-13: closed-loop +10 % steps at 10 Pa and 3 kPa, fixed vs adaptive PI."""
-    from artmouth.engine import experiments as ex
+    from artmouth.experiments import regulation as ex
     from artmouth.regulate import controller_preset
 
     _, clean = _rigs()
@@ -171,7 +171,7 @@ def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
 
 def ramp_rows() -> list[ClaimRow]:
     """Fig. 14: ramp 0 -> 3 kPa in 10 s into the recorder, fixed vs adaptive PI."""
-    from artmouth.engine import experiments as ex
+    from artmouth.experiments import regulation as ex
     from artmouth.regulate import controller_preset
 
     _, clean = _rigs()
@@ -194,7 +194,7 @@ def ramp_rows() -> list[ClaimRow]:
 
 def steady_rows() -> list[ClaimRow]:
     """Conclusion: constant targets regulated with a mean error around 1 Pa."""
-    from artmouth.engine import experiments as ex
+    from artmouth.experiments import regulation as ex
     from artmouth.regulate import controller_preset
 
     full, _ = _rigs()
@@ -210,7 +210,7 @@ def steady_rows() -> list[ClaimRow]:
 
 def dither_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
     """Fig. 15: quasi-static valve hysteresis without / with the tuned dither."""
-    from artmouth.engine import experiments as ex
+    from artmouth.experiments import regulation as ex
     from artmouth.regulate import controller_preset
 
     full, _ = _rigs()
@@ -238,7 +238,7 @@ def dither_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
 def run_protocols(run_dir: Path, log: Callable[[str], None],
                   protocols: dict[str, str | Path] | None = None) -> dict[str, Path]:
     """Run each protocol (name or file; default :data:`RUNS`) to ``run_dir``."""
-    from artmouth.engine.runner import run_protocol
+    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
 
     out = {}

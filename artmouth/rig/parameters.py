@@ -151,6 +151,8 @@ class SensorParameters:
     turbulence_ref_flow_m3s: float = 4.8e-4  #: reference flow, about full opening (m^3/s)
     turbulence_cutoff_hz: float = 2000.0  #: bandwidth of the turbulent noise (Hz)
     noise: bool = True  #: switch both noises on/off
+    flow_meter_noise_m3s: float = 0.0  #: rms noise of the flow meter's reading per sample (m^3/s); 0: the true flow
+    position_noise: float = 0.0  #: rms noise of the armature-position sensor per sample (fraction of stroke)
 
     @property
     def lsb_pa(self) -> float:
@@ -349,6 +351,8 @@ class RigParameters:
         _nonneg("rig.sensor.white_noise_pa", se.white_noise_pa, upper=1000.0)
         _nonneg("rig.sensor.turbulence_pa", se.turbulence_pa, upper=1000.0)
         _positive("rig.sensor.turbulence_ref_flow_m3s", se.turbulence_ref_flow_m3s)
+        _nonneg("rig.sensor.flow_meter_noise_m3s", se.flow_meter_noise_m3s, upper=1e-2)
+        _nonneg("rig.sensor.position_noise", se.position_noise, upper=1.0)
         _positive("rig.sensor.turbulence_cutoff_hz", se.turbulence_cutoff_hz, upper=lo.control_rate_hz / 2)
         _positive("rig.loop.control_rate_hz", lo.control_rate_hz, upper=1e6)
         _int_range("rig.loop.plant_substeps", lo.plant_substeps, 1, 64)

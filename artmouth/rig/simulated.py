@@ -146,6 +146,7 @@ class SimulatedRig:
             self._ip, self._ist, self._irng = _EMPTY, _EMPTY.copy(), _rng.new_state(0)
             self._acoustic_per_control = 0
         self.seed = seed
+        self._meter_rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
         self._index = 0
         self._last_command_v = self.params.fail_safe_command_v
         self._last_current_ma = self.params.fail_safe_current_ma
@@ -205,6 +206,11 @@ class SimulatedRig:
         block = SignalBlock(self._index, self.control_rate_hz, {name: out[row] for name, row in _ROWS.items()},
                             acoustic_start_index=self._index * m, acoustic_rate_hz=self.control_rate_hz * m,
                             acoustic={"p_acoustic_pa": acoustic} if m else {})
+        se = self.params.sensor
+        if se.flow_meter_noise_m3s > 0.0:  # the flow meter's and the position sensor's readings
+            block.control["flow_m3s"] += se.flow_meter_noise_m3s * self._meter_rng.standard_normal(n)
+        if se.position_noise > 0.0:
+            block.control["opening"] += se.position_noise * self._meter_rng.standard_normal(n)
         self._index += n
         if n:
             self._last_command_v = out[K.OUT_COMMAND, n - 1]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import functools
 
-from artmouth.design import experiments as ex
+from artmouth.experiments import identification as ex
 from artmouth.rig.parameters import RigParameters
 
 RIG = RigParameters()

@@ -6,7 +6,7 @@ import control as ct
 import numpy as np
 import pytest
 
-from artmouth.design.experiments import limit_cycle_run
+from artmouth.experiments.regulation import limit_cycle_run
 from artmouth.regulate import describing as dsc
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset

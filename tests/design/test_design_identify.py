@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from artmouth.design import experiments as ex
+from artmouth.experiments import identification as ex
 from artmouth.errors import ParameterError
 from artmouth.regulate import identify as idf
 from artmouth.rig import static_model as sm
@@ -109,8 +109,8 @@ def test_wrong_experiment_for_the_fit():
 
 def test_protocol_profile_round_trip():
     e = ex.process_experiment(RIG)
-    prof = e.to_protocol()
-    assert prof["controller"] == {"type": "open-loop"} and prof["command"][0]["type"] == "hold"
+    prof = e.to_protocol().model_dump()
+    assert prof["controller"]["type"] == "open-loop" and prof["command"][0]["type"] == "hold"
     t = np.arange(int(e.duration_s * 1000)) / 1000.0
     u = ex.evaluate_command(prof["command"], t)
     assert u.max() == pytest.approx(max(s.get("command_v", 0) for s in prof["command"]), abs=1e-9)

@@ -14,7 +14,7 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.cli import main
-from artmouth.engine.runner import run_protocol
+from artmouth.runner import run_protocol
 from artmouth.io import open_run, recover
 from artmouth.protocol.loader import load_protocol
 from artmouth.signals import CONTROL_SIGNALS

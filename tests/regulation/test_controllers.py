@@ -3,18 +3,18 @@
 import numpy as np
 import pytest
 
-from artmouth.engine import experiments as ex
-from artmouth.engine.regulation import collect
+from artmouth.experiments import regulation as ex
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
-from artmouth.rig import SimulatedRig
 from artmouth.rig import static_model as sm
 
 
-def _run(params, settings, target, **kw):
-    rig = SimulatedRig(params, seed=kw.pop("seed", 0))
-    rig.configure(settings)
-    return collect(rig, target, **kw)[1]
+def _run(params, settings, target, seed=0, signals=None, **kw):
+    """A target through the engine; the regulation-lost monitor is off (some tests saturate on purpose)."""
+    return ex.run_experiment(params, settings, target, signals=signals, seed=seed, track_error_pa=1e9, **kw)
+
+
+HOLD_5V = [{"type": "hold", "command_v": 5.0, "duration_s": 0.4}]  #: a constant 5 V excitation
 
 
 @pytest.mark.parametrize("pressure", [20.0, 500.0])
@@ -28,7 +28,9 @@ def test_steady_mean_error_within_1pa(full_rig, name, pressure):
 
 def test_anti_windup_recovers_from_saturation(clean_rig):
     """An unreachable target saturates the command; after it drops the loop recovers at once."""
-    params = clean_rig.with_overrides({"supply": {"p1_rel_bar": 0.3}})
+    # with the sensor's noise on: a noise-free reading frozen at the saturated equilibrium is (rightly) a
+    # stuck sensor for the safety layer, which would close the valve when the command moves
+    params = clean_rig.with_overrides({"supply": {"p1_rel_bar": 0.3}, "sensor": {"noise": True}})
     target = tg.PiecewiseLinear((0.0, 0.5, 0.5, 1.0), (3500.0, 3500.0, 200.0, 200.0))
     d = _run(params, controller_preset("fixed"), target)
     sat = d["command_v"][int(0.3 * 25_000):int(0.5 * 25_000)]
@@ -85,14 +87,14 @@ def test_step_disparity_fixed_vs_adaptive(clean_rig):
 
 def test_dither_frequency_and_amplitude_in_command(full_rig):
     s = controller_preset("open-loop", dither_shape="square", dither_amplitude_v=0.1, dither_frequency_hz=250.0)
-    d = _run(full_rig, s, tg.constant(0.0, 0.4), excitation_v=lambda t: np.full(t.size, 5.0), signals=["command_v"])
+    d = _run(full_rig, s, tg.constant(0.0, 0.4), command=HOLD_5V, signals=["command_v"])
     c = d["command_v"] - 5.0
     assert np.max(c) == pytest.approx(0.1, abs=1e-3) and np.min(c) == pytest.approx(-0.1, abs=1e-3)
     spec = np.abs(np.fft.rfft(c))
     freqs = np.fft.rfftfreq(c.size, 1 / 25_000)
     assert freqs[np.argmax(spec)] == pytest.approx(250.0, abs=3.0)
     sine = controller_preset("open-loop", dither_shape="sine", dither_amplitude_v=0.1, dither_frequency_hz=250.0)
-    c2 = _run(full_rig, sine, tg.constant(0.0, 0.4), excitation_v=lambda t: np.full(t.size, 5.0),
+    c2 = _run(full_rig, sine, tg.constant(0.0, 0.4), command=HOLD_5V,
               signals=["command_v"])["command_v"] - 5.0
     assert np.std(c2) == pytest.approx(0.1 / np.sqrt(2), rel=0.02)
 

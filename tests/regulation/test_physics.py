@@ -7,7 +7,7 @@ import pytest
 import scipy.signal
 
 from artmouth.constants import PA_PER_BAR, PATM_PA
-from artmouth.engine.regulation import collect
+from artmouth.experiments import regulation as ex
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
@@ -19,9 +19,7 @@ from artmouth.rig.valve import valve_flow_m3s
 def test_equilibrium_flow_balance(clean_rig, load):
     """At rest the valve flow equals the load flow alpha sqrt(Pm) (eq. 12, 14)."""
     params = clean_rig.with_overrides({"load": {"kind": load, "leak_area_m2": 4e-6 if load == "leak" else 0.0}})
-    rig = SimulatedRig(params)
-    rig.configure(controller_preset("fixed"))
-    _, d = collect(rig, tg.constant(500.0, 2.0), signals=["flow_m3s", "pm_true_pa"])
+    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(500.0, 2.0), signals=["flow_m3s", "pm_true_pa"], seed=0, track_error_pa=1e9)
     tail = slice(-12_500, None)
     pm = d["pm_true_pa"][tail].mean()
     assert pm == pytest.approx(500.0, abs=0.5)
@@ -76,9 +74,7 @@ def test_flow_law_regimes_meet_and_differ():
 def test_subcritical_supply_in_the_loop(clean_rig):
     """With P1 = 0.5 bar the valve is subcritical: the held flow follows eq. 3, not eq. 4."""
     params = clean_rig.with_overrides({"supply": {"p1_rel_bar": 0.5}})
-    rig = SimulatedRig(params)
-    rig.configure(controller_preset("fixed"))
-    _, d = collect(rig, tg.constant(2000.0, 1.0), signals=["flow_m3s", "opening", "pm_true_pa"])
+    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(2000.0, 1.0), signals=["flow_m3s", "opening", "pm_true_pa"], seed=0, track_error_pa=1e9)
     x, q, pm = d["opening"][-1], d["flow_m3s"][-1], d["pm_true_pa"][-1]
     p1_abs = 0.5 * PA_PER_BAR + PATM_PA
     sub = valve_flow_m3s(params.valve.kv, x, p1_abs, pm + PATM_PA, params.supply.temperature_k, params.rho)
@@ -100,7 +96,7 @@ def test_opening_current_and_play_depend_on_supply():
 
 def test_friction_play_width_seen_in_quasi_static_sweep(full_rig):
     """Open-loop slow sweep: flow-vs-command hysteresis equals the play width (6 mA = 0.3 V)."""
-    from artmouth.engine.experiments import valve_hysteresis
+    from artmouth.experiments.regulation import valve_hysteresis
 
     width = valve_hysteresis(full_rig, controller_preset("open-loop"), sweep_s=8.0)["width_v"]
     assert width == pytest.approx(full_rig.valve.hysteresis_ma / full_rig.amplifier.gain_ma_per_v, rel=0.05)
@@ -111,9 +107,7 @@ def test_sensor_quantisation_and_noise_grow_with_flow(full_rig):
     lsb = full_rig.sensor.lsb_pa
     rms = []
     for p in (50.0, 3000.0):
-        rig = SimulatedRig(full_rig, seed=3)
-        rig.configure(controller_preset("fixed"))
-        _, d = collect(rig, tg.constant(p, 1.0), signals=["pm_measured_pa", "pm_true_pa"])
+        d = ex.run_experiment(full_rig, controller_preset("fixed"), tg.constant(p, 1.0), signals=["pm_measured_pa", "pm_true_pa"], seed=3, track_error_pa=1e9)
         m = d["pm_measured_pa"][-10_000:]
         np.testing.assert_allclose(m / lsb, np.round(m / lsb), atol=1e-6)
         rms.append(np.std(m - d["pm_true_pa"][-10_000:]))

@@ -109,7 +109,7 @@ def short_protocol(directory, geometry="chamfered", ramp_s=6.0, acoustic=True, n
 
 def run_short(directory, geometry="chamfered", ramp_s=6.0, acoustic=True, name=None) -> Path:
     """Run the short protocol on the simulated rig; returns the MCAP path."""
-    from artmouth.engine.runner import run_protocol
+    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
 
     proto = short_protocol(directory, geometry, ramp_s, acoustic, name)

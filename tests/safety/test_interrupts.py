@@ -126,7 +126,7 @@ def test_random_interrupt(tmp_path, seed):
 
 CLEANUP_SCRIPT = """
 import os, signal, sys
-from artmouth.engine.runner import run_protocol
+from artmouth.runner import run_protocol
 from artmouth.protocol.loader import load_protocol_text
 text = open(sys.argv[1]).read()
 n_run = int(4.0 * 25_000)

@@ -1,21 +1,19 @@
-"""Identification experiments (paper III) run on the simulated rig, and their data sets.
+"""Identification experiments (paper III) as plans, and their data sets.
 
 Each experiment is a value: an open-loop **command profile** (segments of held,
 ramped or chirped DAC command), the rig changes it needs (supply pressure, load)
-and the measurement it assumes. :meth:`Experiment.to_protocol` exports it as a
-protocol-like mapping (``version``, ``rig.overrides``, ``controller: open-loop``,
-``command: [segments]``) ready to become a protocol file once protocols accept
-an open-loop command trajectory. :meth:`Experiment.run` plays it on a
-:class:`~artmouth.rig.simulated.SimulatedRig` through
-:func:`artmouth.engine.regulation.collect` and returns an :class:`ExperimentRun`
-(arrays like ``run.control_arrays()`` plus metadata like ``run.metadata``),
-which :meth:`ExperimentRun.save` writes as an artmouth MCAP run.
+and the measurement it assumes. :meth:`Experiment.to_protocol` is its validated
+protocol (the shipped ``protocols/identify_*.yaml`` are written from it, and a
+test checks they agree); :meth:`Experiment.run` runs that protocol through the
+engine and returns an :class:`ExperimentRun` (arrays like ``run.control_arrays()``
+plus metadata like ``run.metadata``), which :meth:`ExperimentRun.save` writes as
+an artmouth MCAP run. ``artmouth protocol run identify_valve.yaml`` gives the same data.
 
-Measurement model. The simulated rig reports the true valve flow and opening;
-a lab measures them with a flow meter and (for the armature) a position
-sensor. The experiments add their white noise, stated in the run's metadata
-(``measurement``): flow meter 0.1 L/min rms per sample (0.35 % of the
-29 L/min full scale), position 0.002 rms of the opening. The pressure signal
+Measurement model. A lab measures the valve flow with a flow meter and (for the
+armature) a position sensor; the experiments declare their noise in the rig's
+sensor section (``flow_meter_noise_m3s`` 0.1 L/min rms per sample, 0.35 % of the
+29 L/min full scale; ``position_noise`` 0.002 of the stroke), so the simulated
+rig's readings carry it in every run of the protocol. The pressure signal
 carries the rig's own sensor and turbulence noise.
 
 The ``*_data`` functions turn a run's arrays and metadata (from an
@@ -35,6 +33,8 @@ from typing import Any
 import numpy as np
 
 from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.protocol.loader import parse_protocol
+from artmouth.protocol.schema import Protocol
 from artmouth.regulate import identify as idf
 from artmouth.regulate.commands import evaluate_command, segment_duration as _segment_duration
 from artmouth.regulate import targets as tg
@@ -65,37 +65,51 @@ class Experiment:
     def command_v(self, t_s: np.ndarray) -> np.ndarray:
         return evaluate_command(self.segments, t_s)
 
-    def to_protocol(self) -> dict[str, Any]:
-        """Protocol-like mapping (YAML-ready) of this experiment."""
-        return {"version": 1, "description": self.description, "experiment": self.name,
-                "rig": {"overrides": self.rig_overrides},
-                "instrument": {"model": self.rig_overrides.get("load", {}).get("kind", "recorder")},
-                "controller": {"type": "open-loop"},
-                "command": [dict(s) for s in self.segments],
-                "measurement": {"flow_noise_m3s": self.flow_noise_m3s, "opening_noise": self.opening_noise}}
+    def to_protocol(self, seed: int = 1) -> Protocol:
+        """This experiment as a validated protocol (open loop; the trajectory only sets the run's length)."""
+        overrides = {k: dict(v) for k, v in self.rig_overrides.items() if k != "load"}
+        overrides["sensor"] = {**overrides.get("sensor", {}), "flow_meter_noise_m3s": self.flow_noise_m3s,
+                               "position_noise": self.opening_noise}
+        load = self.rig_overrides.get("load", {})
+        instrument = {"model": load.get("kind", "recorder"), "acoustic": False}
+        if "leak_area_m2" in load:
+            instrument["leak_area_m2"] = load["leak_area_m2"]
+        return parse_protocol({
+            "version": 1, "description": f"identification: {self.description} (open loop)",
+            "rig": {"overrides": overrides}, "instrument": instrument, "controller": {"type": "open-loop"},
+            "trajectory": [{"type": "hold", "pressure_pa": 0.0, "duration_s": round(self.duration_s, 6)}],
+            "command": [dict(s) for s in self.segments], "safety": {"max_pressure_pa": 4000.0},
+            "metadata": {"experiment": self.name, "identify_with": f"artmouth identify {self.kind} RUN.mcap"},
+            "seed": seed}, f"experiment {self.name}")
+
+    @property
+    def kind(self) -> str:
+        """What it identifies: kv, valve, armature or process (the ``artmouth identify`` sub-command)."""
+        return self.name.split("-")[0]
 
     def rig_parameters(self, params: RigParameters | None = None) -> RigParameters:
         return (params or RigParameters()).with_overrides(self.rig_overrides)
 
     def run(self, params: RigParameters | None = None, seed: int = 0) -> "ExperimentRun":
-        """Play the experiment on a simulated rig (``params`` plus this experiment's overrides)."""
-        from artmouth.engine.regulation import collect
-        from artmouth.rig.simulated import SimulatedRig
+        """Play the experiment through the engine on a simulated rig (``params`` plus this experiment's changes)."""
+        from artmouth.experiments.build import protocol_for
+        from artmouth.protocol.plan import make_plan
+        from artmouth.runner import run_plan
 
-        rig_params = self.rig_parameters(params)
-        rig = SimulatedRig(rig_params, seed=seed)
-        rig.configure(ControllerSettings(open_loop=True))
-        _, data = collect(rig, tg.constant(0.0, self.duration_s), excitation_v=self.command_v)
-        fault = getattr(rig, "fault", None)
-        if fault:
-            raise ArtmouthError(f"experiment {self.name!r} tripped the rig's safety layer: {fault['reason']} "
-                                f"at t = {fault['t_s']:.3f} s (value {fault['value']:.4g})")
-        rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
-        data["flow_m3s"] = data["flow_m3s"] + self.flow_noise_m3s * rng.standard_normal(data["flow_m3s"].size)
-        data["opening"] = data["opening"] + self.opening_noise * rng.standard_normal(data["opening"].size)
-        meta = {"rig": rig.describe(), "experiment": self.to_protocol(), "seed": seed,
-                "controller": {"type": "open-loop"}}
-        return ExperimentRun(self, data, meta)
+        proto = self.to_protocol(seed)  # on the default rig, exactly the shipped protocol
+        if params is not None:
+            base = params.with_overrides({**self.rig_overrides, "sensor": {
+                "flow_meter_noise_m3s": self.flow_noise_m3s, "position_noise": self.opening_noise}})
+            proto = protocol_for(base, ControllerSettings(open_loop=True), proto.model_dump()["trajectory"],
+                                 command=[c.model_dump() for c in proto.command], seed=seed,
+                                 description=f"experiment {self.name}")
+        plan = make_plan(proto)
+        result, keep = run_plan(plan, seed=seed)
+        if result.status != "complete":
+            raise ArtmouthError(f"experiment {self.name!r} did not complete: {result.reason}")
+        meta = {"rig": {"kind": "simulated", "seed": seed, "parameters": plan.rig.to_dict()},
+                "experiment": proto.model_dump(mode="json"), "seed": seed, "controller": {"type": "open-loop"}}
+        return ExperimentRun(self, keep.arrays(), meta)
 
 
 @dataclass
@@ -315,6 +329,27 @@ def identify_process(run: ExperimentRun) -> idf.ProcessFit:
     return idf.fit_process(steps)
 
 
+# ------------------------------------------------------------------ the shipped protocol files
+def protocol_yaml(experiment: Experiment, seed: int = 1) -> str:
+    """The experiment's protocol as the text of a protocol file (what ``protocols/identify_*.yaml`` hold)."""
+    import yaml
+
+    data = experiment.to_protocol(seed).model_dump(mode="json", exclude_defaults=True)
+    data = {"version": 1, **data}
+    head = (f"# Identification experiment {experiment.name!r} (artmouth.experiments.identification), as a protocol;\n"
+            f"# written by `artmouth design experiment {experiment.kind} --profile`. Run and fit it with\n"
+            f"#   artmouth protocol run identify_{experiment.kind}.yaml -o {experiment.kind}.mcap && "
+            f"artmouth identify {experiment.kind} {experiment.kind}.mcap\n"
+            "# The valve is driven open loop by the `command` profile (V); the trajectory only sets the length.\n")
+    return head + yaml.safe_dump(data, sort_keys=False, width=110, default_flow_style=None)
+
+
+def shipped_experiments() -> dict[str, Experiment]:
+    """File name -> experiment of the shipped identification protocols."""
+    return {"identify_kv.yaml": kv_experiment(), "identify_valve.yaml": valve_experiment(1.5),
+            "identify_armature.yaml": armature_experiment(), "identify_process.yaml": process_experiment()}
+
+
 # ------------------------------------------------------------------ registry
 EXPERIMENTS = {
     "kv": lambda params=None: [kv_experiment()],
@@ -349,50 +384,3 @@ __all__ = [
 ]
 
 
-# ------------------------------------------------------------------ limit cycles in the time domain
-@dataclass(frozen=True)
-class LimitCycleRun:
-    """A closed-loop hold on the simulated rig after a kick, and the oscillation that remains."""
-
-    pm0_pa: float
-    pressure: Any  #: :class:`artmouth.regulate.describing.Oscillation` of the true mouth pressure (Pa)
-    current: Any  #: the same for the coil current (mA)
-    t_s: np.ndarray = field(repr=False)
-    pm_pa: np.ndarray = field(repr=False)
-
-    def oscillates(self, threshold_pa: float = 1.0) -> bool:
-        """A sustained oscillation: first harmonic above ``threshold_pa`` (about 3 ADC counts)."""
-        return bool(self.pressure.amplitude > threshold_pa)
-
-    def to_dict(self) -> dict:
-        return {"pm0_pa": self.pm0_pa, "pressure": self.pressure.to_dict(), "current": self.current.to_dict(),
-                "oscillates": self.oscillates()}
-
-
-def limit_cycle_run(params: RigParameters, pm0_pa: float, settings: ControllerSettings, kick: float = 0.05,
-                    kick_s: float = 0.1, settle_s: float = 1.5, measure_s: float = 1.5, seed: int = 0) -> LimitCycleRun:
-    """Start at equilibrium at Pm0, kick the target by ``kick`` x Pm0 for ``kick_s``, hold, and measure.
-
-    The kick exceeds the small unstable cycles a play can create, so the loop ends
-    on its stable limit cycle if it has one, or at rest. Run with the rig as given
-    (use ``sensor.noise = False`` for a clean measurement).
-    """
-    from artmouth.engine.regulation import collect
-    from artmouth.regulate.describing import measure_oscillation
-    from artmouth.rig.simulated import SimulatedRig
-
-    # an analysis run: the oscillation is what is measured, so the safety layer (rate and overpressure
-    # trips) is off, lest it close the valve on a large cycle instead of letting it be observed
-    rig = SimulatedRig(params.with_overrides({"safety": {"interlocks": False}}), seed=seed)
-    rig.configure(settings)
-    rig.set_pressure(pm0_pa)
-    total = kick_s + settle_s + measure_s
-    target = tg.PiecewiseLinear((0.0, kick_s, kick_s, total), (pm0_pa * (1 + kick), pm0_pa * (1 + kick), pm0_pa, pm0_pa))
-    _, d = collect(rig, target, signals=["pm_true_pa", "current_ma"])
-    fault = getattr(rig, "fault", None)
-    if fault:
-        raise ArtmouthError(f"limit-cycle run at {pm0_pa:g} Pa tripped the rig's safety layer: {fault['reason']}")
-    k = int(round((kick_s + settle_s) * rig.control_rate_hz))
-    t = d["t_s"][k:]
-    return LimitCycleRun(float(pm0_pa), measure_oscillation(t, d["pm_true_pa"][k:]),
-                         measure_oscillation(t, d["current_ma"][k:]), t, d["pm_true_pa"][k:])

@@ -1,0 +1,359 @@
+"""The run engine: the one loop that drives a rig through a plan and streams documents.
+
+``run(plan, rig, subscribers)`` is the only place where a rig is advanced. It
+emits, in order, a :class:`Start` document, the signal blocks (each tagged with
+its trajectory segment, ``None`` for the closing log), events (segment start and
+end, injected faults, trips, warnings, the fail-safe state) and a :class:`Stop`
+document. Whatever consumes a run (the MCAP log, statistics, a progress display,
+an in-memory collector) is a :class:`Subscriber` (the bluesky pattern: a
+RunEngine executes plans, callbacks consume documents).
+
+The engine knows the rig only through :class:`artmouth.rig.base.Rig`. Its own
+checks decide how a run ends: the rig's safety trip, the regulation-lost
+monitor, the watchdog on a stalled loop, and SIGINT/SIGTERM through a
+:class:`~artmouth.engine.interrupts.StopFlag` (a flag checked between start-up
+stages and once per block, never an exception mid-clean-up). Whatever ends a
+run, the clean-up runs whole: the fail-safe command, 0.1 s of blocks with the
+valve in that state, a ``fail_safe`` event with the valve's *measured* state (a
+valve that did not close makes the run ``aborted``), and the Stop document. The
+Stop's status and the exit code always agree.
+"""
+
+from __future__ import annotations
+
+import signal
+import time
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from artmouth.engine import interrupts
+from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, Watchdog
+from artmouth.engine.stats import ErrorStats
+from artmouth.errors import ParameterError
+from artmouth.protocol.plan import Plan, PlannedSegment
+from artmouth.regulate.commands import evaluate_command
+from artmouth.signals import SignalBlock
+
+EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks
+CLOSED_OPENING = 1e-6  #: a valve whose measured opening is at most this is closed
+CLOSING_TAIL_S = 0.1  #: whatever ends a run, the log goes on this long with the valve in its fail-safe state (s)
+
+
+@dataclass(frozen=True)
+class Start:
+    """First document of a run."""
+
+    metadata: dict  #: the run's self-description (protocol, resolved rig, controller, software, seed)
+    plan: Plan
+    control_rate_hz: float
+
+
+@dataclass(frozen=True)
+class Stop:
+    """Last document of a run."""
+
+    status: str  #: complete, interrupted or aborted
+    reason: str
+    duration_s: float  #: end of the trajectory part (s)
+    end_s: float  #: end of the log, closing log included (s)
+    exit_code: int
+
+
+class Subscriber:
+    """Consumer of a run's documents; every method is optional (no-ops here)."""
+
+    def start(self, doc: Start) -> None:
+        """The run starts (after the rig is ready, before the first block)."""
+
+    def block(self, block: SignalBlock, segment: int | None) -> None:
+        """One block of signals; ``segment`` is the trajectory segment's index, None for the closing log."""
+
+    def event(self, kind: str, t_s: float, fields: dict) -> None:
+        """Something happened at run time ``t_s`` (s)."""
+
+    def checkpoint(self) -> None:
+        """A segment ended: a good moment to make what was received durable."""
+
+    def stop(self, doc: Stop) -> None:
+        """The run ended (always called once the run has started)."""
+
+
+@dataclass
+class SegmentResult:
+    """Tracking error of one trajectory segment (measured - target, Pa)."""
+
+    index: int
+    kind: str
+    start_s: float
+    start_index: int = 0  #: first control sample of the segment
+    n_samples: int = 0
+    duration_s: float = 0.0
+    stats: ErrorStats = field(default_factory=ErrorStats)
+    settled: bool | None = None  #: wait_until_settled only
+    within_tolerance_samples: int = 0  #: wait_until_settled: current run of samples within tolerance
+
+    def to_dict(self) -> dict:
+        d = {"index": self.index, "type": self.kind, "start_s": self.start_s, "duration_s": self.duration_s,
+             "start_index": self.start_index, "n_samples": self.n_samples}
+        d.update({k: v for k, v in self.stats.to_dict().items() if k != "samples"})
+        if self.settled is not None:
+            d["settled"] = self.settled
+        return d
+
+
+@dataclass
+class EngineResult:
+    """How a run ended, and its segments."""
+
+    status: str
+    reason: str
+    duration_s: float
+    wall_s: float
+    segments: list[SegmentResult]
+    exit_code: int = 0
+
+
+class _Fanout:
+    """Send every document to every subscriber, in order."""
+
+    def __init__(self, subscribers: Iterable[Subscriber]):
+        self.subs = list(subscribers)
+
+    def block(self, block: SignalBlock, segment: int | None) -> None:
+        for s in self.subs:
+            s.block(block, segment)
+
+    def event(self, kind: str, t_s: float, **fields) -> None:
+        for s in self.subs:
+            s.event(kind, t_s, fields)
+
+    def checkpoint(self) -> None:
+        for s in self.subs:
+            s.checkpoint()
+
+
+def run(plan: Plan, rig, subscribers: Iterable[Subscriber] = (), *, metadata: dict | None = None,
+        stop: interrupts.StopFlag | None = None) -> EngineResult:
+    """Drive ``rig`` through ``plan``; stream the run to ``subscribers``; end safe.
+
+    ``stop`` is the SIGINT/SIGTERM flag (default: the process's, installed for the run
+    and its clean-up when nobody installed it). A signal before the first block raises
+    :class:`~artmouth.engine.interrupts.Interrupted` with nothing started.
+    """
+    own = stop is None and not interrupts.STOP.installed
+    stop = interrupts.STOP if stop is None else stop
+    if own:
+        stop.guard()
+    try:
+        rig.configure(plan.controller)
+        start = plan.protocol.start
+        if start is not None:
+            if not hasattr(rig, "set_pressure"):
+                raise ParameterError("start.equilibrium_pa", start.equilibrium_pa,
+                                     "only on a simulated rig (a hardware rig starts from rest: use a hold)")
+            rig.set_pressure(start.equilibrium_pa)
+        rig.warm_up()  # compile, connect: before anything is written
+        stop.check("while preparing the rig")
+        subs = list(subscribers)
+        started: list[Subscriber] = []
+        doc = Start(metadata or {}, plan, rig.control_rate_hz)
+        try:
+            for s in subs:
+                s.start(doc)
+                started.append(s)
+        except BaseException:
+            rig.close_valve()
+            for s in started:
+                s.stop(Stop("aborted", "a subscriber failed to start", 0.0, 0.0, EXIT_ABORTED))
+            raise
+        return _loop(plan, rig, _Fanout(subs), stop)
+    finally:
+        if own:
+            stop.uninstall()
+
+
+def _loop(plan: Plan, rig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:
+    rate = rig.control_rate_hz
+    block_samples = max(int(round(plan.protocol.recording.block_ms * 1e-3 * rate)), 1)
+    safety = plan.protocol.safety
+    status, reason = "complete", ""
+    segments: list[SegmentResult] = []
+    t_run, n_run = 0.0, 0
+    wall0 = time.perf_counter()
+    peak = [0.0, 0.0]  # highest measured pressure (Pa) and when (s): the engine's view with interlocks off
+
+    if not safety.interlocks:
+        out.event("warning", 0.0, interlocks=False,
+                  message=("interlocks are off (safety.interlocks: false): no trip will close the valve; a run "
+                           f"that exceeds max_pressure_pa = {safety.max_pressure_pa:g} Pa ends aborted"))
+    faults = FaultSchedule(list(plan.protocol.faults), rate)
+    tracking = TrackingMonitor(safety.track_error_pa, safety.track_time_s, rate)
+    abort: list[str] = []
+    command = [c.model_dump() for c in plan.protocol.command]
+    closed_loop = not plan.controller.open_loop  # the regulation-lost monitor needs a regulation
+
+    def stalled(idle_s: float) -> None:  # watchdog thread: the loop is not delivering blocks
+        rig.close_valve()
+        abort.append(f"watchdog: loop stalled for {idle_s:.1f} s, valve commanded to its fail-safe state")
+
+    watchdog = Watchdog(safety.watchdog_s, stalled)  # armed from t = 0
+    try:
+        for planned in plan.segments:
+            seg = SegmentResult(planned.index, planned.kind, t_run, start_index=n_run)
+            segments.append(seg)
+            out.event("segment_start", t_run, index=planned.index, type=planned.kind)
+            done = False
+            for block_target in _segment_blocks(planned, rate, block_samples):
+                pos = 0
+                while pos < block_target.size and not abort and not done and not stop.set:
+                    for act in faults.due(n_run):
+                        _apply_fault(rig, act, out, n_run / rate, stop)
+                    if abort or stop.set:
+                        break
+                    nxt = faults.next_index()
+                    m = block_target.size - pos if nxt is None else min(block_target.size - pos, nxt - n_run)
+                    excitation = evaluate_command(command, (n_run + np.arange(m)) / rate) if command else None
+                    block = rig.run_block(block_target[pos:pos + m], excitation)
+                    watchdog.kick()
+                    err = block.control["pm_measured_pa"] - block.control["target_pa"]
+                    seg.stats.add(err)
+                    if not safety.interlocks:
+                        _track_peak(peak, block, rate)
+                    out.block(block, planned.index)
+                    pos += m
+                    n_run += block.n
+                    t_run = n_run / rate
+                    trip = rig.safety_status()
+                    if trip is not None and not abort:
+                        abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
+                                     f"valve commanded to its fail-safe state")
+                        out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
+                    elif closed_loop and tracking.update(err, block.control["target_pa"]) and not abort:
+                        abort.append(f"regulation lost: |error| above max({safety.track_error_pa:g} Pa, 10 % of "
+                                     f"target) for {safety.track_time_s:g} s (worst {tracking.worst:.1f} Pa) "
+                                     f"at t = {t_run:.3f} s" + _at_flow_limit(rig, block))
+                        out.event("regulation_lost", t_run, worst_error_pa=tracking.worst)
+                    done = planned.settle is not None and _settle_check(seg, planned, err, rate)
+                if done or abort or stop.set:
+                    break
+            if planned.settle is not None and not seg.settled:
+                seg.settled = False
+                if not stop.set and not abort:
+                    out.event("warning", t_run, message="not settled before timeout", segment=planned.index,
+                              tolerance_pa=planned.settle.tolerance_pa)
+            seg.n_samples = n_run - seg.start_index
+            seg.duration_s = seg.n_samples / rate
+            out.event("segment_end", t_run, index=planned.index, type=planned.kind,
+                      **{k: v for k, v in seg.to_dict().items() if k not in ("index", "type")})
+            out.checkpoint()
+            if abort or stop.set:
+                break
+        if abort:
+            status, reason = "aborted", abort[0]
+    except BaseException as exc:  # an unexpected error: still end safe, the Stop sent, then re-raised
+        status, reason = "aborted", f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        watchdog.stop()
+        if abort and status == "complete":  # the watchdog fired while the loop was ending
+            status, reason = "aborted", abort[0]
+        if abort and abort[0].startswith("watchdog"):
+            out.event("watchdog", t_run, reason=abort[0])
+        t_end, valve = _close_and_log(rig, out, n_run, rate)
+        if valve is not None and not valve["closed"]:
+            message = (f"the valve did not close: opening {valve['opening']:.4f} after the fail-safe command "
+                       f"({valve['current_ma']:.1f} mA)")
+            out.event("valve_not_closed", t_end, **valve)
+            status, reason = ("aborted", message) if status != "aborted" else (status, f"{reason}; {message}")
+        if not safety.interlocks and peak[0] > safety.max_pressure_pa and status == "complete":
+            status, reason = "aborted", (f"max_pressure_pa = {safety.max_pressure_pa:g} Pa exceeded with the "
+                                         f"interlocks off ({peak[0]:.1f} Pa at t = {peak[1]:.3f} s)")
+        if status == "complete" and stop.set:  # a signal before the Stop makes the run interrupted
+            name = signal.Signals(stop.signum).name
+            status, reason = "interrupted", f"{name} received"
+            out.event("interrupted", t_end, signal=name, signals_received=stop.count, at_s=t_run)
+        exit_code = {"complete": 0, "aborted": EXIT_ABORTED}[status] if status != "interrupted" \
+            else interrupts.exit_code(stop.signum)
+        final = Stop(status, reason, t_run, t_end, exit_code)
+        for s in out.subs:
+            s.stop(final)
+    return EngineResult(status, reason, t_run, time.perf_counter() - wall0, segments, exit_code)
+
+
+def _track_peak(peak: list, block: SignalBlock, rate: float) -> None:
+    pm = np.nan_to_num(block.control["pm_measured_pa"], nan=0.0)
+    if pm.size and pm.max() > peak[0]:
+        k = int(np.argmax(pm))
+        peak[:] = float(pm[k]), (block.start_index + k) / rate
+
+
+def _close_and_log(rig, out: _Fanout, n_run: int, rate: float) -> tuple[float, dict | None]:
+    """Fail-safe command, 0.1 s of blocks in that state, the ``fail_safe`` event with the measured valve state.
+
+    Returns the end of the log (s) and the measured state (None if the rig could not be read).
+    """
+    rig.close_valve()
+    n = int(round(CLOSING_TAIL_S * rate))
+    try:
+        out.block(rig.run_block(np.zeros(n)), None)
+        n_run += n
+    except Exception:  # noqa: BLE001 - the rig or a subscriber is what failed: keep what was logged
+        pass
+    t = n_run / rate
+    try:
+        valve = rig.valve_state()
+    except Exception:  # noqa: BLE001
+        out.event("fail_safe", t, measured=False)
+        return t, None
+    valve = {**valve, "closed": bool(valve["opening"] <= CLOSED_OPENING)}
+    out.event("fail_safe", t, measured=True, **valve)
+    return t, valve
+
+
+def _at_flow_limit(rig, block: SignalBlock) -> str:
+    """Why the regulation may be lost: the command sits at the flow-limit interlock."""
+    ceiling = rig.flow_limit_command_v()
+    if ceiling is None or block.control["command_v"][-1] < ceiling - 1e-3:
+        return ""
+    return (f"; the command is at the flow-limit interlock ({ceiling:.3f} V: the flow that holds max_pressure_pa "
+            f"through the declared load): declare a leak (rig.load.leak_area_m2) or raise max_pressure_pa")
+
+
+def _apply_fault(rig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:
+    """Start or end an injected fault on the rig and log it."""
+    f = act.fault
+    if f.type == "stall":  # the loop itself stalls (wall time): the watchdog must act; a signal ends it
+        out.event("fault_injected", t_s, type=f.type, duration_s=f.duration_s)
+        deadline = time.monotonic() + f.duration_s
+        while not stop.set and time.monotonic() < deadline:
+            time.sleep(min(0.01, max(deadline - time.monotonic(), 0.0)))
+        return
+    if act.action == "inject":
+        rig.inject(f.type, f.value)
+        out.event("fault_injected", t_s, type=f.type, value=f.value, duration_s=f.duration_s)
+    else:
+        rig.clear(f.type)
+        out.event("fault_cleared", t_s, type=f.type)
+
+
+def _segment_blocks(planned: PlannedSegment, rate: float, block_samples: int):
+    if planned.target is not None:
+        yield from planned.target.blocks(rate, block_samples)
+        return
+    n_max = int(round(planned.settle.timeout_s * rate))
+    for start in range(0, n_max, block_samples):
+        yield np.full(min(block_samples, n_max - start), planned.hold_pa)
+
+
+def _settle_check(seg: SegmentResult, planned: PlannedSegment, err: np.ndarray, rate: float) -> bool:
+    """Track the run of samples within tolerance; True once it spans the window."""
+    tol = planned.settle.tolerance_pa
+    bad = np.flatnonzero(np.abs(err) > tol)
+    run_ = err.size - 1 - bad[-1] if bad.size else seg.within_tolerance_samples + err.size
+    seg.within_tolerance_samples = run_
+    if run_ >= planned.settle.window_s * rate:
+        seg.settled = True
+        return True
+    return False

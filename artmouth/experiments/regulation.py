@@ -1,0 +1,165 @@
+"""The paper's regulation experiments (section IV) as plans run by the engine.
+
+Each function builds a protocol (:func:`artmouth.experiments.build.protocol_for`),
+runs it through :func:`artmouth.runner.run_plan` (the engine, on a fresh simulated
+rig) and returns numbers; benches, tests and the paper reproduction share them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from artmouth.errors import ArtmouthError
+from artmouth.experiments.build import protocol_for
+from artmouth.protocol.plan import make_plan
+from artmouth.regulate import targets as tg
+from artmouth.regulate.settings import ControllerSettings
+from artmouth.rig.parameters import RigParameters
+
+RATE_HZ = 25_000.0
+
+
+def run_experiment(params: RigParameters, controller: ControllerSettings, target, *, signals, seed: int = 0,
+                   what: str = "experiment", allow_abort: bool = False, **protocol_kw) -> dict[str, np.ndarray]:
+    """Plan and run one experiment; its signals as arrays. A run that does not complete is an error."""
+    from artmouth.runner import run_plan
+
+    plan = make_plan(protocol_for(params, controller, target, seed=seed, description=what, **protocol_kw))
+    result, keep = run_plan(plan, seed=seed, signals=signals)
+    if result.status != "complete" and not allow_abort:
+        raise ArtmouthError(f"{what} did not complete: {result.reason}")
+    return keep.arrays()
+
+
+def steady_error(params: RigParameters, controller: ControllerSettings, pressure_pa: float,
+                 duration_s: float = 10.0, last_s: float = 5.0, seed: int = 0) -> dict[str, float]:
+    """Hold a pressure; mean and rms error (measured and true Pm) over the last ``last_s`` (Pa)."""
+    d = run_experiment(params, controller, tg.constant(pressure_pa, duration_s),
+                       signals=["pm_measured_pa", "pm_true_pa"], seed=seed, what=f"steady error at {pressure_pa:g} Pa")
+    k = int(round((duration_s - last_s) * RATE_HZ))
+    meas = d["pm_measured_pa"][k:] - pressure_pa
+    true = d["pm_true_pa"][k:] - pressure_pa
+    return {"mean_error_pa": float(meas.mean()), "rms_error_pa": float(meas.std()),
+            "true_mean_error_pa": float(true.mean()), "true_rms_error_pa": float(true.std())}
+
+
+@dataclass(frozen=True)
+class StepResponse:
+    """Small closed-loop step around an operating point (figs. 12-13)."""
+
+    pm0_pa: float
+    step_pa: float
+    rise_time_s: float  #: 10 % -> 90 % of the step, on the true pressure
+    overshoot: float  #: peak above the final value, as a fraction of the step
+    t_s: np.ndarray
+    response: np.ndarray  #: (Pm - Pm0) / step
+
+
+def step_response(params: RigParameters, controller: ControllerSettings, pm0_pa: float,
+                  step_fraction: float = 0.1, settle_s: float = 0.5, after_s: float = 0.3,
+                  seed: int = 0) -> StepResponse:
+    """Settle at Pm0, then step the target by ``step_fraction`` of Pm0."""
+    step = step_fraction * pm0_pa
+    target = tg.PiecewiseLinear((0.0, settle_s, settle_s, settle_s + after_s),
+                                (pm0_pa, pm0_pa, pm0_pa + step, pm0_pa + step))
+    d = run_experiment(params, controller, target, signals=["pm_true_pa"], seed=seed, equilibrium_pa=pm0_pa,
+                       what=f"step response at {pm0_pa:g} Pa")
+    rate = RATE_HZ
+    k0 = int(round(settle_s * rate))
+    base = d["pm_true_pa"][k0 - int(0.05 * rate):k0].mean()
+    y = (d["pm_true_pa"][k0:] - base) / step
+    t = np.arange(y.size) / rate
+    final = y[-int(0.05 * rate):].mean()
+    i10 = int(np.argmax(y >= 0.1 * final))
+    i90 = int(np.argmax(y >= 0.9 * final))
+    return StepResponse(pm0_pa, step, (i90 - i10) / rate, float(max(y.max() - final, 0.0) / final), t, y)
+
+
+def ramp_tracking(params: RigParameters, controller: ControllerSettings, end_pa: float = 3000.0,
+                  duration_s: float = 10.0, seed: int = 0) -> dict[str, float]:
+    """Ramp 0 -> end_pa in duration_s (fig. 14): max and late tracking error of the true Pm (Pa)."""
+    d = run_experiment(params, controller, tg.ramp(0.0, end_pa, duration_s), signals=["pm_true_pa", "target_pa"],
+                       seed=seed, what=f"ramp 0 -> {end_pa:g} Pa")
+    err = d["pm_true_pa"] - d["target_pa"]
+    late = err[int(0.9 * err.size):]
+    return {"max_abs_error_pa": float(np.abs(err).max()), "late_mean_error_pa": float(late.mean()),
+            "late_rms_error_pa": float(np.sqrt(np.mean(late ** 2)))}
+
+
+def valve_hysteresis(params: RigParameters, controller: ControllerSettings, low_v: float = 2.0,
+                     high_v: float = 10.0, sweep_s: float = 20.0, seed: int = 0) -> dict[str, np.ndarray | float]:
+    """Quasi-static flow vs command (fig. 5, fig. 15), open loop, into a leak.
+
+    The command sweeps up then down as a triangle; flow and command are averaged
+    over a dither period (when dither is on). The hysteresis width is the median
+    horizontal distance (V) between the rising and falling branches between 20 %
+    and 80 % of the maximum flow.
+    """
+    # a wide leak keeps the mouth near atmospheric pressure even at full opening
+    # (the valve is supercritical: its flow does not depend on it)
+    rig_params = params.with_overrides({"load": {"kind": "leak", "leak_area_m2": 1.5e-5}})
+    ol = ControllerSettings(**{**controller.to_dict(), "open_loop": True, "dither_notch": False})
+    triangle = [{"type": "ramp", "from_v": low_v, "to_v": high_v, "duration_s": sweep_s / 2},
+                {"type": "ramp", "from_v": high_v, "to_v": low_v, "duration_s": sweep_s / 2}]
+    d = run_experiment(rig_params, ol, tg.constant(0.0, sweep_s), signals=["flow_m3s", "command_v"], seed=seed,
+                       command=triangle, what="valve hysteresis sweep")
+    rate = RATE_HZ
+    n_avg = max(int(round(rate / ol.dither_frequency_hz)), 1) if ol.dither_amplitude_v > 0 else 1
+    kernel = np.ones(n_avg) / n_avg
+    flow = np.convolve(d["flow_m3s"], kernel, mode="same")
+    command = np.convolve(d["command_v"], kernel, mode="same")
+    half = flow.size // 2
+    up_q, up_v = flow[:half], command[:half]
+    down_q, down_v = flow[half:][::-1], command[half:][::-1]
+    top = flow.max()
+    widths = []
+    for level in np.linspace(0.2, 0.8, 31) * top:
+        widths.append(up_v[np.argmax(up_q >= level)] - down_v[np.argmax(down_q >= level)])
+    return {"width_v": float(np.median(widths)), "command_v": command, "flow_m3s": flow}
+
+
+# ------------------------------------------------------------------ limit cycles in the time domain
+@dataclass(frozen=True)
+class LimitCycleRun:
+    """A closed-loop hold on the simulated rig after a kick, and the oscillation that remains."""
+
+    pm0_pa: float
+    pressure: Any  #: :class:`artmouth.regulate.describing.Oscillation` of the true mouth pressure (Pa)
+    current: Any  #: the same for the coil current (mA)
+    t_s: np.ndarray = field(repr=False)
+    pm_pa: np.ndarray = field(repr=False)
+
+    def oscillates(self, threshold_pa: float = 1.0) -> bool:
+        """A sustained oscillation: first harmonic above ``threshold_pa`` (about 3 ADC counts)."""
+        return bool(self.pressure.amplitude > threshold_pa)
+
+    def to_dict(self) -> dict:
+        return {"pm0_pa": self.pm0_pa, "pressure": self.pressure.to_dict(), "current": self.current.to_dict(),
+                "oscillates": self.oscillates()}
+
+
+def limit_cycle_run(params: RigParameters, pm0_pa: float, settings: ControllerSettings, kick: float = 0.05,
+                    kick_s: float = 0.1, settle_s: float = 1.5, measure_s: float = 1.5, seed: int = 0) -> LimitCycleRun:
+    """Start at equilibrium at Pm0, kick the target by ``kick`` x Pm0 for ``kick_s``, hold, and measure.
+
+    The kick exceeds the small unstable cycles a play can create, so the loop ends
+    on its stable limit cycle if it has one, or at rest. Run with the rig as given
+    (use ``sensor.noise = False`` for a clean measurement).
+    """
+    from artmouth.regulate.describing import measure_oscillation
+
+    # an analysis run: the oscillation is what is measured, so the safety layer (rate and overpressure
+    # trips) is off, lest it close the valve on a large cycle instead of letting it be observed, and so
+    # is the regulation-lost monitor; the engine still ends it aborted if it exceeds max_pressure_pa
+    total = kick_s + settle_s + measure_s
+    target = tg.PiecewiseLinear((0.0, kick_s, kick_s, total), (pm0_pa * (1 + kick), pm0_pa * (1 + kick), pm0_pa, pm0_pa))
+    d = run_experiment(params.with_overrides({"safety": {"interlocks": False}}), settings, target,
+                       signals=["pm_true_pa", "current_ma"], seed=seed, equilibrium_pa=pm0_pa, track_error_pa=1e9,
+                       what=f"limit-cycle run at {pm0_pa:g} Pa", allow_abort=True)
+    k = int(round((kick_s + settle_s) * RATE_HZ))
+    t = d["t_s"][k:]
+    return LimitCycleRun(float(pm0_pa), measure_oscillation(t, d["pm_true_pa"][k:]),
+                         measure_oscillation(t, d["current_ma"][k:]), t, d["pm_true_pa"][k:])

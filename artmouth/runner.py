@@ -1,0 +1,164 @@
+"""Run a protocol file: plan it, build its rig, wire the subscribers, hand it to the engine.
+
+The composition root of a protocol run (the ``artmouth protocol run`` command, the
+Python API, the paper's experiments): :func:`run_protocol` resolves the output
+path, makes the rig (:func:`artmouth.rig.factory.make_rig`) and the subscribers
+(the MCAP log, progress, warnings, any extra), and calls
+:func:`artmouth.engine.run`, the one run loop.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import platform
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+import artmouth
+from artmouth.engine import Collector, EngineResult, McapLog, Progress, SegmentResult, Subscriber, Warnings, run
+from artmouth.engine.core import EXIT_ABORTED  # noqa: F401  (re-exported: the exit code of an aborted run)
+from artmouth.engine.stats import ErrorStats
+from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.protocol.loader import LoadedProtocol
+from artmouth.protocol.plan import Plan, make_plan
+from artmouth.rig.factory import make_rig
+from artmouth.signals import SignalBlock
+
+
+@dataclass
+class RunResult:
+    output: Path
+    status: str  #: complete, interrupted or aborted
+    reason: str
+    duration_s: float
+    wall_s: float
+    segments: list[SegmentResult]
+    seed: int
+    exit_code: int = 0
+
+    @property
+    def size_bytes(self) -> int:
+        return self.output.stat().st_size if self.output.exists() else 0
+
+    def to_dict(self) -> dict:
+        return {"output": str(self.output), "size_bytes": self.size_bytes, "status": self.status,
+                "reason": self.reason, "duration_s": self.duration_s, "wall_s": self.wall_s, "seed": self.seed,
+                "segments": [s.to_dict() for s in self.segments]}
+
+
+def output_path(plan: Plan, name: str, seed: int, override: str | Path | None) -> Path:
+    """Output file from ``-o`` or the protocol's template ({name}, {timestamp}, {seed})."""
+    if override is not None:
+        return Path(override)
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    try:
+        return Path(plan.protocol.recording.output.format(name=name, timestamp=stamp, seed=seed))
+    except (KeyError, IndexError, ValueError) as exc:
+        raise ParameterError("recording.output", plan.protocol.recording.output,
+                             f"a template using only {{name}}, {{timestamp}}, {{seed}} ({exc})") from None
+
+
+def run_metadata(loaded: LoadedProtocol, plan: Plan, rig, seed: int) -> dict:
+    """The run's self-description, stored as MCAP metadata records."""
+    import numba
+    import scipy
+
+    described = rig.describe()
+    instrument = dict(plan.instrument)
+    if "instrument" in described:
+        instrument.update(described.pop("instrument"))
+    instrument.setdefault("model", plan.protocol.instrument.model)
+    return {
+        "protocol": {"name": loaded.name, "file": str(loaded.path), **plan.protocol.model_dump(mode="json")},
+        "rig": described,
+        "instrument": instrument,
+        "controller": {"type": plan.protocol.controller.type, **plan.controller.to_dict()},
+        "software": {"artmouth": artmouth.__version__, "python": platform.python_version(),
+                     "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__},
+        "seed": seed,
+        "start_time_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+        "operator": plan.protocol.metadata,
+    }
+
+
+def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, seed: int | None = None,
+                 force: bool = False, target: str = "sim", stop=None,
+                 on_progress: Callable[[float, float, ErrorStats], None] | None = None,
+                 on_warning: Callable[[str], None] | None = None,
+                 extra_sinks: tuple[Callable[[SignalBlock], None], ...] = (),
+                 subscribers: tuple[Subscriber, ...] = ()) -> RunResult:
+    """Run a protocol on a rig (default: the simulated one) and log it to MCAP.
+
+    on_progress(t_s, duration_s, stats) after every block; on_warning(message) for what
+    the operator must know (interlocks off); every ``extra_sinks`` callable gets every
+    block, the closing log's included; ``subscribers`` get every document.
+    """
+    plan = make_plan(loaded.protocol)
+    seed = loaded.protocol.seed if seed is None else seed
+    if seed < 0:
+        raise ParameterError("--seed", seed, ">= 0")
+    path = output_path(plan, loaded.name, seed, output)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ArtmouthError(f"cannot create the output directory {str(path.parent)!r}: {exc.strerror}") from None
+    rig = make_rig(plan, seed, target)
+    rec = plan.protocol.recording
+    log = McapLog(path, attachments={loaded.path.name if loaded.path.suffix else "protocol.yaml": loaded.text.encode()},
+                  force=force, telemetry=rec.telemetry, acoustic=rec.acoustic,
+                  signals=None if rec.signals == "all" else rec.signals)
+    subs: list[Subscriber] = [log, *subscribers]
+    if on_progress is not None:
+        subs.append(Progress(on_progress))
+    if on_warning is not None:
+        subs.append(Warnings(on_warning))
+    subs += [_Sink(f) for f in extra_sinks]
+    result = run(plan, rig, subs, metadata=run_metadata(loaded, plan, rig, seed), stop=stop)
+    return RunResult(log.output, result.status, result.reason, result.duration_s, result.wall_s, result.segments,
+                     seed, result.exit_code)
+
+
+class _Sink(Subscriber):
+    """A plain callable fed every block."""
+
+    def __init__(self, fn: Callable[[SignalBlock], None]):
+        self.fn = fn
+
+    def block(self, block: SignalBlock, segment: int | None) -> None:
+        self.fn(block)
+
+
+def run_plan(plan: Plan, *, seed: int = 0, signals=None, closing: bool = False, acoustic: bool = False,
+             subscribers: tuple[Subscriber, ...] = (), target: str = "sim") -> tuple[EngineResult, Collector]:
+    """Run a plan on a fresh rig and keep it in memory (the paper's experiments, tests, benches)."""
+    rig = make_rig(plan, seed, target)
+    keep = Collector(signals, closing=closing, acoustic=acoustic)
+    result = run(plan, rig, [keep, *subscribers], metadata={"seed": seed, "rig": rig.describe()})
+    return result, keep
+
+
+def dry_run(loaded: LoadedProtocol) -> dict:
+    """What a run would do, without a rig: duration, ranges, expected output size."""
+    plan = make_plan(loaded.protocol)
+    lo, hi = plan.pressure_range_pa
+    theta = plan.theta_range()
+    return {
+        "protocol": loaded.name,
+        "file": str(loaded.path),
+        "description": loaded.protocol.description,
+        "duration_s": plan.duration_s,
+        "min_duration_s": plan.min_duration_s,
+        "pressure_range_pa": [lo, hi],
+        "theta_range": list(theta) if theta else None,
+        "segments": [{"index": s.index, "type": s.kind, "duration_s": s.duration_s} for s in plan.segments],
+        "controller": plan.protocol.controller.type,
+        "instrument": {k: plan.instrument.get(k) for k in ("model", "fingering", "geometry", "f1_hz", "W_m")
+                       if k in plan.instrument},
+        "acoustic_rate_hz": plan.instrument.get("acoustic_rate_hz", 0.0),
+        "expected_size_bytes": plan.expected_size_bytes(),
+        "seed": loaded.protocol.seed,
+    }
+
