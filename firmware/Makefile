@@ -24,7 +24,8 @@ $(shell mkdir -p $(B) && (echo '$(BUILD_ID)' | cmp -s - $(ID_STAMP) || echo '$(B
 
 WARN := -std=c11 -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wno-unused-parameter
 MATH := -ffp-contract=off -fno-fast-math
-COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"'
+EXTRA_CFLAGS ?=
+COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"' $(EXTRA_CFLAGS)
 M7 := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 M7LD := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
 
