@@ -45,6 +45,36 @@ def _summary(d: dict) -> str:
     return "\n".join(lines)
 
 
+def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
+    """Draw the figures aside (a temporary directory in ``figures``), then move them in: an existing
+    figure is replaced only with --force, and a failure leaves the directory as it was."""
+    import shutil
+    import tempfile
+
+    from artmouth.outputs import check_output, commit
+
+    from .plotting import save_figures
+
+    try:
+        figures.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".figures-", suffix=".partial", dir=figures))
+    except OSError as e:
+        raise InputFileError(f"cannot write --figures {str(figures)!r}: {e.strerror or e}") from None
+    try:
+        try:
+            made = save_figures(result, tmp)
+        except ArtmouthError as e:
+            raise InputFileError(str(e).replace(str(tmp), str(figures))) from None
+        targets = [figures / p.name for p in made]
+        for t in targets:
+            check_output(t, inputs=inputs, force=force, what="--figures")
+        for p, t in zip(made, targets):
+            commit(p, t, force=force, label=f"--figures {str(t)!r}")
+        return targets
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
 @click.command("analyze", cls=OneLineCommand)
 @click.argument("recording", type=click.Path(dir_okay=False, path_type=Path))
 @click.option("--acoustic-channel", type=int, default=0, show_default=True,
@@ -67,15 +97,20 @@ def _summary(d: dict) -> str:
               help="Write the results as JSON to this file ('-' for stdout).")
 @click.option("--figures", type=click.Path(file_okay=False, path_type=Path),
               help="Write the transition diagram, spectrogram and pressure figures here.")
+@click.option("--force", is_flag=True, help="Replace existing output files (--json, the figures).")
 def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_scale, f1_hz,
-            fingering, W_m, rho, modes_text, window_periods, json_out, figures):
+            fingering, W_m, rho, modes_text, window_periods, json_out, figures, force):
     """Analyse RECORDING (.mcap run, .wav or .csv): regime transitions, hysteresis,
     whistle tones and non-periodic fraction (paper section V)."""
     try:
         from .analysis import analyze as run_analysis
         from .recordings import load_recording
         from .settings import AnalysisSettings
+        from artmouth.outputs import atomic_output, check_output
 
+        to_stdout = json_out is not None and str(json_out) == "-"
+        if json_out is not None and not to_stdout:
+            check_output(json_out, inputs=(recording,), force=force, what="--json")
         settings = AnalysisSettings(window_periods=window_periods)
         rec = load_recording(recording, acoustic_channel=acoustic_channel,
                              mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
@@ -84,19 +119,15 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
         result = run_analysis(rec, settings)
         d = result.to_dict()
         text = json.dumps(d, indent=2)
-        if json_out is not None and str(json_out) == "-":
+        if to_stdout:
             click.echo(text)
         else:
             click.echo(_summary(d))
             if json_out is not None:
-                try:
-                    json_out.write_text(text + "\n")
-                except OSError as e:
-                    raise InputFileError(f"cannot write {json_out}: {e.strerror or e}") from None
+                with atomic_output(json_out, inputs=(recording,), force=force, what="--json") as tmp:
+                    tmp.write_text(text + "\n")
         if figures is not None:
-            from .plotting import save_figures
-
-            for p in save_figures(result, figures):
-                click.echo(f"wrote {p}", err=json_out is not None and str(json_out) == "-")
+            for p in _save_figures(result, figures, force, inputs=(recording, json_out)):
+                click.echo(f"wrote {p}", err=to_stdout)
     except ArtmouthError as e:
         fail(str(e), e.exit_code)

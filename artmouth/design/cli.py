@@ -82,7 +82,7 @@ def parse_controller(text: str):
 
 
 def _rig(rig_file):
-    from artmouth.rig.parameters import RigParameters, load_rig_parameters
+    from artmouth.plant.parameters import RigParameters, load_rig_parameters
 
     return load_rig_parameters(rig_file) if rig_file else RigParameters()
 
