@@ -4,10 +4,27 @@ its claims, each with the paper's value, artmouth's value, the tolerance and pas
 Every value is computed here and now (the instrument model and the controllers may
 move): section IV from :mod:`artmouth.experiments.regulation`, section V from protocol
 runs (``ramp_G4``, ``ramp_G4_straight``, ``ramp_Eb``) analysed by
-:mod:`artmouth.acoustics` and compared by :mod:`.compare`. The control-design rows
-(eq. 19) need :mod:`artmouth.regulate.linear` (issue 7), imported lazily; while it
-is missing they say so. Tolerances are artmouth's reading of the paper's words where
-the paper gives no number (e.g. "large disparity"); each row says which.
+:mod:`artmouth.acoustics` and compared by :mod:`.compare`. The control-design row
+(eq. 19) uses :mod:`artmouth.regulate.linear`, imported lazily (when it cannot be
+imported the row is ``pending`` and says why). Tolerances are artmouth's reading of the
+paper's words where the paper gives no number (e.g. "large disparity"); each row says which.
+
+Every row also says what kind of agreement it is (:data:`KINDS`, ``kind`` in the JSON):
+
+``identity``
+    true by construction for any rig (the row's ``kind_reason`` says why), e.g. eq. 19's
+    25 dB is 10 log10(3000/10) because ri is proportional to sqrt(Pm);
+``fitted``
+    a model parameter was tuned to this number: the section V recorder thresholds,
+    widths and whistle tones (the jet and labium parameters of ``data/geometries``,
+    :func:`fitted_parameters`), and what follows from them;
+``predicted``
+    everything else: what the simulated rig does with parameters not tuned to it.
+
+Exit status (:func:`exit_status`): 1 when any row fails or errs, whatever its kind -
+a failing prediction is a disagreement with the paper, a failing fitted row means the
+model moved away from its fit, a failing identity means the code is broken; pending
+rows (a part that cannot be imported) count only with ``strict``.
 """
 
 from __future__ import annotations
@@ -26,7 +43,11 @@ from matplotlib.figure import Figure
 from artmouth.errors import ArtmouthError, InputFileError
 
 PASS, FAIL, PENDING, ERROR = "pass", "fail", "pending", "error"
-NEEDS_DESIGN = "needs issue 7 (control design)"
+IDENTITY, FITTED, PREDICTED = "identity", "fitted", "predicted"
+KINDS = (IDENTITY, FITTED, PREDICTED)
+EXIT_RULE = ("1 when any row fails or errs, whatever its kind (identity, fitted or predicted); "
+             "pending rows count only with --strict")
+NEEDS_DESIGN = "needs artmouth.regulate.linear (control design)"
 
 #: (geometry, paper's up, down threshold, width) from section V, figs. 18-19.
 PAPER_G4 = {"chamfered": (10.6, 8.6, 2.0), "straight": (8.9, 8.4, 0.5)}
@@ -49,8 +70,12 @@ class ClaimRow:
     paper: str
     artmouth: str
     tolerance: str
-    status: str  #: pass, fail, pending (needs a part not built) or error
+    status: str  #: pass, fail, pending (needs a part that cannot be imported) or error
     note: str = ""
+    kind: str = PREDICTED  #: identity, fitted or predicted (see the module docstring)
+    kind_reason: str = ""  #: why the row is an identity or fitted (empty for a plain prediction)
+    short: str = ""  #: abbreviated claim for the terminal table (the full claim is in the files)
+    brief: str = ""  #: abbreviated artmouth value for the terminal table (empty: ``artmouth``)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -64,15 +89,153 @@ class Reproduction:
     wall_s: float
     timings: dict[str, float] = field(default_factory=dict)
 
+    fitted: list[dict] = field(default_factory=list)  #: :func:`fitted_parameters`
+
     def counts(self) -> dict[str, int]:
         out = {PASS: 0, FAIL: 0, PENDING: 0, ERROR: 0}
         for r in self.rows:
             out[r.status] = out.get(r.status, 0) + 1
         return out
 
+    def counts_by_kind(self) -> dict[str, dict[str, int]]:
+        """``{kind: {status: n}}`` for the three kinds."""
+        out = {k: {PASS: 0, FAIL: 0, PENDING: 0, ERROR: 0} for k in KINDS}
+        for r in self.rows:
+            out.setdefault(r.kind, {})[r.status] = out.get(r.kind, {}).get(r.status, 0) + 1
+        return out
+
+    def exit_status(self, strict: bool = False) -> int:
+        return exit_status(self.rows, strict)
+
+    def to_dict(self, out_dir: Path | None = None) -> dict:
+        """What claims.json holds (figure paths relative to ``out_dir`` when given)."""
+        figs = [str(p.relative_to(out_dir)) if out_dir is not None else str(p) for p in self.figures]
+        return {"rows": [r.to_dict() for r in self.rows], "counts": self.counts(),
+                "counts_by_kind": self.counts_by_kind(), "fitted_parameters": self.fitted,
+                "exit_status": self.exit_status(), "exit_rule": EXIT_RULE, "wall_s": self.wall_s,
+                "timings_s": self.timings, "figures": figs}
+
 
 def _verdict(ok: bool) -> str:
     return PASS if ok else FAIL
+
+
+def exit_status(rows: list[ClaimRow], strict: bool = False) -> int:
+    """1 when a row fails or errs (any kind: see the module docstring), or with ``strict``
+    is pending; else 0."""
+    bad = (FAIL, ERROR, PENDING) if strict else (FAIL, ERROR)
+    return 1 if any(r.status in bad for r in rows) else 0
+
+
+# --------------------------------------------------------------------------- kinds
+_FIT = ("the jet and labium parameters of data/geometries/{g}.yaml were fitted (local random search "
+        "on 120 s G4 ramps) to the paper's {what}: see fitted_parameters")
+_IDENTITY_REASONS = {
+    "eq19": "ri = dPm/dQ = 2 sqrt(Pm)/alpha for the orifice flow Q = alpha sqrt(Pm), and the static gain of "
+            "H(s) is proportional to ri: the ratio is sqrt(3000/10) and 20 log10 of it 10 log10(300) = "
+            "24.77 dB for any rig parameters",
+    "ramp_late": "the adaptive law is normalised at the ramp's end: ki = beta ki0 K0 / K_hat with beta = 1 "
+                 "and K0 = K at reference_pressure_pa = 3 kPa, so near 3 kPa both PIs are the same "
+                 "controller and so are their late ramp errors, on any rig",
+    "steady": "integral action: over the window the PI's integral changes by ki times the error's integral, "
+              "so the mean error is (that change) / (ki T), about 0 on any rig where the loop is stable "
+              "and unsaturated; the ripple shown is the rig's prediction, not checked",
+}
+#: key -> (kind, why, short claim). Rows not listed are predicted (and count like every row).
+KIND_OF: dict[str, tuple[str, str, str]] = {
+    "eq19_gain_difference": (IDENTITY, _IDENTITY_REASONS["eq19"], "eq.19 gain 3 kPa/10 Pa"),
+    "step_disparity_fixed": (PREDICTED, "", "fixed PI: step disparity"),
+    "step_homogenised_adaptive": (PREDICTED, "", "adaptive ki: homogenised"),
+    "ramp_max_error_ratio": (PREDICTED, "", "ramp: 5x smaller max err"),
+    "ramp_late_error_same": (IDENTITY, _IDENTITY_REASONS["ramp_late"], "ramp: same late error"),
+    "steady_error_500Pa": (IDENTITY, _IDENTITY_REASONS["steady"], "hold 500 Pa: mean error"),
+    "steady_error_20Pa": (IDENTITY, _IDENTITY_REASONS["steady"], "hold 20 Pa: mean error"),
+    "dither_hysteresis_reduction": (PREDICTED, "not fitted to a paper number; the dither amplitude (0.08 V) "
+                                    "was chosen on the model's valve play (artmouth/regulate/settings.py)",
+                                    "dither: valve hysteresis"),
+    "chamfer_effect_theta_up": (FITTED, "the difference of two fitted rows (g4_chamfered_up, g4_straight_up)",
+                                "chamfers raise θ up"),
+    "chamfer_effect_width": (FITTED, "the difference of two fitted rows (g4_chamfered_width, "
+                             "g4_straight_width)", "chamfers raise the width"),
+    "no_biperiodic_Eb": (PREDICTED, "the Eb fingering was never fitted (the chamfered head fitted on G4)",
+                         "Eb: no bi-periodic"),
+}
+for _g, _a in (("chamfered", "chamf."), ("straight", "str.")):
+    for _w, _text, _short in (("up", "θ up (1 -> 2 threshold)", "θ up 1->2"),
+                              ("down", "θ down (2 -> 1 threshold)", "θ down 2->1"),
+                              ("width", "hysteresis width", "hyst. width")):
+        KIND_OF[f"g4_{_g}_{_w}"] = (FITTED, _FIT.format(g=_g, what=_text), f"G4 {_a}: {_short}")
+    KIND_OF[f"whistle_{_g}"] = (FITTED, _FIT.format(g=_g, what="whistle tones (pipe mode, θ, level)"),
+                                f"G4 {_a}: whistle tones")
+    KIND_OF[f"no_biperiodic_{_g}"] = (PREDICTED, "not a fit target, but measured on the G4 ramp that the "
+                                      "jet parameters were fitted on", f"G4 {_a}: no bi-periodic")
+del _g, _a, _w, _text, _short
+
+
+def label(rows: list[ClaimRow]) -> list[ClaimRow]:
+    """Set each row's kind, its reason and short claim from :data:`KIND_OF` (in place)."""
+    for r in rows:
+        kind, why, short = KIND_OF.get(r.key, (r.kind, r.kind_reason, r.short))
+        r.kind, r.kind_reason, r.short = kind, why or r.kind_reason, short or r.short
+    return rows
+
+
+#: Paper targets (sec. V, figs. 18-19) of the fit of each flue geometry.
+_TARGETS = {"chamfered": {"thresholds": "θ up 10.6 / down 8.6", "width": "width 2.0 (θ up - θ down)",
+                          "whistle": "whistle tones at θ 3-4 on pipe mode 1, weak (paper: 'weak'; fitted to about "
+                                     "-25 dB re main)"},
+            "straight": {"thresholds": "θ up 8.9 / down 8.4", "width": "width 0.5 (θ up - θ down)",
+                         "whistle": "whistle tones at θ 3-4 on pipe mode 2, weak (paper: 'weak'; fitted to about "
+                                    "-22 dB re main)"}}
+_ONSET = "main regime from θ 4.5 up"
+#: (parameter, what it was fitted to) from the calibration notes of artmouth/instruments/recorder.py and
+#: data/geometries/*.yaml. Not fitted: the head's dimensions (W, h, widths, windway, Cd), the growth
+#: reference velocity (16 m/s) and the noise; the fingerings (data/fingerings) are not fitted either.
+_FITTED = (
+    ("jet.half_width_over_h", "{thresholds} (every threshold scales like 1/b)"),
+    ("jet.kappa", "{thresholds}; {whistle} (the convection delay sets which pipe mode)"),
+    ("jet.alpha_i_h", "{whistle}; {onset}"),
+    ("jet.growth_exponent", "{whistle}; {onset}{q}"),
+    ("jet.strouhal_growth", "{thresholds}; {whistle} (Strouhal corners)"),
+    ("jet.growth_q", "{thresholds}; {whistle} (Strouhal corners)"),
+    ("jet.strouhal_low", "{thresholds}; {whistle} (Strouhal corners)"),
+    ("jet.strouhal_dispersion", "{whistle}{disp}"),
+    ("jet.dispersion_q", "{whistle} (dispersion biquad)"),
+    ("jet.dispersion_zero_ratio", "{whistle} (dispersion biquad)"),
+    ("jet.y0_over_h", "{thresholds}; {width}"),
+    ("labium.vortex_alpha", "{thresholds}; {width}"),
+    ("labium.dipole_factor", "{width} (the source strength sets the hysteresis)"),
+)
+_GEOMETRY_FIELD = {"jet.half_width_over_h": "half_width_over_h", "jet.kappa": "kappa", "jet.alpha_i_h": "alpha_i_h",
+                   "jet.growth_exponent": "growth_exponent", "jet.strouhal_growth": "strouhal_growth",
+                   "jet.growth_q": "growth_q", "jet.strouhal_low": "strouhal_low",
+                   "jet.strouhal_dispersion": "strouhal_dispersion", "jet.dispersion_q": "dispersion_q",
+                   "jet.dispersion_zero_ratio": "dispersion_zero_ratio", "jet.y0_over_h": "y0_over_h",
+                   "labium.vortex_alpha": "vortex_alpha", "labium.dipole_factor": "dipole_factor"}
+
+
+def fitted_parameters() -> list[dict]:
+    """The recorder-model parameters fitted to the paper's section V numbers, with their
+    current values (read from ``data/geometries``) and the targets they were fitted to:
+    ``[{name, geometry, parameter, value, target}]``. The straight head's dispersion
+    biquad is off (``strouhal_dispersion`` 0), so its two other parameters are unused and
+    not listed."""
+    from artmouth.instruments.recorder import load_geometry
+
+    out = []
+    for geom, targets in _TARGETS.items():
+        g = load_geometry(geom)
+        dispersion_on = g.strouhal_dispersion > 0
+        for param, target in _FITTED:
+            if not dispersion_on and param in ("jet.dispersion_q", "jet.dispersion_zero_ratio"):
+                continue
+            q = ("; no capture of the down ramp by pipe mode 4 (q kept <= 0.7)" if geom == "straight" else "")
+            disp = (" (dispersion biquad: the next hydrodynamic branch of pipe mode 1 at θ ~ 3)" if dispersion_on
+                    else " (0: dispersion off, a plain convective delay puts the whistle tones on pipe mode 2)")
+            out.append({"name": f"{geom}.{param}", "geometry": geom, "parameter": param,
+                        "value": float(getattr(g, _GEOMETRY_FIELD[param])),
+                        "target": target.format(onset=_ONSET, q=q, disp=disp, **targets)})
+    return out
 
 
 # --------------------------------------------------------------------------- section IV
@@ -85,17 +248,17 @@ def _rigs():
 
 
 def gain_difference_rows(fig_dir: Path | None = None, figures: list[Path] | None = None) -> list[ClaimRow]:
-    """Eq. 19: low-frequency gain of H(s) at 3 kPa vs 10 Pa (paper: 25 dB), from issue 7's
+    """Eq. 19: low-frequency gain of H(s) at 3 kPa vs 10 Pa (paper: 25 dB), from
     :func:`artmouth.regulate.linear.low_frequency_gain_difference_db`; with its
     ``plant_tf``, the Bode diagram of fig. 10."""
     key, section = "eq19_gain_difference", "III-C"
     claim = "eq. 19: low-frequency gain difference of H(s), 3 kPa vs 10 Pa (fig. 10)"
     try:
-        from artmouth.regulate import linear  # issue 7, being written
+        from artmouth.regulate import linear
         fn = linear.low_frequency_gain_difference_db
     except (ImportError, AttributeError) as e:
         return [ClaimRow(key, section, claim, "25 dB", NEEDS_DESIGN, "± 1 dB", PENDING,
-                         f"artmouth.regulate.linear not usable yet ({type(e).__name__})")]
+                         f"artmouth.regulate.linear cannot be used ({type(e).__name__}: {e})")]
     from artmouth.rig import RigParameters
 
     rig = RigParameters()
@@ -157,7 +320,7 @@ def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
                 f"{p:g} Pa" for p in dead) + " (the rig did not follow the target)", tolerance, FAIL)
         r = max(a, b) / min(a, b)
         return ClaimRow(key, section, claim, paper, f"rise {a * 1e3:.2f} / {b * 1e3:.2f} ms = {r:.1f}x",
-                        tolerance, _verdict(ok(r)))
+                        tolerance, _verdict(ok(r)), brief=f"{r:.1f}x ({a * 1e3:.2f}/{b * 1e3:.2f} ms)")
 
     return [
         row("step_disparity_fixed", "IV-A3", "step responses at 10 Pa and 3 kPa, one fixed PI: "
@@ -204,7 +367,9 @@ def steady_rows() -> list[ClaimRow]:
         rows.append(ClaimRow(f"steady_error_{p:g}Pa", "VI", f"constant target {p:g} Pa, friction and noise "
                              "on, adaptive PI + dither: mean error about 1 Pa", "about 1 Pa",
                              f"{r['mean_error_pa']:+.3f} Pa (rms ripple {r['rms_error_pa']:.2f} Pa)",
-                             "|mean| <= 1 Pa", _verdict(abs(r["mean_error_pa"]) <= 1.0)))
+                             "|mean| <= 1 Pa", _verdict(abs(r["mean_error_pa"]) <= 1.0),
+                             f"true pressure: mean error {r['true_mean_error_pa']:+.3f} Pa",
+                             brief=f"{r['mean_error_pa']:+.3f} Pa, ripple {r['rms_error_pa']:.2f}"))
     return rows
 
 
@@ -231,7 +396,8 @@ def dither_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
     return [ClaimRow("dither_hysteresis_reduction", "IV-A5", "a tuned dither reduces the valve's "
                      "quasi-static hysteresis drastically (fig. 15)", "decreases drastically",
                      f"{plain['width_v']:.3f} -> {tuned['width_v']:.4f} V = {r:.0f}x",
-                     ">= 10x (artmouth's reading)", _verdict(r >= 10))]
+                     ">= 10x (artmouth's reading)", _verdict(r >= 10),
+                     brief=f"{r:.0f}x ({plain['width_v']:.3f}->{tuned['width_v']:.4f} V)")]
 
 
 # --------------------------------------------------------------------------- section V
@@ -301,7 +467,8 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
                 continue
             rows.append(ClaimRow(f"g4_{geom}_{what}", "V", claim, f"θ = {paper:g}",
                                  f"θ = {th.theta:.3f} ± {th.theta_uncertainty:.3f} ({th.pressure_pa:.1f} Pa)",
-                                 f"± {tol:.2f} (5 %)", _verdict(abs(th.theta - paper) <= tol)))
+                                 f"± {tol:.2f} (5 %)", _verdict(abs(th.theta - paper) <= tol),
+                                 brief=f"θ {th.theta:.3f} ± {th.theta_uncertainty:.3f}"))
         tol = WIDTH_REL_TOL * width_p
         claim = f"G4 {geom}: hysteresis width of the regime change ({figname})"
         if rc is None or rc.width is None:
@@ -325,16 +492,21 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
         eff = -d.difference  # chamfered - straight
         rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper,
                              f"{d.reference_value:.3f} vs {d.run_value:.3f}: {eff:+.3f} ± {d.uncertainty:.3f}",
-                             "> 0 by >= 2 u", _verdict(eff > 0 and eff >= 2 * d.uncertainty)))
+                             "> 0 by >= 2 u", _verdict(eff > 0 and eff >= 2 * d.uncertainty),
+                             brief=f"{eff:+.3f} ± {d.uncertainty:.3f}"))
     # whistle tones
     for geom, (stem, figname) in names.items():
         tones = runs[geom].result.whistle_tones
         mode = WHISTLE_MODE[geom]
         lo, hi = WHISTLE_THETA
-        ok = any(w.mode == mode and w.theta_max >= lo and w.theta_min <= hi for w in tones)
+        hits = [w for w in tones if w.mode == mode and w.theta_max >= lo and w.theta_min <= hi]
+        brief = (f"m{hits[0].mode} θ {hits[0].theta_min:.2f}-{hits[0].theta_max:.2f} "
+                 f"{hits[0].level_db_re_main:.0f} dB"
+                 if hits else ("none" if not tones else f"no mode-{mode} island"))
         rows.append(ClaimRow(f"whistle_{geom}", "V", f"G4 {geom}: whistle tones at low jet velocity, on "
                              f"pipe mode {mode} ({figname})", f"θ ≈ 3-4, mode {mode}", _whistle_text(tones),
-                             f"an island of mode {mode} within θ {lo:g}-{hi:g}", _verdict(ok)))
+                             f"an island of mode {mode} within θ {lo:g}-{hi:g}", _verdict(bool(hits)),
+                             brief=brief))
     # bi-periodic regimes
     for geom, label in (("chamfered", "G4 chamfered (fig. 18)"), ("straight", "G4 straight (fig. 19)"),
                         ("Eb", "Eb chamfered, inharmonic modes (fig. 20)")):
@@ -345,7 +517,7 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
                              f"longest {longest:.2f} s); "
                              f"all non-periodic {100 * res.nonperiodic_fraction:.2f} %",
                              f"<= {100 * QUASI_PERIODIC_MAX:g} % quasi-periodic frames",
-                             _verdict(frac <= QUASI_PERIODIC_MAX)))
+                             _verdict(frac <= QUASI_PERIODIC_MAX), brief=f"{100 * frac:.2f} % ({qp_s:.2f} s)"))
     figures.append(_save(F.spectrogram_figure([runs["Eb"]]), fig_dir / "fig20_spectrogram_Eb.png"))
     figures.append(_save(F.regulation_figure([runs["chamfered"], runs["straight"], runs["Eb"]]),
                          fig_dir / "fig17_regulation_runs.png"))
@@ -380,30 +552,80 @@ def _save(fig: Figure, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def _result(r: ClaimRow) -> str:
+    return r.status.upper() if r.status in (PASS, FAIL) else r.status
+
+
 def markdown_table(rows: list[ClaimRow]) -> str:
-    head = "| claim | paper | artmouth | tolerance | result |\n|---|---|---|---|---|\n"
+    head = "| claim | kind | paper | artmouth | tolerance | result |\n|---|---|---|---|---|---|\n"
     body = []
     for r in rows:
-        cells = [f"{r.claim} [{r.section}]", r.paper, r.artmouth, r.tolerance,
-                 r.status.upper() if r.status in (PASS, FAIL) else r.status]
+        cells = [f"{r.claim} [{r.section}]", r.kind, r.paper, r.artmouth, r.tolerance, _result(r)]
         body.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     return head + "\n".join(body) + "\n"
 
 
+def markdown_kinds(rows: list[ClaimRow], fitted: list[dict]) -> str:
+    """Why each identity and fitted row is one, and the fitted parameters."""
+    out = ["## Kinds", "", "identity: true by construction for any rig; fitted: a model parameter was tuned "
+           "to it; predicted: everything else.", ""]
+    out += [f"- `{r.key}` ({r.kind}): {r.kind_reason}" for r in rows if r.kind_reason]
+    if fitted:
+        out += ["", "## Fitted parameters", "", "| parameter | value | fitted to |", "|---|---|---|"]
+        out += [f"| {f['name']} | {f['value']:g} | {f['target']} |" for f in fitted]
+    return "\n".join(out) + "\n"
+
+
+#: Terminal table column widths: result, short claim, kind, paper, artmouth, tolerance; with
+#: five 2-space gaps the table is :data:`TEXT_TABLE_WIDTH` columns wide.
+TEXT_WIDTHS = (7, 25, 9, 15, 22, 12)
+TEXT_TABLE_WIDTH = 100
+
+
+def _cut(text: str, width: int) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= width else text[:width - 1] + "…"
+
+
+def _short_paper(t: str) -> str:
+    import re
+
+    t = re.sub(r"\s*\(.*\)", "", t)  # "same (about 30 Pa on the real rig)" -> "same"
+    return t.split(": ")[-1]  # "10.6 vs 8.9: +1.7" -> "+1.7"
+
+
+def _short_tolerance(t: str) -> str:
+    import re
+
+    t = re.sub(r"\s*\((?:artmouth's reading|\d+ %)\)", "", t)
+    t = re.sub(r"an island of mode (\d+) within θ (\S+)", r"m\1 θ \2", t)
+    t = t.replace(">= ", "≥").replace("<= ", "≤").replace(" of each other", "")
+    return t.replace(" quasi-periodic frames", " q-p")
+
+
 def text_table(rows: list[ClaimRow]) -> str:
-    """The table for a terminal."""
-    w = [max(len(r.claim) for r in rows), 0, 0, 0]
-    w = [min(w[0], 78), max(len(r.paper) for r in rows), max(len(r.artmouth) for r in rows),
-         max(len(r.tolerance) for r in rows)]
-    w[1], w[2], w[3] = min(w[1], 36), min(w[2], 60), min(w[3], 42)
-    lines = [f"{'claim':<{w[0]}}  {'paper':<{w[1]}}  {'artmouth':<{w[2]}}  {'tolerance':<{w[3]}}  result"]
+    """The table for a terminal (at most :data:`TEXT_TABLE_WIDTH` columns): abbreviated
+    claims and values; the full text is in claims.md, claims.json and claims.html."""
+    head = ("result", "claim", "kind", "paper", "artmouth", "tolerance")
+    lines = ["  ".join(f"{c:<{w}}" for c, w in zip(head, TEXT_WIDTHS)).rstrip()]
     for r in rows:
-        lines.append(f"{r.claim[:w[0]]:<{w[0]}}  {r.paper[:w[1]]:<{w[1]}}  {r.artmouth[:w[2]]:<{w[2]}}  "
-                     f"{r.tolerance[:w[3]]:<{w[3]}}  {r.status.upper() if r.status in (PASS, FAIL) else r.status}")
+        cells = (_result(r), r.short or r.claim, r.kind, _short_paper(r.paper), r.brief or r.artmouth,
+                 _short_tolerance(r.tolerance))
+        line = "  ".join(f"{_cut(c, w):<{w}}" for c, w in zip(cells, TEXT_WIDTHS)).rstrip()
+        lines.append(line[:TEXT_TABLE_WIDTH])
     return "\n".join(lines)
 
 
-def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s: float) -> str:
+def summary_line(res: "Reproduction") -> str:
+    """``N pass, N fail ...`` with the failures by kind."""
+    c = res.counts()
+    bad = [f"{n} {k}" for k, by in res.counts_by_kind().items() if (n := by.get(FAIL, 0) + by.get(ERROR, 0))]
+    return (f"{c[PASS]} pass, {c[FAIL]} fail, {c[PENDING]} pending, {c[ERROR]} error"
+            + (f" (failed or erred: {', '.join(bad)})" if bad else ""))
+
+
+def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s: float,
+               fitted: list[dict] = ()) -> str:
     import html as H
 
     from .html import CSS
@@ -411,19 +633,28 @@ def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s:
     tr = []
     for r in rows:
         cls = {PASS: "pass", FAIL: "fail"}.get(r.status, "pending")
+        note = "; ".join(x for x in (r.note, r.kind_reason) if x)
         tr.append("<tr class=\"{}\">{}</tr>".format(cls, "".join(
             f"<td class=\"text\">{H.escape(c)}</td>" for c in
-            (f"{r.claim} [{r.section}]", r.paper, r.artmouth, r.tolerance, r.status, r.note))))
+            (f"{r.claim} [{r.section}]", r.kind, r.paper, r.artmouth, r.tolerance, r.status, note))))
     figs = "".join(f'<figure><img alt="{H.escape(p.name)}" src="{H.escape(str(p.relative_to(out_dir)))}">'
                    f"<figcaption>{H.escape(p.name)}</figcaption></figure>" for p in figures)
+    fit = "".join(f"<tr><td class=\"text\">{H.escape(f['name'])}</td><td>{f['value']:g}</td>"
+                  f"<td class=\"text\">{H.escape(f['target'])}</td></tr>" for f in fitted)
+    if fit:
+        fit = ("<h2>Fitted parameters</h2><table id=\"fitted\"><thead><tr><th class=\"text\">parameter</th>"
+               "<th>value</th><th class=\"text\">fitted to</th></tr></thead><tbody>" + fit + "</tbody></table>")
     return ("<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>artmouth reproduce"
-            f"</title><style>{CSS} tr.pass td:nth-child(5) {{ color: #0a5; }} "
-            "tr.fail td:nth-child(5) { color: #c00; font-weight: 600; } tr.pending td { color: #777; }"
+            f"</title><style>{CSS} tr.pass td:nth-child(6) {{ color: #0a5; }} "
+            "tr.fail td:nth-child(6) { color: #c00; font-weight: 600; } tr.pending td { color: #777; }"
             "</style></head><body><h1>Reproduction of Ferrand et al. on the simulated rig</h1>"
             f"<p class=\"meta\">computed in {wall_s:.0f} s</p>"
-            "<table id=\"claims\"><thead><tr><th class=\"text\">claim</th><th class=\"text\">paper</th>"
+            "<p>kind: <b>identity</b> true by construction for any rig; <b>fitted</b> a model parameter was "
+            "tuned to it; <b>predicted</b> everything else (the note says why a row is an identity or fitted)."
+            "</p><table id=\"claims\"><thead><tr><th class=\"text\">claim</th><th class=\"text\">kind</th>"
+            "<th class=\"text\">paper</th>"
             "<th class=\"text\">artmouth</th><th class=\"text\">tolerance</th><th class=\"text\">result</th>"
-            f"<th class=\"text\">note</th></tr></thead><tbody>{''.join(tr)}</tbody></table>{figs}</body></html>\n")
+            f"<th class=\"text\">note</th></tr></thead><tbody>{''.join(tr)}</tbody></table>{fit}{figs}</body></html>\n")
 
 
 def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
@@ -451,8 +682,8 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
     files: list[Path] = []
     timings: dict[str, float] = {}
 
-    def stage(name: str, fn):
-        """Run one stage; a failure becomes an error row (the table still comes out)."""
+    def stage(name: str, fn, kind: str = PREDICTED):
+        """Run one stage; a failure becomes an error row of ``kind`` (the table still comes out)."""
         t0 = time.perf_counter()
         log(f"{name} ...")
         try:
@@ -461,14 +692,14 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
             msg = " ".join(str(e).split())
             log(f"  {name} failed: {type(e).__name__}: {msg}")
             got = [ClaimRow(f"error_{len(rows)}", "-", f"{name}: the experiment failed", "-",
-                            f"{type(e).__name__}: {msg}"[:300], "-", ERROR)]
+                            f"{type(e).__name__}: {msg}"[:300], "-", ERROR, kind=kind, short=f"{name}: error")]
         timings[name] = time.perf_counter() - t0
         return got
 
-    rows += stage("eq. 19 gain difference", lambda: gain_difference_rows(fig_dir, figures))
+    rows += stage("eq. 19 gain difference", lambda: gain_difference_rows(fig_dir, figures), IDENTITY)
     rows += stage("step responses (figs. 12-13)", lambda: step_rows(fig_dir, figures))
     rows += stage("ramp tracking (fig. 14)", ramp_rows)
-    rows += stage("steady error", steady_rows)
+    rows += stage("steady error", steady_rows, IDENTITY)
     rows += stage("dither hysteresis (fig. 15)", lambda: dither_rows(fig_dir, figures))
     tmp = None
     if keep_runs:
@@ -491,13 +722,17 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
     finally:
         if tmp is not None:
             tmp.cleanup()
+    label(rows)
+    try:
+        fitted = fitted_parameters()
+    except (ArtmouthError, OSError, ValueError) as e:  # the table still comes out
+        log(f"  fitted parameters unavailable: {type(e).__name__}: {e}")
+        fitted = []
     wall = time.perf_counter() - t_start
-    result = Reproduction(rows, figures, files, wall, timings)
+    result = Reproduction(rows, figures, files, wall, timings, fitted)
     files.append(_write(out / "claims.md", "# artmouth reproduce: the paper's claims\n\n"
-                        + markdown_table(rows) + f"\ncomputed in {wall:.0f} s\n"))
-    files.append(_write(out / "claims.json", json.dumps(
-        {"rows": [r.to_dict() for r in rows], "counts": result.counts(), "wall_s": wall, "timings_s": timings,
-         "figures": [str(p.relative_to(out)) for p in figures]}, indent=2) + "\n"))
-    files.append(_write(out / "claims.html", html_table(rows, figures, out, wall)))
+                        + markdown_table(rows) + f"\ncomputed in {wall:.0f} s\n\n" + markdown_kinds(rows, fitted)))
+    files.append(_write(out / "claims.json", json.dumps(result.to_dict(out), indent=2) + "\n"))
+    files.append(_write(out / "claims.html", html_table(rows, figures, out, wall, fitted)))
     return result
 

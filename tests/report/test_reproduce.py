@@ -22,17 +22,18 @@ def _no_linear(monkeypatch):
     monkeypatch.delattr(reg, "linear", raising=False)
 
 
-def test_gain_row_says_it_needs_issue_7_when_missing(monkeypatch):
+def test_gain_row_says_what_it_needs_when_the_design_module_is_missing(monkeypatch):
     _no_linear(monkeypatch)
     (row,) = R.gain_difference_rows()
-    assert row.status == R.PENDING and row.artmouth == "needs issue 7 (control design)"
+    assert row.status == R.PENDING and row.artmouth == "needs artmouth.regulate.linear (control design)"
     assert row.paper == "25 dB" and row.tolerance == "± 1 dB"
+    assert "cannot be used" in row.note
 
 
 def test_gain_row_from_the_control_design_module(tmp_path):
     linear = pytest.importorskip("artmouth.regulate.linear")
     if not hasattr(linear, "low_frequency_gain_difference_db"):
-        pytest.skip("issue 7's module has no low_frequency_gain_difference_db yet")
+        pytest.skip("artmouth.regulate.linear has no low_frequency_gain_difference_db")
     figs = []
     (row,) = R.gain_difference_rows(tmp_path, figs)
     from artmouth.rig import RigParameters
@@ -78,13 +79,72 @@ def test_section_v_rows_fail_on_other_thresholds(synthetic_runs, tmp_path):
 
 
 def test_tables():
-    rows = [R.ClaimRow("a", "V", "x | y", "1", "2", "± 1", R.PASS),
+    rows = [R.ClaimRow("a", "V", "x | y", "1", "2", "± 1", R.PASS, kind=R.FITTED),
             R.ClaimRow("b", "IV", "z", "3", R.NEEDS_DESIGN, "± 1", R.PENDING)]
     md = R.markdown_table(rows)
-    assert md.splitlines()[2] == "| x \\| y [V] | 1 | 2 | ± 1 | PASS |"
-    assert "needs issue 7 (control design) | ± 1 | pending |" in md
+    assert md.splitlines()[0] == "| claim | kind | paper | artmouth | tolerance | result |"
+    assert md.splitlines()[2] == "| x \\| y [V] | fitted | 1 | 2 | ± 1 | PASS |"
+    assert "| predicted | 3 | needs artmouth.regulate.linear (control design) | ± 1 | pending |" in md
+    txt = R.text_table(rows).splitlines()
+    assert len(txt) == 3 and txt[1].split()[:3] == ["PASS", "x", "|"] and " fitted " in txt[1]
+    assert txt[2].startswith("pending") and " predicted " in txt[2]
+
+
+def test_text_table_fits_100_columns_with_long_cells():
+    long = "a very long claim about the recorder " * 5
+    rows = [R.ClaimRow("k", "V", long, long, long, long, R.ERROR, kind=R.PREDICTED)]
     txt = R.text_table(rows)
-    assert txt.splitlines()[1].rstrip().endswith("PASS") and len(txt.splitlines()) == 3
+    assert max(len(line) for line in txt.splitlines()) <= R.TEXT_TABLE_WIDTH == 100
+    assert "…" in txt and txt.splitlines()[1].startswith("error")
+
+
+# --------------------------------------------------------------------------- kinds
+#: What each row is (artmouth's honest reading; the reasons are in reproduce.KIND_OF).
+EXPECTED_KINDS = {
+    "eq19_gain_difference": R.IDENTITY, "step_disparity_fixed": R.PREDICTED,
+    "step_homogenised_adaptive": R.PREDICTED, "ramp_max_error_ratio": R.PREDICTED,
+    "ramp_late_error_same": R.IDENTITY, "steady_error_500Pa": R.IDENTITY, "steady_error_20Pa": R.IDENTITY,
+    "dither_hysteresis_reduction": R.PREDICTED,
+    **{f"g4_{g}_{w}": R.FITTED for g in ("chamfered", "straight") for w in ("up", "down", "width")},
+    "chamfer_effect_theta_up": R.FITTED, "chamfer_effect_width": R.FITTED,
+    "whistle_chamfered": R.FITTED, "whistle_straight": R.FITTED,
+    "no_biperiodic_chamfered": R.PREDICTED, "no_biperiodic_straight": R.PREDICTED, "no_biperiodic_Eb": R.PREDICTED,
+}
+
+
+def test_every_row_has_its_kind_and_identities_and_fits_say_why():
+    assert set(R.KIND_OF) == set(EXPECTED_KINDS)
+    for key, kind in EXPECTED_KINDS.items():
+        k, why, short = R.KIND_OF[key]
+        assert k == kind, key
+        assert len(short) <= R.TEXT_WIDTHS[1], short
+        if kind != R.PREDICTED:
+            assert len(why) > 30, key
+    assert "10 log10(300)" in R.KIND_OF["eq19_gain_difference"][1]
+    assert "fitted_parameters" in R.KIND_OF["g4_straight_down"][1]
+    rows = R.label([R.ClaimRow("eq19_gain_difference", "III-C", "c", "p", "a", "t", R.PASS),
+                    R.ClaimRow("something_new", "V", "c", "p", "a", "t", R.PASS)])
+    assert [r.kind for r in rows] == [R.IDENTITY, R.PREDICTED]  # an unknown row is a prediction
+
+
+def test_fitted_parameters_name_the_geometry_values_and_targets():
+    from artmouth.instruments.recorder import load_geometry
+
+    fitted = R.fitted_parameters()
+    names = {f["name"] for f in fitted}
+    for g in ("chamfered", "straight"):
+        for p in ("jet.half_width_over_h", "jet.kappa", "jet.growth_exponent", "labium.dipole_factor"):
+            assert f"{g}.{p}" in names
+    assert "chamfered.jet.dispersion_q" in names and "straight.jet.dispersion_q" not in names  # off there
+    geo = {g: load_geometry(g) for g in ("chamfered", "straight")}
+    for f in fitted:
+        assert set(f) == {"name", "geometry", "parameter", "value", "target"}
+        assert f["value"] == getattr(geo[f["geometry"]], f["parameter"].split(".")[1])
+    by = {f["name"]: f["target"] for f in fitted}
+    assert "10.6" in by["chamfered.jet.half_width_over_h"] and "8.4" in by["straight.jet.half_width_over_h"]
+    assert "width 2.0" in by["chamfered.labium.dipole_factor"] and "width 0.5" in by["straight.labium.dipole_factor"]
+    assert "pipe mode 2" in by["straight.jet.kappa"]
+    assert not any("W_m" in n or "noise" in n or "discharge" in n for n in names)  # dimensions: not fitted
 
 
 @pytest.fixture(scope="module")
@@ -108,16 +168,24 @@ def test_reproduce_writes_every_row_and_file(reproduced):
     assert len(keys) == 21 and len(set(keys)) == 21
     for r in res.rows:
         assert r.status in (R.PASS, R.FAIL, R.PENDING) and r.paper and r.artmouth and r.tolerance
+        assert r.kind == EXPECTED_KINDS[r.key] and r.short
     d = json.loads((out / "claims.json").read_text())
     assert [r["key"] for r in d["rows"]] == keys and sum(d["counts"].values()) == 21
+    assert [r["kind"] for r in d["rows"]] == [EXPECTED_KINDS[k] for k in keys]
+    assert d["fitted_parameters"] == R.fitted_parameters() and len(d["fitted_parameters"]) >= 20
+    assert d["exit_status"] == res.exit_status() and "whatever its kind" in d["exit_rule"]
+    assert sum(sum(v.values()) for v in d["counts_by_kind"].values()) == 21
     for f in d["figures"]:
         assert (out / f).stat().st_size > 5000
     assert {"figures/fig12_13_step_responses.png", "figures/fig15_dither_hysteresis.png",
             "figures/fig18_transition_G4_chamfered.png", "figures/fig20_spectrogram_Eb.png"} <= set(d["figures"])
     md = (out / "claims.md").read_text()
-    assert md.count("\n| ") == 22  # header + rows
+    claims_md = md.split("## Kinds")[0]
+    assert claims_md.count("\n| ") == 22  # header + rows
+    assert "## Fitted parameters" in md and "| chamfered.labium.dipole_factor |" in md
     html = (out / "claims.html").read_text()
-    assert html.count("<tr class=") == 21 and 'id="claims"' in html
+    assert html.count("<tr class=") == 21 and 'id="claims"' in html and 'id="fitted"' in html
+    assert "<td class=\"text\">identity</td>" in html
     assert (out / "compare_G4_chamfered_vs_straight.html").stat().st_size > 10_000
     assert not (out / "runs").exists()  # runs are temporary unless --keep-runs
     assert any("protocol runs" in m for m in messages)
@@ -156,3 +224,82 @@ def test_a_failing_experiment_becomes_an_error_row(monkeypatch, tmp_path):
     assert "steady_error_500Pa" in [r.key for r in res.rows]  # the other stages still ran
     assert res.counts()["error"] == 2
     assert json.loads((tmp_path / "out" / "claims.json").read_text())["counts"]["error"] == 2
+
+
+# --------------------------------------------------------------------------- exit status
+def _fake_stages(monkeypatch, status_of: dict[str, str] | None = None):
+    """Replace every experiment by rows of the real keys (all passing unless ``status_of`` says)."""
+    status_of = status_of or {}
+
+    def rows(*keys):
+        return [R.ClaimRow(k, "-", f"claim {k}", "p", "a", "t", status_of.get(k, R.PASS)) for k in keys]
+
+    monkeypatch.setattr(R, "gain_difference_rows", lambda *a: rows("eq19_gain_difference"))
+    monkeypatch.setattr(R, "step_rows", lambda *a: rows("step_disparity_fixed", "step_homogenised_adaptive"))
+    monkeypatch.setattr(R, "ramp_rows", lambda: rows("ramp_max_error_ratio", "ramp_late_error_same"))
+    monkeypatch.setattr(R, "steady_rows", lambda: rows("steady_error_500Pa", "steady_error_20Pa"))
+    monkeypatch.setattr(R, "dither_rows", lambda *a: rows("dither_hysteresis_reduction"))
+    monkeypatch.setattr(R, "run_protocols", lambda *a, **k: {})
+    v = [k for k in EXPECTED_KINDS if k.startswith(("g4_", "chamfer_", "whistle_", "no_biperiodic_"))]
+    monkeypatch.setattr(R, "section_v_rows", lambda *a, **k: rows(*v))
+
+
+def _cli(tmp_path, *args, out="out"):
+    r = CliRunner().invoke(reproduce_command, ["-o", str(tmp_path / out), *args])
+    return r, json.loads((tmp_path / out / "claims.json").read_text())
+
+
+def test_all_rows_pass_exit_0(monkeypatch, tmp_path):
+    _fake_stages(monkeypatch)
+    r, d = _cli(tmp_path)
+    assert r.exit_code == 0, r.output
+    assert d["exit_status"] == 0 and [x["kind"] for x in d["rows"]] == list(EXPECTED_KINDS.values())
+    lines = r.stdout.splitlines()  # the progress log is on stderr
+    assert lines[0].split() == ["result", "claim", "kind", "paper", "artmouth", "tolerance"]
+    assert max(len(line) for line in lines[:22]) <= 100
+    assert "21 pass, 0 fail, 0 pending, 0 error" in r.output
+
+
+def test_a_failing_predicted_row_exits_1(monkeypatch, tmp_path):
+    _fake_stages(monkeypatch, {"ramp_max_error_ratio": R.FAIL})
+    r, d = _cli(tmp_path)
+    assert r.exit_code == 1, r.output
+    assert d["exit_status"] == 1 and d["counts_by_kind"]["predicted"]["fail"] == 1
+    assert "(failed or erred: 1 predicted)" in r.output
+    (row,) = [line for line in r.stdout.splitlines() if line.startswith("FAIL")]
+    assert " predicted " in row and "ramp" in row
+
+
+@pytest.mark.parametrize("key,kind", [("g4_straight_down", "fitted"), ("eq19_gain_difference", "identity")])
+def test_failing_fitted_and_identity_rows_count_too(monkeypatch, tmp_path, key, kind):
+    """The documented rule: any failure, whatever its kind, is exit status 1."""
+    _fake_stages(monkeypatch, {key: R.FAIL})
+    r, d = _cli(tmp_path)
+    assert r.exit_code == 1 and d["exit_status"] == 1
+    assert f"(failed or erred: 1 {kind})" in r.output
+
+
+def test_an_erring_stage_exits_1_and_pending_only_with_strict(monkeypatch, tmp_path):
+    _fake_stages(monkeypatch, {"eq19_gain_difference": R.PENDING})
+    r, _ = _cli(tmp_path)
+    assert r.exit_code == 0, r.output  # a part that cannot be imported is not a failure...
+    r, _ = _cli(tmp_path, "--strict", out="strict")
+    assert r.exit_code == 1  # ...unless --strict
+
+    def broken():
+        raise ValueError("exploded")
+
+    monkeypatch.setattr(R, "steady_rows", broken)
+    r, d = _cli(tmp_path, out="erring")
+    assert r.exit_code == 1 and d["counts"]["error"] == 1
+    (err,) = [x for x in d["rows"] if x["status"] == R.ERROR]
+    assert err["kind"] == R.IDENTITY  # the stage's kind
+
+
+def test_json_option_prints_the_claims_object(monkeypatch, tmp_path):
+    _fake_stages(monkeypatch, {"no_biperiodic_Eb": R.FAIL})
+    r = CliRunner().invoke(reproduce_command, ["-o", str(tmp_path / "out"), "--json"])
+    assert r.exit_code == 1
+    d = json.loads(r.stdout)
+    assert d == json.loads((tmp_path / "out" / "claims.json").read_text())
+    assert {x["key"]: x["kind"] for x in d["rows"]} == EXPECTED_KINDS and d["fitted_parameters"]
