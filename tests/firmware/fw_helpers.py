@@ -108,6 +108,8 @@ LAW_CASES = {
         "adaptive", dither_shape="sine", dither_amplitude_v=0.1, coulomb_offset_v=0.2,
         feedforward_derivative_v_per_kpa_s=0.05, feedforward_static_v=0.1, estimator_lowpass_s=0.01),
         tg.up_down_ramp(0.0, 1500.0, 0.4, 0.4), None),
+    "open-loop-excitation": (FULL, controller_preset("open-loop", feedforward_static_v=2.0), tg.constant(0.0, 0.2),
+                             None),
     "saturating": (FULL.with_overrides({"supply": {"p1_rel_bar": 0.3}}), controller_preset("fixed"),
                          tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0)), None),
 }

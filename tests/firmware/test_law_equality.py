@@ -17,10 +17,18 @@ from fw_helpers import FULL, LAW_CASES, bits, record, reference
 DAC_LSB = 20.0 / 2**16
 
 
+def _excitation(name, n):
+    if name != "open-loop-excitation":
+        return None
+    rng = np.random.default_rng(11)
+    return np.repeat(rng.uniform(-0.5, 1.5, n // 50 + 1), 50)[:n]  # a random staircase, as for identification
+
+
 @pytest.fixture(scope="module", params=sorted(LAW_CASES))
 def case(request):
     rig, settings, target, start = LAW_CASES[request.param]
-    return request.param, record(rig, settings, target, start_pa=start)
+    n = target.n_samples(25_000.0)
+    return request.param, record(rig, settings, target, start_pa=start, excitation=_excitation(request.param, n))
 
 
 def test_reference_replay_is_the_kernel(case):

@@ -80,6 +80,21 @@ def test_no_trip_on_a_healthy_run(hostlib):
     assert np.all(out["status"] & wire.ST_RUNNING)
 
 
+def test_interlocks_off_never_trip_nor_cap(hostlib):
+    """With the safety layer off (rig.safety.interlocks false) neither side trips or applies the ceiling."""
+    rig = CLEAN.with_overrides({"supply": {"p1_rel_bar": 0.3}, "safety": {"interlocks": False}})
+    target = tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0))  # trips "stuck" when on
+    r = record(rig, controller_preset("fixed"), target, seed=2)
+    assert r["rig"].fault is None
+    sp = safety_params_from_rig(r["q"])
+    assert sp[0] == 0.0
+    c = hostlib.HostControl(r["cp"], sp)
+    c.set_law_state(r["cs"])
+    out = c.run(r["target_pa"], r["measured_pa"], r["excitation_v"], r["ceiling_v"])
+    assert c.state()["fault"] == 0
+    assert np.array_equal(bits(out["command_v"]), bits(r["command_v"]))
+
+
 def _control(hostlib, link_timeout=0.0):
     r = record(FULL, controller_preset("fixed"), tg.constant(300.0, 0.01))
     return hostlib.HostControl(r["cp"], safety_params_from_rig(r["q"], link_timeout)), r
