@@ -23,12 +23,16 @@ def report() -> None:
     """Figures and comparison reports from MCAP runs (paper section V)."""
 
 
-def _check_outputs(*paths: Path | None) -> None:
-    from .figures import check_writable
+_FORCE = click.option("--force", is_flag=True, help="Replace existing output files.")
 
-    for p in paths:
-        if p is not None:
-            check_writable(p)
+
+def _check_outputs(*paths: Path | None, inputs=(), force: bool = False) -> None:
+    """Refuse, before any work, outputs that are inputs, exist (without --force) or cannot be written."""
+    from artmouth.outputs import check_output
+
+    named = [p for p in paths if p is not None]
+    for k, p in enumerate(named):
+        check_output(p, inputs=tuple(inputs) + tuple(named[:k]), force=force)
 
 
 @report.command("compare")
@@ -41,7 +45,8 @@ def _check_outputs(*paths: Path | None) -> None:
               help="Also write the comparison numbers as JSON.")
 @click.option("--allow-mixed", is_flag=True, help="Compare runs of different fingerings.")
 @click.option("--title", default="artmouth comparison report", show_default=True, help="Report title.")
-def compare_command(runs, output, pdf_path, json_path, allow_mixed, title):
+@_FORCE
+def compare_command(runs, output, pdf_path, json_path, allow_mixed, title, force):
     """Compare RUNS (.mcap; the first is the reference): transition diagrams, thresholds
     and hysteresis widths with differences and uncertainties, whistle tones,
     spectrograms, regulation quality and metadata."""
@@ -55,23 +60,25 @@ def compare_command(runs, output, pdf_path, json_path, allow_mixed, title):
 
     if output.suffix.lower() not in (".html", ".htm"):
         raise InputFileError(f"{output}: the report must be an .html file (use --pdf for a PDF)")
-    _check_outputs(output, pdf_path, json_path)
+    from artmouth.outputs import atomic_output
+
+    _check_outputs(output, pdf_path, json_path, inputs=runs, force=force)
     precheck(runs, allow_mixed)  # before the analysis: metadata and channel counts only
     loaded = load_runs(list(runs))
     cmp = compare(loaded, allow_mixed=allow_mixed)
-    write_html(cmp, output, title=title)
+    with atomic_output(output, inputs=runs, force=force) as tmp:
+        write_html(cmp, tmp, title=title)
     click.echo(_summary(cmp))
     click.echo(f"wrote {output}")
     if pdf_path is not None:
         from .pdf import write_pdf
 
-        write_pdf(cmp, pdf_path)
+        with atomic_output(pdf_path, inputs=runs, force=force, what="--pdf") as tmp:
+            write_pdf(cmp, tmp)
         click.echo(f"wrote {pdf_path}")
     if json_path is not None:
-        try:
-            json_path.write_text(json.dumps(cmp.to_dict(), indent=2) + "\n")
-        except OSError as e:
-            raise InputFileError(f"cannot write {json_path}: {e.strerror or e}") from None
+        with atomic_output(json_path, inputs=runs, force=force, what="--json") as tmp:
+            tmp.write_text(json.dumps(cmp.to_dict(), indent=2) + "\n")
         click.echo(f"wrote {json_path}")
 
 
@@ -100,14 +107,17 @@ def _summary(cmp) -> str:
 
 
 def _figure_command(kind: str):
-    def command(run, output):
-        from .figures import check_writable, figure_format, save_figure, single_figure
+    def command(run, output, force):
+        from artmouth.outputs import atomic_output
+
+        from .figures import figure_format, save_figure, single_figure
         from .runs import load_run
 
         figure_format(output)
-        check_writable(output)
+        _check_outputs(output, inputs=(run,), force=force)
         fig = single_figure(kind, load_run(run))
-        save_figure(fig, output)
+        with atomic_output(output, inputs=(run,), force=force, keep_suffix=True) as tmp:
+            save_figure(fig, tmp)
         click.echo(f"wrote {output}")
 
     return command
@@ -119,7 +129,7 @@ for _kind, _help in (("transition", _TRANSITION_HELP), ("spectrogram", _SPECTROG
     report.command(_kind, help=_help)(
         click.argument("run", type=_RUN)(
             click.option("-o", "--output", type=click.Path(dir_okay=False, path_type=Path), required=True,
-                         help="Figure file (.png, .pdf or .svg).")(_figure_command(_kind))))
+                         help="Figure file (.png, .pdf or .svg).")(_FORCE(_figure_command(_kind)))))
 
 
 @click.command("reproduce", cls=OneLineCommand)
@@ -130,7 +140,8 @@ for _kind, _help in (("transition", _TRANSITION_HELP), ("spectrogram", _SPECTROG
               "be imported).")
 @click.option("--json", "as_json", is_flag=True, help="Print claims.json's object (rows with their kind, the "
               "fitted parameters, counts) on stdout instead of the table.")
-def reproduce(out_dir, keep_runs, strict, as_json):
+@click.option("--force", is_flag=True, help="Write into DIR even if it already holds files (they are replaced).")
+def reproduce(out_dir, keep_runs, strict, as_json, force):
     """Run the paper's experiments on the simulated rig; write every figure and the
     table of the paper's claims (markdown, JSON, HTML) to DIR.
 
@@ -139,9 +150,12 @@ def reproduce(out_dir, keep_runs, strict, as_json):
     """
     import json
 
+    from artmouth.outputs import check_directory_output
+
     from .reproduce import reproduce as run_all
     from .reproduce import summary_line, text_table
 
+    check_directory_output(out_dir, force=force)
     res = run_all(out_dir, keep_runs=keep_runs, log=lambda m: click.echo(m, err=True))
     status = res.exit_status(strict)
     if as_json:
