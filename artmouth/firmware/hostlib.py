@@ -50,6 +50,7 @@ def load(path: str | None = None) -> C.CDLL:
         "am_host_app_init": (C.c_long, [C.c_int, C.c_char_p, C.c_long]),
         "am_host_app_feed": (C.c_long, [_B, C.c_long, C.c_char_p, C.c_long]),
         "am_host_app_tick": (C.c_long, [C.c_uint, C.c_char_p, C.c_long]),
+        "am_host_app_period": (C.c_double, [C.c_double]),
     }
     for name, (res, args) in sig.items():
         f = getattr(lib, name)
@@ -155,6 +156,10 @@ class HostApp:
     def tick(self, periods: int) -> bytes:
         n = self.lib.am_host_app_tick(periods, self._out, len(self._out))
         return self._out.raw[:n]
+
+    def period(self, measured_pa: float) -> float:
+        """Board mode: one timer period with this ADC reading; the DAC command (V)."""
+        return self.lib.am_host_app_period(measured_pa)
 
 
 def c_frame_encode(ftype: int, seq: int, payload: bytes) -> bytes:

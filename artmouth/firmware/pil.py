@@ -19,6 +19,10 @@ from artmouth.errors import ArtmouthError
 from artmouth.firmware import wire as W
 
 
+#: frames in flight at most (the PIL firmware's 1 kB receive ring holds 24 exchange frames)
+MAX_WINDOW = 16
+
+
 class FirmwareError(ArtmouthError):
     """The firmware answered with an error frame, refused settings, or did not answer."""
 
@@ -184,6 +188,8 @@ class PilController:
         meas = None if plant else np.ascontiguousarray(measured_pa, dtype=np.float64)
         if plant is not None and window != 1:
             raise ValueError("a closed loop needs window=1 (the reading depends on the last command)")
+        if not 1 <= window <= MAX_WINDOW:
+            raise ValueError(f"window must be 1..{MAX_WINDOW} (the firmware's receive ring holds ~24 frames)")
         link = self.link
         last = float("nan")
         pending: list[tuple[int, int]] = []  # (k, seq)

@@ -191,13 +191,18 @@ int main(void)
     peripherals_init();
     am_app_send_banner(&app, 0);
     for (;;) {
-        while (ring_tail == ring_head)
-            am_wfi();
-        uint8_t b = ring[ring_tail % RING];
-        ring_tail = ring_tail + 1;
-        /* frames change what the timer's periods use: not in the middle of one */
+        am_wfi(); /* the timer (every 40 us) or a received byte wakes the loop */
+        while (ring_tail != ring_head) {
+            uint8_t b = ring[ring_tail % RING];
+            ring_tail = ring_tail + 1;
+            /* frames change what the timer's periods use: not in the middle of one */
+            am_irq_disable();
+            am_app_rx_byte(&app, b);
+            am_irq_enable();
+        }
+        /* the timer's periods run the watchdog; report a lost link once, from here */
         am_irq_disable();
-        am_app_rx_byte(&app, b);
+        am_app_tick(&app, 0);
         am_irq_enable();
     }
 }

@@ -152,3 +152,6 @@ API long am_host_app_tick(unsigned periods, uint8_t *out, long cap)
         out[i] = host_out[i];
     return m;
 }
+
+/* board mode (lockstep = 0): one timer period with an ADC reading; returns the DAC command */
+API double am_host_app_period(double measured_pa) { return am_app_period(&host_app, measured_pa); }

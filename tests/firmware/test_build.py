@@ -85,3 +85,24 @@ def test_host_lib_has_no_fused_multiply_add():
         pytest.skip("needs objdump (binutils)")
     dis = subprocess.run(["objdump", "-d", str(lib)], capture_output=True, text=True, check=True).stdout
     assert "vfmadd" not in dis and "vfmsub" not in dis
+
+
+def _symbols(elf):
+    out = subprocess.run(["arm-none-eabi-nm", str(elf)], capture_output=True, text=True, check=True).stdout
+    return {p[2]: int(p[0], 16) for p in (line.split() for line in out.splitlines()) if len(p) == 3}
+
+
+@pytest.mark.parametrize("target,entries", [
+    ("pil", {15: "SysTick_Handler", 16 + 0: "UART0RX_Handler"}),
+    ("nucleo-h743", {16 + 39: "USART3_IRQHandler", 16 + 54: "TIM6_DAC_IRQHandler", 1: "Reset_Handler"}),
+])
+def test_interrupt_vectors_point_at_their_handlers(target, entries):
+    """The vector table routes the UART/timer interrupts (IRQ numbers from the QEMU model / RM0433)."""
+    skip_unless("nucleo-h743")
+    elf = fwbuild.build(target)
+    text = subprocess.run(["arm-none-eabi-objcopy", "-O", "binary", "-j", ".text", str(elf), "/dev/stdout"],
+                          capture_output=True, check=True).stdout
+    sym = _symbols(elf)
+    for index, name in entries.items():
+        (addr,) = struct.unpack_from("<I", text, 4 * index)
+        assert addr == sym[name] | 1, f"vector {index} is {addr:#x}, {name} is at {sym[name]:#x}"

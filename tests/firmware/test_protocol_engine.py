@@ -158,3 +158,42 @@ def test_link_watchdog_reports_and_fails_safe(link, rec):
     r = link.exchange(1000.0, 0.0, 0.0, 5.0)
     assert link.async_errors and link.async_errors[0][0] == W.E_LINK_LOST
     assert r.fault == W.FAULT_LINK_LOST and r.command_v == -10.0 and r.status & W.ST_LINK_LOST
+
+
+def test_board_mode_periods_use_the_latest_setpoints(hostlib, rec):
+    """Board mode (the Nucleo's): EXCHANGE sets target/excitation/ceiling, the timer's periods use the ADC reading."""
+    app = hostlib.HostApp(lockstep=False)
+    reader = W.FrameReader()
+
+    def request(ftype, payload, seq):
+        out = reader.feed(app.feed(W.encode_frame(ftype, seq, payload)))
+        assert len(out) == 1
+        return W.decode_frame(out[0])
+
+    assert app.period(100.0) == -10.0  # before settings: the fail-safe command
+    assert request(W.HELLO, W.encode_hello(), 0)[0] == W.BANNER
+    sp = rec["sp"].copy()
+    sp[W.SAFETY_FIELDS.index("link_timeout")] = 100
+    t, _, p = request(W.SETTINGS, W.encode_settings(rec["cp"], sp), 1)
+    assert W.decode_settings_ack(p)[1]
+    t, _, p = request(W.SET_STATE, W.encode_law_state(rec["cs"]), 2)
+    n = 50
+    ceiling = rec["ceiling_v"][1]
+    t, _, p = request(W.EXCHANGE, W.encode_exchange(rec["target_pa"][0], 12345.0, 0.0, ceiling), 3)
+    first = W.decode_exchange_reply(p)
+    assert first.command_v == -10.0  # the reply carries the last period's result: none run yet
+    got = [app.period(rec["measured_pa"][k]) for k in range(n)]  # 50 timer periods, ADC readings
+    c = hostlib.HostControl(rec["cp"], sp)
+    c.set_law_state(rec["cs"])
+    ref = c.run(np.full(n, rec["target_pa"][0]), rec["measured_pa"][:n], ceiling_v=ceiling)
+    assert np.array_equal(bits(np.array(got)), bits(ref["command_v"]))  # measured 12345 in the frame was ignored
+    t, _, p = request(W.EXCHANGE, W.encode_exchange(rec["target_pa"][0], 0.0, 0.0, ceiling), 4)
+    assert bits(np.array([W.decode_exchange_reply(p).command_v]))[0] == bits(np.array([got[-1]]))[0]
+    # the watchdog counts the timer's periods: 100 without a frame -> link lost, fail-safe
+    for _ in range(99):
+        app.period(rec["measured_pa"][n])
+    assert app.period(rec["measured_pa"][n]) == -10.0
+    (frame,) = reader.feed(app.tick(0))  # the board's main loop reports it once
+    ftype, _, payload = W.decode_frame(frame)
+    assert ftype == W.ERROR and W.decode_error(payload)[0] == W.E_LINK_LOST
+    assert app.tick(0) == b""
