@@ -23,3 +23,7 @@ class ParameterError(ArtmouthError, ValueError):
 
 class InputFileError(ArtmouthError):
     """A file is missing, unreadable or malformed."""
+
+
+class OutputFileError(ArtmouthError):
+    """An output file cannot be created or written."""

@@ -28,8 +28,7 @@ import os
 import stat
 from pathlib import Path
 
-from artmouth.errors import ArtmouthError
-from artmouth.io._common import OutputFileError
+from artmouth.errors import ArtmouthError, OutputFileError
 
 PARTIAL = ".partial"
 

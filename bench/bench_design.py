@@ -22,7 +22,7 @@ from artmouth.experiments import identification as ex
 from artmouth.regulate import describing as dsc
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 
 def timed(fn, *a, **k):

@@ -52,7 +52,7 @@ def bench_coupled(geo, repeats=3):
     """120 s of the simulated rig regulating the theta ramp into the recorder."""
     try:
         from artmouth.regulate.settings import controller_preset
-        from artmouth.rig.parameters import RigParameters
+        from artmouth.plant.parameters import RigParameters
         from artmouth.rig.simulated import SimulatedRig
     except Exception as exc:
         return None, f"rig not available ({type(exc).__name__}: {exc})"

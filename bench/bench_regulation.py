@@ -32,7 +32,7 @@ from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.rig import static_model as sm
+from artmouth.plant import static_model as sm
 
 FULL = RigParameters()
 CLEAN = FULL.with_overrides({"valve": {"friction": False}, "sensor": {"noise": False}})

@@ -24,7 +24,7 @@ from artmouth.regulate import describing as dsc  # noqa: E402
 from artmouth.regulate import identify as idf  # noqa: E402
 from artmouth.regulate import linear as lin  # noqa: E402
 from artmouth.regulate.tuning import StepPrediction  # noqa: E402
-from artmouth.rig.parameters import RigParameters  # noqa: E402
+from artmouth.plant.parameters import RigParameters  # noqa: E402
 
 DATASHEET_KV = 0.04  #: the manufacturer's kv (m^3/h), paper III.A.2
 

@@ -1,7 +1,7 @@
 """A protocol value from Python-level pieces: rig parameters, controller settings, a target, a command.
 
 The paper's experiments are plans like any shipped protocol: these helpers turn
-what an experiment states (a :class:`~artmouth.rig.parameters.RigParameters`, a
+what an experiment states (a :class:`~artmouth.plant.parameters.RigParameters`, a
 :class:`~artmouth.regulate.settings.ControllerSettings`, a
 :class:`~artmouth.regulate.targets.PiecewiseLinear` target, a DAC command profile)
 into a validated :class:`~artmouth.protocol.schema.Protocol`, which
@@ -16,7 +16,7 @@ from artmouth.protocol.loader import parse_protocol
 from artmouth.protocol.schema import Protocol
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.regulate.targets import PiecewiseLinear
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 
 def trajectory(target: PiecewiseLinear) -> list[dict]:

@@ -39,8 +39,8 @@ from artmouth.regulate import identify as idf
 from artmouth.regulate.commands import evaluate_command, segment_duration as _segment_duration
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig import static_model as sm
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant import static_model as sm
+from artmouth.plant.parameters import RigParameters
 
 FLOW_NOISE_M3S = 0.1 / 60_000.0  #: flow-meter noise, rms per sample (0.1 L/min)
 OPENING_NOISE = 0.002  #: armature-position sensor noise, rms per sample (fraction of the stroke)

@@ -17,7 +17,7 @@ from artmouth.experiments.build import protocol_for
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 RATE_HZ = 25_000.0
 

@@ -7,7 +7,7 @@ run into parquet, CSV or WAV.  Formats and schemas: :mod:`artmouth.io.schemas`
 and :mod:`artmouth.io.writer`.
 """
 
-from ._common import OutputFileError
+from artmouth.errors import OutputFileError
 from .reader import Run, open_run
 from .recover import recover
 from .writer import RunWriter

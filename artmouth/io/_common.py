@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.errors import ArtmouthError, OutputFileError, ParameterError  # noqa: F401 (OutputFileError: re-exported)
 
 #: MCAP metadata record names.
 RUN_RECORD = "run"  # the metadata dict given to RunWriter, one key per top-level key
@@ -19,10 +19,6 @@ RUN_END_RECORD = "run_end"  # written by finish(); absent => the writer crashed
 
 RUN_STATUSES = ("complete", "interrupted", "aborted")
 FORMAT_NAME = "artmouth-run"
-
-
-class OutputFileError(ArtmouthError):
-    """An output file cannot be created or written."""
 
 
 def one_line(text: object) -> str:

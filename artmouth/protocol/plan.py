@@ -17,11 +17,18 @@ from artmouth.paths import data_dir
 from artmouth.protocol.schema import MAX_DURATION_S, Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
-from artmouth.rig.parameters import RigParameters, load_rig_parameters
+from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.signals import CONTROL_SIGNALS
 
-#: Measured size of zstd-compressed float32 blocks relative to raw (mcap-logging notes: 51/84).
-COMPRESSION_RATIO = 0.6
+#: zstd-compressed size of a run's MCAP relative to its raw records, measured: ramp_G4 (120 s, acoustic
+#: on) 71.2 MB of 144.5 MB = 0.49, ramp_Eb 0.51, hold_500Pa 0.52, identify_valve (no acoustic) 0.46.
+#: Runs whose signals are flat most of the time compress better (identify_process: 0.20), so for
+#: them the estimate is an upper bound.
+COMPRESSION_RATIO = 0.5
+#: Bytes of one /telemetry message: t_s (double) and error_pa (float) with their tags, MCAP's
+#: message record header (opcode, length, channel, sequence, log and publish times: 31 B); plus
+#: 5 B (tag + float) per recorded signal.
+TELEMETRY_FIXED_BYTES = 9 + 5 + 31
 
 
 @dataclass(frozen=True)
@@ -78,15 +85,19 @@ class Plan:
         return theta(lo), theta(hi)
 
     def expected_size_bytes(self) -> int:
-        """Estimate of the MCAP file size (float32 blocks, zstd)."""
+        """Estimate of the MCAP file size (float32 blocks, 1 kHz telemetry, zstd), for the longest
+        duration plus the closing log that follows every end (0.1 s with the valve in its
+        fail-safe state). Within a few % of the measured size of the shipped 120 s ramps."""
+        from artmouth.engine.core import CLOSING_TAIL_S  # here: the engine imports this module
+
         rec = self.protocol.recording
         n_signals = len(CONTROL_SIGNALS) if rec.signals == "all" else len(rec.signals)
         per_s = 4 * n_signals * self.rig.loop.control_rate_hz
-        acoustic_rate = self.instrument.get("acoustic_rate_hz", 0.0) if rec.acoustic else 0.0
+        acoustic_rate = (self.instrument.get("acoustic_rate_hz") or 0.0) if rec.acoustic else 0.0
         per_s += 4 * acoustic_rate
         if rec.telemetry:
-            per_s += 1000 * 4 * 8
-        return int(per_s * self.duration_s * COMPRESSION_RATIO)
+            per_s += 1000 * (TELEMETRY_FIXED_BYTES + 5 * n_signals)
+        return int(per_s * (self.duration_s + CLOSING_TAIL_S) * COMPRESSION_RATIO)
 
 
 def _rig_parameters(protocol: Protocol) -> RigParameters:

@@ -189,7 +189,7 @@ class SafetySection(_Strict):
 
     ``max_pressure_pa`` bounds the targets and trips the rig's safety layer;
     ``max_rate_pa_s`` bounds the ramps of the trajectory; the other fields set the
-    run-time interlocks (see :class:`artmouth.rig.parameters.SafetyParameters`) and
+    run-time interlocks (see :class:`artmouth.plant.parameters.SafetyParameters`) and
     the engine's checks: regulation lost when |error| > max(track_error_pa, 10 % of
     the target) for track_time_s, and a watchdog on a stalled loop.
     """

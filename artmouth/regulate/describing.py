@@ -39,7 +39,7 @@ import scipy.optimize
 from artmouth.errors import ParameterError
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 
 # ------------------------------------------------------------------ nonlinearities

@@ -33,7 +33,7 @@ import scipy.signal
 
 from artmouth.constants import PA_PER_BAR, PATM_PA, air_density
 from artmouth.errors import ParameterError
-from artmouth.rig.valve import valve_flow_m3s
+from artmouth.plant.valve import valve_flow_m3s
 
 
 @dataclass(frozen=True)
@@ -95,7 +95,7 @@ class KvFit:
 
 def flow_law(kv: float, p1_rel_bar: np.ndarray, p2_rel_pa: np.ndarray | float = 0.0,
              temperature_k: float = 293.15, opening: float = 1.0) -> np.ndarray:
-    """Eq. 3/4 (via :func:`artmouth.rig.valve.valve_flow_m3s`) on arrays: m^3/s at ambient density."""
+    """Eq. 3/4 (via :func:`artmouth.plant.valve.valve_flow_m3s`) on arrays: m^3/s at ambient density."""
     p1 = np.asarray(p1_rel_bar, dtype=float) * PA_PER_BAR + PATM_PA
     p2 = np.broadcast_to(np.asarray(p2_rel_pa, dtype=float), p1.shape) + PATM_PA
     rho = air_density(temperature_k, PATM_PA)

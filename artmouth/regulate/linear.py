@@ -36,8 +36,8 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig import static_model as sm
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant import static_model as sm
+from artmouth.plant.parameters import RigParameters
 
 
 class ModelError(ArtmouthError):

@@ -26,7 +26,7 @@ import numpy as np
 from artmouth.errors import ParameterError
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 
 @dataclass(frozen=True)

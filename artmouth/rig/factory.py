@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 from artmouth.errors import ParameterError
-from artmouth.protocol.plan import Plan
 from artmouth.rig.simulated import SimulatedRig
 
 TARGETS = ("sim",)
 
 
-def make_rig(plan: Plan, seed: int, target: str = "sim"):
-    """The rig of a plan: its parameters, and the instrument model when the instrument sounds."""
+def make_rig(plan, seed: int, target: str = "sim"):
+    """The rig of a plan (:class:`artmouth.protocol.plan.Plan`): its parameters, and the instrument model
+    when the instrument sounds."""
     if target != "sim":
         raise ParameterError("--target", target, "one of " + ", ".join(TARGETS))
     inst = plan.protocol.instrument

@@ -13,7 +13,7 @@ One call advances a block of control periods. Per period (dt = 1/25 kHz):
    that very period and the controller no longer runs; otherwise the controller
    computes the command (:func:`artmouth.regulate.law.controller_step`); the
    flow-limit interlock caps it at the command whose steady flow holds the maximum
-   pressure (:func:`artmouth.rig.static_model.command_ceiling_v`);
+   pressure (:func:`artmouth.plant.static_model.command_ceiling_v`);
 3. the DAC quantises and clamps it, the amplifier turns it into a coil current
    (20 mA/V around 200 mA) clipped to 0..400 mA;
 4. the supply pressure P1 (with its optional sinusoidal and random drift) sets
@@ -43,7 +43,7 @@ from artmouth import rng as _rng
 from artmouth.constants import PA_PER_BAR, PATM_PA
 from artmouth.regulate.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.instruments import recorder_step
-from artmouth.rig.valve import valve_flow_m3s
+from artmouth.plant.valve import valve_flow_m3s
 
 # plant parameter indices
 Q_DT = 0

@@ -18,10 +18,9 @@ from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 class ReplayRig:
     """Plays back the control (and acoustic) signals of an MCAP run, block by block."""
 
-    def __init__(self, path):
-        from artmouth.io import open_run
-
-        run = open_run(path)
+    def __init__(self, run):
+        """``run``: a recorded run (:func:`artmouth.io.open_run`)."""
+        path = getattr(run, "path", "<run>")
         self.path = str(path)
         self._control = run.control_arrays()
         missing = sorted(set(CONTROL_SIGNALS) - set(self._control))

@@ -11,9 +11,9 @@ from artmouth import rng as _rng
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.rig import kernel as K
-from artmouth.rig import static_model as sm
-from artmouth.rig.parameters import RigParameters
-from artmouth.rig.valve import valve_flow_m3s
+from artmouth.plant import static_model as sm
+from artmouth.plant.parameters import RigParameters
+from artmouth.plant.valve import valve_flow_m3s
 from artmouth.constants import PATM_PA
 from artmouth.errors import ParameterError
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock

@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 
 from artmouth.experiments import identification as ex
-from artmouth.rig.parameters import RigParameters
+from artmouth.plant.parameters import RigParameters
 
 RIG = RigParameters()
 QUIET = RIG.with_overrides({"sensor": {"noise": False}})

@@ -8,7 +8,7 @@ import pytest
 from artmouth.experiments import identification as ex
 from artmouth.errors import ParameterError
 from artmouth.regulate import identify as idf
-from artmouth.rig import static_model as sm
+from artmouth.plant import static_model as sm
 
 from design_helpers import RIG, experiment_run, rel_err
 

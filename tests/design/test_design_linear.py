@@ -9,7 +9,7 @@ import pytest
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset
-from artmouth.rig import static_model as sm
+from artmouth.plant import static_model as sm
 
 from design_helpers import RIG
 

@@ -16,7 +16,7 @@ def test_replay_rig_runs_a_shipped_protocol_through_the_unchanged_engine(tmp_pat
     loaded = load_protocol("hold_500Pa.yaml")
     original = run_protocol(loaded, output=tmp_path / "original.mcap")
     assert original.status == "complete"
-    rig = ReplayRig(original.output)
+    rig = ReplayRig(open_run(original.output))
     assert isinstance(rig, Rig)  # the runtime-checkable interface, nothing more
     keep = Collector()
     result = run(make_plan(loaded.protocol), rig, [keep, McapLog(tmp_path / "replayed.mcap")],

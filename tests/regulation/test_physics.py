@@ -11,8 +11,8 @@ from artmouth.experiments import regulation as ex
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.rig import static_model as sm
-from artmouth.rig.valve import valve_flow_m3s
+from artmouth.plant import static_model as sm
+from artmouth.plant.valve import valve_flow_m3s
 
 
 @pytest.mark.parametrize("load", ["recorder", "leak"])
