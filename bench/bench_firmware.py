@@ -125,10 +125,33 @@ def speed(make_transport, r: dict, n: int, runs: int = 3) -> tuple[float, float]
     return statistics.median(rates), statistics.median(rtts)
 
 
+def whole_ramp() -> None:
+    """The paper's 120 s sweep 0 -> 3 kPa -> 0 with adaptive-dither: firmware in QEMU vs the rig, every period."""
+    r = record("adaptive-dither", tg.up_down_ramp(0.0, 3000.0, 60.0, 60.0))
+    n = len(r["target"])
+    sh = fwbuild.build("pil-sh")
+    t0 = time.perf_counter()
+    with QemuSemihosting(sh, cpu=0) as t:
+        pil = PilController(FirmwareLink(t, timeout_s=60.0), r["cp"], r["sp"], law_state=r["cs"])
+        out = {"command_v": np.empty(n)}
+        block = 250_000
+        for a in range(0, n, block):
+            out["command_v"][a:a + block] = pil.run_block(r["target"][a:a + block], r["measured"][a:a + block],
+                                                          ceiling_v=r["ceiling"])["command_v"]
+        pil.stop()
+    wall = time.perf_counter() - t0
+    diff = np.abs(out["command_v"] - r["command"]) / (20.0 / 2**16)
+    same = np.array_equal(out["command_v"].view(np.uint64), r["command"].view(np.uint64))
+    print(f"\nwhole 120 s ramp over semihosting: {n} periods in {wall:.0f} s ({n / wall:.0f} steps/s), "
+          f"max |command - rig| = {diff.max():.3g} LSB, bit-identical: {same}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--no-speed", action="store_true", help="skip the lockstep speed runs")
+    ap.add_argument("--whole", action="store_true",
+                    help="also the paper's whole 120 s up/down ramp (3 M periods) in lockstep over semihosting")
     args = ap.parse_args()
     n = args.steps
     elf, plugin = fwbuild.build("pil"), fwbuild.build("plugin")
@@ -165,6 +188,8 @@ def main() -> None:
         print(f"  semihosting FIFOs   : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
     finally:
         os.sched_setaffinity(0, me)
+    if args.whole:
+        whole_ramp()
     print(f"\nload average now: {os.getloadavg()[0]:.1f} (other work on this machine slows the lockstep figures)")
 
 

@@ -5,6 +5,8 @@
 #   make host-lib     the same sources as build/host/libartmouth_fw.so (ctypes)
 #   make host-tests   build and run the C tests on the host (codec vectors)
 #   make plugin       QEMU TCG plugin counting instructions -> build/host/libinsn_count.so
+# Artifacts are written to a temporary name and renamed: a process that has the old .so mapped or
+# is loading the old ELF in QEMU keeps a whole file while another test process rebuilds.
 # Bit-exactness with the numba reference needs -ffp-contract=off (no fused multiply-add) and no fast-math.
 
 CROSS ?= arm-none-eabi-
@@ -29,7 +31,7 @@ COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"' $(EXT
 M7 := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 M7LD := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
 
-.PHONY: all pil pil-sh nucleo-h743 host-lib host-tests plugin build-id clean
+.PHONY: all pil pil-sh nucleo-h743 host-lib host-tests codec-test plugin build-id clean
 all: host-lib pil nucleo-h743
 
 build-id:
@@ -43,7 +45,8 @@ $(B)/pil/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil
 $(B)/pil/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
 $(B)/pil/artmouth-pil.elf: $(PIL_OBJ) hal/mps2_an500.ld
-	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PIL_OBJ) -lm -o $@ -Wl,-Map,$(B)/pil/artmouth-pil.map
+	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PIL_OBJ) -lm -o $@.tmp -Wl,-Map,$(B)/pil/artmouth-pil.map
+	mv -f $@.tmp $@
 
 PILSH_OBJ := $(patsubst src/%.c,$(B)/pil-sh/%.o,$(CORE)) $(B)/pil-sh/pil_mps2.o
 pil-sh: $(B)/pil-sh/artmouth-pil-sh.elf
@@ -52,7 +55,8 @@ $(B)/pil-sh/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-sh
 $(B)/pil-sh/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-sh
 	$(CROSS)gcc $(COMMON) $(M7) -DAM_PIL_SEMIHOSTING=1 -c $< -o $@
 $(B)/pil-sh/artmouth-pil-sh.elf: $(PILSH_OBJ) hal/mps2_an500.ld
-	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PILSH_OBJ) -lm -o $@
+	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PILSH_OBJ) -lm -o $@.tmp
+	mv -f $@.tmp $@
 
 # ---- Nucleo-H743ZI (STM32H743ZI, 480 MHz Cortex-M7) ----
 NUC_OBJ := $(patsubst src/%.c,$(B)/nucleo/%.o,$(CORE)) $(B)/nucleo/nucleo_h743.o
@@ -62,23 +66,28 @@ $(B)/nucleo/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/nucleo
 $(B)/nucleo/nucleo_h743.o: hal/nucleo_h743.c $(HDRS) Makefile $(ID_STAMP) | $(B)/nucleo
 	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
 $(B)/nucleo/artmouth-nucleo-h743.elf: $(NUC_OBJ) hal/stm32h743.ld
-	$(CROSS)gcc $(M7) $(M7LD) -T hal/stm32h743.ld $(NUC_OBJ) -lm -o $@
-	$(CROSS)objcopy -O binary $@ $(B)/nucleo/artmouth-nucleo-h743.bin
+	$(CROSS)gcc $(M7) $(M7LD) -T hal/stm32h743.ld $(NUC_OBJ) -lm -o $@.tmp
+	$(CROSS)objcopy -O binary $@.tmp $(B)/nucleo/artmouth-nucleo-h743.bin
+	mv -f $@.tmp $@
 
 # ---- host ----
 host-lib: $(B)/host/libartmouth_fw.so
 $(B)/host/libartmouth_fw.so: $(CORE) src/hostapi.c $(HDRS) Makefile $(ID_STAMP) | $(B)/host
-	$(HOSTCC) $(COMMON) -fPIC -shared -fvisibility=hidden $(CORE) src/hostapi.c -lm -o $@
+	$(HOSTCC) $(COMMON) -fPIC -shared -fvisibility=hidden $(CORE) src/hostapi.c -lm -o $@.tmp
+	mv -f $@.tmp $@
 
+codec-test: $(B)/host/test_codec
 host-tests: $(B)/host/test_codec
 	$(B)/host/test_codec $(VECTORS)
 $(B)/host/test_codec: tests/test_codec.c $(CORE) $(HDRS) Makefile $(ID_STAMP) | $(B)/host
-	$(HOSTCC) $(WARN) $(MATH) -O2 -DAM_BUILD_ID='"$(BUILD_ID)"' tests/test_codec.c $(CORE) -lm -o $@
+	$(HOSTCC) $(WARN) $(MATH) -O2 -DAM_BUILD_ID='"$(BUILD_ID)"' tests/test_codec.c $(CORE) -lm -o $@.tmp
+	mv -f $@.tmp $@
 
 # QEMU TCG plugin counting instructions (bench/bench_firmware.py)
 plugin: $(B)/host/libinsn_count.so
 $(B)/host/libinsn_count.so: tools/insn_count.c Makefile | $(B)/host
-	$(HOSTCC) -std=c11 -Wall -Wextra -Werror -O2 -fPIC -shared -fvisibility=hidden $< -o $@
+	$(HOSTCC) -std=c11 -Wall -Wextra -Werror -O2 -fPIC -shared -fvisibility=hidden $< -o $@.tmp
+	mv -f $@.tmp $@
 
 $(B)/pil $(B)/pil-sh $(B)/nucleo $(B)/host:
 	mkdir -p $@

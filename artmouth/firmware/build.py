@@ -25,9 +25,10 @@ TARGETS = {
     "pil-sh": "build/pil-sh/artmouth-pil-sh.elf",
     "nucleo-h743": "build/nucleo/artmouth-nucleo-h743.elf",
     "host-tests": None,
+    "codec-test": "build/host/test_codec",
     "plugin": "build/host/libinsn_count.so",
 }
-_HOST_TARGETS = ("host-lib", "host-tests", "plugin")
+_HOST_TARGETS = ("host-lib", "host-tests", "codec-test", "plugin")
 
 
 class ToolMissing(ArtmouthError):

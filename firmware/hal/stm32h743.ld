@@ -13,6 +13,7 @@ SECTIONS
     {
         KEEP(*(.vectors))
         . = ALIGN(4);
+        *safety.o(.text.am_safety_link_elapsed)  /* the watchdog's clock ticks, not the step: outside the range */
         __control_start = .;
         *law.o(.text .text.*)
         *safety.o(.text .text.*)

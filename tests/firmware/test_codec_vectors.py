@@ -140,12 +140,8 @@ def test_c_codec_through_the_host_library(hostlib, name, kind, f):
 
 
 def _c_test_program():
-    skip_unless("host-tests")
-    fwbuild.build("host-lib")
-    exe = fwbuild.firmware_dir() / "build" / "host" / "test_codec"
-    d = fwbuild.firmware_dir()
-    subprocess.run(["make", "-s", "-C", str(d), "build/host/test_codec"], check=True, capture_output=True)
-    return exe
+    skip_unless("codec-test")
+    return fwbuild.build("codec-test")
 
 
 def test_c_test_program_passes_the_vectors():
