@@ -170,13 +170,31 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
         sys.exit(ended.exit_code)
     result = {"target_pa": target_pa, "controller": controller, "load": load, "seed": seed,
               **stats.to_dict(ended.duration_s, ended.wall_s)}
+    # the mouth pressure over the second half, from the error statistics: mean target + mean error;
+    # about its mean, its spread is the error's (exact for a hold, where the target is constant)
+    start = target_pa if ramp_from_pa is None else ramp_from_pa
+    pm_mean = start + 0.75 * (target_pa - start) + result["mean_error_pa"]
+    pm_std = math.sqrt(max(result["rms_error_pa"] ** 2 - result["mean_error_pa"] ** 2, 0.0))
+    if settings.open_loop:
+        result.update({"open_loop": True, "command_v": settings.feedforward_static_v,
+                       "pm_second_half_mean_pa": pm_mean})
     if as_json:
         click.echo(json.dumps(result))
         return
-    click.echo(f"regulated {target.duration_s:g} s at {target_pa:g} Pa ({controller} controller, {load} load, "
-               f"seed {seed})")
-    click.echo(f"  second half: mean error {result['mean_error_pa']:+.3f} Pa, rms {result['rms_error_pa']:.3f} Pa, "
-               f"max |error| {result['max_abs_error_pa']:.3f} Pa")
+    what = (f"{target.duration_s:g} s at {target_pa:g} Pa" if ramp_from_pa is None
+            else f"ramp {ramp_from_pa:g} -> {target_pa:g} Pa over {target.duration_s:g} s")
+    if settings.open_loop:  # no feedback: an error to the target would mean nothing
+        dither = (f" + {settings.dither_shape} dither {settings.dither_amplitude_v:g} V at "
+                  f"{settings.dither_frequency_hz:g} Hz" if settings.dither_amplitude_v and
+                  settings.dither_shape != "none" else "")
+        click.echo(f"open loop {target.duration_s:g} s ({load} load, seed {seed}): command "
+                   f"{settings.feedforward_static_v:g} V{dither}, no feedback (the target is not tracked)")
+        click.echo(f"  second half: mouth pressure {pm_mean:.2f} Pa" +
+                   (f" ± {pm_std:.2f} Pa (std)" if ramp_from_pa is None else " (mean)") + " measured")
+    else:
+        click.echo(f"regulated {what} ({controller} controller, {load} load, seed {seed})")
+        click.echo(f"  second half: mean error {result['mean_error_pa']:+.3f} Pa, rms {result['rms_error_pa']:.3f} "
+                   f"Pa, max |error| {result['max_abs_error_pa']:.3f} Pa")
     click.echo(f"  wall {result['wall_s']:.3f} s ({result['real_time_factor']:.0f}x real time)")
 
 

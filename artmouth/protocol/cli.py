@@ -91,12 +91,16 @@ def run(file, output, seed, json_summary, dry_run, quiet, force):
             bar.close()
     click.echo(f"{result.status}: {result.duration_s:g} s simulated in {result.wall_s:.2f} s"
                + (f" ({result.reason})" if result.reason else ""))
-    click.echo(f"  {'segment':<22}{'mean err':>10}{'rms err':>10}{'max |err|':>11}  (Pa, measured - target)")
-    for s in result.segments:
-        d = s.to_dict()
-        extra = "" if s.settled is None else ("  settled" if s.settled else "  NOT settled")
-        click.echo(f"  {f'{s.index}:{s.kind}':<22}{d['mean_error_pa']:>10.3f}{d['rms_error_pa']:>10.3f}"
-                   f"{d['max_abs_error_pa']:>11.3f}{extra}")
+    if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing
+        for line in _open_loop_lines(loaded, result):
+            click.echo(f"  {line}")
+    else:
+        click.echo(f"  {'segment':<22}{'mean err':>10}{'rms err':>10}{'max |err|':>11}  (Pa, measured - target)")
+        for s in result.segments:
+            d = s.to_dict()
+            extra = "" if s.settled is None else ("  settled" if s.settled else "  NOT settled")
+            click.echo(f"  {f'{s.index}:{s.kind}':<22}{d['mean_error_pa']:>10.3f}{d['rms_error_pa']:>10.3f}"
+                       f"{d['max_abs_error_pa']:>11.3f}{extra}")
     click.echo(f"output: {result.output} ({_human_size(result.size_bytes)})")
     if json_summary:
         _write_json(json_summary, result.to_dict(), force, inputs=(loaded.path, result.output))
@@ -105,6 +109,55 @@ def run(file, output, seed, json_summary, dry_run, quiet, force):
                    f"exit code {result.exit_code} as the file says", err=True)
     if result.exit_code:
         sys.exit(result.exit_code)
+
+
+def _open_loop(loaded) -> bool:
+    from artmouth.protocol.plan import make_plan
+
+    return make_plan(loaded.protocol).controller.open_loop
+
+
+def _command_text(seg) -> str:
+    if seg.type == "hold":
+        return f"hold {seg.command_v:g} V {seg.duration_s:g} s"
+    if seg.type == "ramp":
+        return f"ramp {seg.from_v:g} -> {seg.to_v:g} V {seg.duration_s:g} s"
+    return f"chirp {seg.bias_v:g} ± {seg.amplitude_v:g} V {seg.f0_hz:g}-{seg.f1_hz:g} Hz {seg.duration_s:g} s"
+
+
+def _open_loop_lines(loaded, result) -> list[str]:
+    """What an open-loop run did: the command profile, and the command and mouth-pressure
+    ranges measured in its file over the trajectory (the closing log excluded)."""
+    from artmouth.errors import ArtmouthError
+    from artmouth.io import open_run
+
+    profile = ", ".join(_command_text(c) for c in loaded.protocol.command) or "the controller's feed-forward only"
+    lines = [f"open loop (no feedback, no target tracked); command: {profile}"]
+    want = ("command_v", "pm_measured_pa")
+    lo, hi, total, n = {k: float("inf") for k in want}, {k: -float("inf") for k in want}, 0.0, 0
+    try:
+        run = open_run(result.output)
+        names = [k for k in want if k in run.signals()]
+        window, t0 = 30.0, 0.0  # windows: a long run is never held in memory whole
+        while names and t0 < result.duration_s:
+            t1 = min(t0 + window, result.duration_s)
+            for _t, arrays, _rate in run.iter_blocks(start_s=t0, end_s=t1, signals=names):
+                for k in names:
+                    lo[k], hi[k] = min(lo[k], float(arrays[k].min())), max(hi[k], float(arrays[k].max()))
+                if "pm_measured_pa" in arrays:
+                    total += float(arrays["pm_measured_pa"].sum())
+                    n += arrays["pm_measured_pa"].size
+            t0 = t1
+    except (ArtmouthError, OSError, ValueError) as e:
+        return lines + [f"(ranges not read back from {result.output}: {e})"]
+    for k, label, unit, fmt in (("command_v", "command sent  ", "V", ".3f"),
+                                ("pm_measured_pa", "mouth pressure", "Pa", ".1f")):
+        if lo[k] <= hi[k]:
+            mean = f" measured, mean {total / n:.1f} Pa" if k == "pm_measured_pa" and n else ""
+            lines.append(f"{label}  {lo[k]:{fmt}} .. {hi[k]:{fmt}} {unit}{mean}")
+        else:
+            lines.append(f"{label}  not recorded")
+    return lines
 
 
 def _check_outputs(loaded, output, json_summary, force: bool) -> None:
