@@ -1,6 +1,7 @@
 # artmouth firmware: the 25 kHz controller (law + safety + protocol) for Cortex-M7 and the host.
 #   make pil          ELF for QEMU mps2-an500 over UART0          -> build/pil/artmouth-pil.elf
 #   make pil-sh       ELF for QEMU mps2-an500 over semihosting    -> build/pil-sh/artmouth-pil-sh.elf
+#   make pil-poll     the UART ELF busy-polling instead of WFI + RX interrupt (comparison only)
 #   make nucleo-h743  ELF for a Nucleo-H743ZI (compiled, not run) -> build/nucleo/artmouth-nucleo-h743.elf
 #   make host-lib     the same sources as build/host/libartmouth_fw.so (ctypes)
 #   make host-tests   build and run the C tests on the host (codec vectors)
@@ -31,7 +32,7 @@ COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"' $(EXT
 M7 := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 M7LD := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
 
-.PHONY: all pil pil-sh nucleo-h743 host-lib host-tests codec-test plugin build-id clean
+.PHONY: all pil pil-sh pil-poll nucleo-h743 host-lib host-tests codec-test plugin build-id clean
 all: host-lib pil nucleo-h743
 
 build-id:
@@ -56,6 +57,16 @@ $(B)/pil-sh/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-s
 	$(CROSS)gcc $(COMMON) $(M7) -DAM_PIL_SEMIHOSTING=1 -c $< -o $@
 $(B)/pil-sh/artmouth-pil-sh.elf: $(PILSH_OBJ) hal/mps2_an500.ld
 	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PILSH_OBJ) -lm -o $@.tmp
+	mv -f $@.tmp $@
+
+PILPOLL_OBJ := $(patsubst src/%.c,$(B)/pil-poll/%.o,$(CORE)) $(B)/pil-poll/pil_mps2.o
+pil-poll: $(B)/pil-poll/artmouth-pil-poll.elf
+$(B)/pil-poll/%.o: src/%.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-poll
+	$(CROSS)gcc $(COMMON) $(M7) -c $< -o $@
+$(B)/pil-poll/pil_mps2.o: hal/pil_mps2.c $(HDRS) Makefile $(ID_STAMP) | $(B)/pil-poll
+	$(CROSS)gcc $(COMMON) $(M7) -DAM_PIL_POLL=1 -c $< -o $@
+$(B)/pil-poll/artmouth-pil-poll.elf: $(PILPOLL_OBJ) hal/mps2_an500.ld
+	$(CROSS)gcc $(M7) $(M7LD) -T hal/mps2_an500.ld $(PILPOLL_OBJ) -lm -o $@.tmp
 	mv -f $@.tmp $@
 
 # ---- Nucleo-H743ZI (STM32H743ZI, 480 MHz Cortex-M7) ----
@@ -89,7 +100,7 @@ $(B)/host/libinsn_count.so: tools/insn_count.c Makefile | $(B)/host
 	$(HOSTCC) -std=c11 -Wall -Wextra -Werror -O2 -fPIC -shared -fvisibility=hidden $< -o $@.tmp
 	mv -f $@.tmp $@
 
-$(B)/pil $(B)/pil-sh $(B)/nucleo $(B)/host:
+$(B)/pil $(B)/pil-sh $(B)/pil-poll $(B)/nucleo $(B)/host:
 	mkdir -p $@
 
 clean:

@@ -23,6 +23,7 @@ TARGETS = {
     "host-lib": "build/host/libartmouth_fw.so",
     "pil": "build/pil/artmouth-pil.elf",
     "pil-sh": "build/pil-sh/artmouth-pil-sh.elf",
+    "pil-poll": "build/pil-poll/artmouth-pil-poll.elf",
     "nucleo-h743": "build/nucleo/artmouth-nucleo-h743.elf",
     "host-tests": None,
     "codec-test": "build/host/test_codec",
@@ -71,7 +72,7 @@ def missing_tools(target: str) -> list[str]:
                              capture_output=True, text=True).stdout.strip()
         if not out or not Path(out).is_file():
             missing.append("newlib for arm-none-eabi")
-    if target in ("pil", "pil-sh", "qemu") and not _have("qemu-system-arm"):
+    if target in ("pil", "pil-sh", "pil-poll", "qemu") and not _have("qemu-system-arm"):
         missing.append("qemu-system-arm")
     return missing
 

@@ -7,6 +7,7 @@
  * SysTick (CPU clock, 1 ms) is the link watchdog's clock: 25 control periods per tick.
  * A banner frame is sent once at boot: the host waits for it before its HELLO.
  *
+ * AM_PIL_POLL=1 (make pil-poll) busy-polls UART0 STATE instead, for comparison: measured slower.
  * Build with AM_PIL_SEMIHOSTING=1 for the Arm semihosting transport instead (two host FIFOs,
  * QEMU `-semihosting-config enable=on,target=native`): same engine, only the byte I/O changes.
  */
@@ -70,7 +71,11 @@ static void io_write(const uint8_t *d, size_t n)
         UART0_DATA = d[i];
     }
 }
+#if AM_PIL_POLL
+#define BOARD "mps2-an500-poll"
+#else
 #define BOARD "mps2-an500"
+#endif
 #endif
 
 void Default_Handler(void);
@@ -101,9 +106,14 @@ void UART0RX_Handler(void)
 static void uart_init(void)
 {
     UART0_BAUDDIV = 16;
+#if AM_PIL_POLL
+    UART0_CTRL = UART_CTRL_TXEN | UART_CTRL_RXEN;
+    (void)UART0_DATA;
+#else
     UART0_CTRL = UART_CTRL_TXEN | UART_CTRL_RXEN | UART_CTRL_RXIRQ;
     (void)UART0_DATA; /* QEMU: wakes the host-side watch after enabling RX (else ~1 s stall) */
     NVIC_ISER(0) = 1u << 0;
+#endif
 }
 #else
 #define UART0RX_Handler Default_Handler
@@ -142,6 +152,12 @@ int main(void)
             am_app_rx_byte(&app, buf[i]);
         if (app.stop_requested)
             sh_exit();
+#elif AM_PIL_POLL
+        /* busy-polling variant, for comparison (make pil-poll): burns a host core */
+        while (!(UART0_STATE & UART_STATE_RXFULL) && ticks == ticks_seen)
+            ;
+        while (UART0_STATE & UART_STATE_RXFULL)
+            am_app_rx_byte(&app, (uint8_t)UART0_DATA);
 #else
         am_irq_disable();
         while (ring_head == ring_tail && ticks == ticks_seen) {

@@ -9,6 +9,11 @@ API const char *am_host_build_id(void) { return AM_BUILD_ID; }
 
 API void am_host_law_init(const double *p, double *s) { am_law_init_state((const am_law_params *)p, (am_law_state *)s); }
 
+API void am_host_law_prime_notch(const double *p, double *s, double measured_pa)
+{
+    am_law_prime_notch((const am_law_params *)p, (am_law_state *)s, measured_pa);
+}
+
 API double am_host_law_step(const double *p, double *s, double target_pa, double measured_pa, double excitation_v)
 {
     return am_law_step((const am_law_params *)p, (am_law_state *)s, target_pa, measured_pa, excitation_v);

@@ -81,3 +81,23 @@ def test_a_one_ulp_change_is_detected(hostlib):
     p[L.P_KP] = np.nextafter(p[L.P_KP], np.inf)
     u_c = hostlib.HostLaw(p, r["cs"]).run(r["target_pa"], r["measured_pa"], r["excitation_v"])
     assert not np.array_equal(bits(u_c), bits(u_ref))
+
+
+def test_prime_notch_equals_python(hostlib):
+    from artmouth.regulate import controller_preset
+
+    lib = hostlib.load()
+    import ctypes as C
+
+    lib.am_host_law_prime_notch.restype = None
+    lib.am_host_law_prime_notch.argtypes = [np.ctypeslib.ndpointer(np.float64), np.ctypeslib.ndpointer(np.float64),
+                                            C.c_double]
+    p = L.pack_controller(controller_preset("adaptive-dither"), 40e-6, v0=0.9, k_ref=2.0, k_floor=0.05,
+                          tau_per_k=0.01)
+    assert p[L.P_NOTCH_ON] == 1.0
+    for pm in (0.0, 499.84741210937, 3000.0):
+        s_py = L.initial_controller_state(p)
+        L.prime_notch(p, s_py, pm)
+        s_c = hostlib.HostLaw(p).state
+        lib.am_host_law_prime_notch(p, s_c, pm)
+        assert np.array_equal(bits(s_c), bits(s_py))
