@@ -97,20 +97,6 @@ def figure_format(path: Path) -> str:
     return fmt
 
 
-def check_writable(path: Path) -> None:
-    """Refuse, before any work, an output path that cannot be written."""
-    p = Path(path)
-    if p.is_dir():
-        raise InputFileError(f"cannot write {p}: is a directory")
-    parent = p.parent if str(p.parent) else Path(".")
-    if not parent.is_dir():
-        raise InputFileError(f"cannot write {p}: directory {parent} does not exist")
-    import os
-
-    if p.exists() and not os.access(p, os.W_OK) or not p.exists() and not os.access(parent, os.W_OK):
-        raise InputFileError(f"cannot write {p}: permission denied")
-
-
 def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` in the format given by its suffix."""
     p = Path(path)
