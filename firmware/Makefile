@@ -5,6 +5,7 @@
 #   make nucleo-h743  ELF for a Nucleo-H743ZI (compiled, not run) -> build/nucleo/artmouth-nucleo-h743.elf
 #   make host-lib     the same sources as build/host/libartmouth_fw.so (ctypes)
 #   make host-tests   build and run the C tests on the host (codec vectors)
+#   make fuzz         the protocol engine under ASan + UBSan, random and mutated frames
 #   make plugin       QEMU TCG plugin counting instructions -> build/host/libinsn_count.so
 # Artifacts are written to a temporary name and renamed: a process that has the old .so mapped or
 # is loading the old ELF in QEMU keeps a whole file while another test process rebuilds.
@@ -32,7 +33,7 @@ COMMON := $(WARN) $(MATH) -O2 -ffreestanding -DAM_BUILD_ID='"$(BUILD_ID)"' $(EXT
 M7 := -mcpu=cortex-m7 -mthumb -mfpu=fpv5-d16 -mfloat-abi=hard -ffunction-sections -fdata-sections
 M7LD := -nostartfiles --specs=nano.specs --specs=nosys.specs -Wl,--gc-sections
 
-.PHONY: all pil pil-sh pil-poll nucleo-h743 host-lib host-tests codec-test plugin build-id clean
+.PHONY: all pil pil-sh pil-poll nucleo-h743 host-lib host-tests codec-test fuzz plugin build-id clean
 all: host-lib pil nucleo-h743
 
 build-id:
@@ -92,6 +93,13 @@ host-tests: $(B)/host/test_codec
 	$(B)/host/test_codec $(VECTORS)
 $(B)/host/test_codec: tests/test_codec.c $(CORE) $(HDRS) Makefile $(ID_STAMP) | $(B)/host
 	$(HOSTCC) $(WARN) $(MATH) -O2 -DAM_BUILD_ID='"$(BUILD_ID)"' tests/test_codec.c $(CORE) -lm -o $@.tmp
+	mv -f $@.tmp $@
+
+# the protocol engine under AddressSanitizer + UBSan, fed random and mutated frames
+fuzz: $(B)/host/fuzz_app
+	$(B)/host/fuzz_app 20000
+$(B)/host/fuzz_app: tests/fuzz_app.c $(CORE) $(HDRS) Makefile $(ID_STAMP) | $(B)/host
+	$(HOSTCC) $(WARN) $(MATH) -O1 -g -fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -DAM_BUILD_ID='"$(BUILD_ID)"' tests/fuzz_app.c $(CORE) -lm -o $@.tmp
 	mv -f $@.tmp $@
 
 # QEMU TCG plugin counting instructions (bench/bench_firmware.py)

@@ -27,9 +27,10 @@ TARGETS = {
     "nucleo-h743": "build/nucleo/artmouth-nucleo-h743.elf",
     "host-tests": None,
     "codec-test": "build/host/test_codec",
+    "fuzz": None,
     "plugin": "build/host/libinsn_count.so",
 }
-_HOST_TARGETS = ("host-lib", "host-tests", "codec-test", "plugin")
+_HOST_TARGETS = ("host-lib", "host-tests", "codec-test", "fuzz", "plugin")
 
 
 class ToolMissing(ArtmouthError):

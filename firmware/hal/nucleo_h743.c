@@ -76,7 +76,8 @@ static void uart_write(const uint8_t *d, size_t n)
 static void dac_write_v(double v)
 {
     double c = (v + 0.5 * DAC_SPAN_V) * ((DAC_CODES - 1.0) / DAC_SPAN_V) + 0.5;
-    uint32_t code = c <= 0.0 ? 0u : (c >= DAC_CODES - 1.0 ? (uint32_t)DAC_CODES - 1u : (uint32_t)c);
+    /* NaN (a command computed from a NaN reading with the interlocks off) gives code 0: the fail-safe */
+    uint32_t code = !(c > 0.0) ? 0u : (c >= DAC_CODES - 1.0 ? (uint32_t)DAC_CODES - 1u : (uint32_t)c);
     DAC_DHR12R1 = code;
 }
 

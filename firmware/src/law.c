@@ -144,8 +144,11 @@ int am_law_params_valid(const am_law_params *p)
     for (int i = 0; i < AM_LAW_N_PARAMS; i++)
         if (!finite(v[i]))
             return 0;
+    /* range-check before any (int) conversion: out of range it would be undefined behaviour */
+    if (!(p->schedule >= 0.0 && p->schedule < 3.0) || !(p->dither_shape >= 0.0 && p->dither_shape < 3.0))
+        return 0;
     int schedule = (int)p->schedule;
-    if (schedule < 0 || schedule > 2 || p->umax <= p->umin || !(p->dt > 0.0))
+    if (p->umax <= p->umin || !(p->dt > 0.0))
         return 0;
     if (schedule != AM_SCHEDULE_FIXED && !(p->kfloor > 0.0))
         return 0;

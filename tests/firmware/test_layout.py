@@ -1,0 +1,63 @@
+"""The C structs mirror law.py's P_*/S_* indices, and the protocol engine survives fuzzing under sanitizers."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+
+import pytest
+
+from artmouth.firmware import build as fwbuild
+from artmouth.firmware import wire as W
+from artmouth.regulate import law as L
+
+from fw_helpers import skip_unless
+
+
+def _header(name: str) -> str:
+    return (fwbuild.firmware_dir() / "src" / name).read_text()
+
+
+def test_law_params_struct_follows_the_p_indices():
+    """Each field comment in law.h names its P_* index; they must be law.py's, in order, and all of them."""
+    text = _header("law.h")
+    body = text[text.index("typedef struct {"):text.index("} am_law_params;")]
+    found = [(m.group(1), int(m.group(2))) for m in re.finditer(r"(P_[A-Z0-9_]+) (\d+)", body)]
+    found += [(f"P_NB{i}", 24 + i) for i in range(3)] + [("P_NA1", 27), ("P_NA2", 28)]  # the grouped lines
+    named = {k: v for k, v in found}
+    assert len(named) == L.N_PARAMS == 33
+    for name, index in named.items():
+        assert getattr(L, name) == index, name
+    assert f"#define AM_LAW_N_PARAMS {L.N_PARAMS}" in text and f"#define AM_LAW_N_STATE {L.N_STATE}" in text
+
+
+def test_law_state_struct_follows_the_s_indices():
+    text = _header("law.h")
+    body = text[text.index("} am_law_params;"):text.index("} am_law_state;")]
+    found = {m.group(1): int(m.group(2)) for m in re.finditer(r"(S_[A-Z0-9_]+) (\d+)", body)}
+    assert len(found) == L.N_STATE
+    for name, index in found.items():
+        assert getattr(L, name) == index, name
+
+
+def test_safety_struct_follows_the_wire_names():
+    text = _header("safety.h")
+    body = text[text.index("typedef struct {"):text.index("} am_safety_params;")]
+    fields = re.findall(r"double (\w+);", body)
+    assert tuple(fields) == W.SAFETY_FIELDS
+
+
+def test_protocol_engine_under_sanitizers():
+    """Random and mutated frames (wrong lengths, bad CRCs, garbage, any float in any setting) into the
+    engine built with ASan + UBSan: no out-of-bounds access, no undefined behaviour, well-formed replies."""
+    skip_unless("fuzz")
+    try:
+        fwbuild.build("fuzz")
+    except fwbuild.BuildError as e:
+        if "sanitize" in str(e) or "asan" in str(e).lower():
+            pytest.skip(f"the host compiler has no sanitizers: {str(e)[:200]}")
+        raise
+    exe = fwbuild.firmware_dir() / "build" / "host" / "fuzz_app"
+    r = subprocess.run([str(exe), "50000", "99"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ok" in r.stdout
