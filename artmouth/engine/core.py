@@ -32,13 +32,12 @@ from artmouth.engine import interrupts
 from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, Watchdog
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ParameterError
-from artmouth.protocol.plan import Plan, PlannedSegment
+from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
 from artmouth.regulate.commands import evaluate_command
 from artmouth.signals import SignalBlock
 
 EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks
 CLOSED_OPENING = 1e-6  #: a valve whose measured opening is at most this is closed
-CLOSING_TAIL_S = 0.1  #: whatever ends a run, the log goes on this long with the valve in its fail-safe state (s)
 
 
 @dataclass(frozen=True)

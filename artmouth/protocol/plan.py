@@ -25,6 +25,8 @@ from artmouth.signals import CONTROL_SIGNALS
 #: Runs whose signals are flat most of the time compress better (identify_process: 0.20), so for
 #: them the estimate is an upper bound.
 COMPRESSION_RATIO = 0.5
+#: Whatever ends a run, the log goes on this long with the valve in its fail-safe state (s); the engine does it.
+CLOSING_TAIL_S = 0.1
 #: Bytes of one /telemetry message: t_s (double) and error_pa (float) with their tags, MCAP's
 #: message record header (opcode, length, channel, sequence, log and publish times: 31 B); plus
 #: 5 B (tag + float) per recorded signal.
@@ -88,8 +90,6 @@ class Plan:
         """Estimate of the MCAP file size (float32 blocks, 1 kHz telemetry, zstd), for the longest
         duration plus the closing log that follows every end (0.1 s with the valve in its
         fail-safe state). Within a few % of the measured size of the shipped 120 s ramps."""
-        from artmouth.engine.core import CLOSING_TAIL_S  # here: the engine imports this module
-
         rec = self.protocol.recording
         n_signals = len(CONTROL_SIGNALS) if rec.signals == "all" else len(rec.signals)
         per_s = 4 * n_signals * self.rig.loop.control_rate_hz
@@ -206,9 +206,19 @@ def instrument_constants(protocol: Protocol, control_rate_hz: float) -> dict:
 
 
 def make_plan(protocol: Protocol) -> Plan:
-    """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`."""
+    """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`.
+
+    The plan's controller has every plant-dependent default resolved from the plan's
+    rig (:func:`artmouth.regulate.resolve.resolve_settings`): the run logs those values.
+    """
+    from artmouth.regulate.resolve import resolve_settings
+
     rig = _rig_parameters(protocol)
-    controller = _controller(protocol)
+    instrument = instrument_constants(protocol, rig.loop.control_rate_hz)
+    if protocol.instrument.model == "recorder" and protocol.instrument.acoustic:
+        # the sounding recorder's own flue sets the quasi-static load (the rig attaches that model)
+        rig = rig.with_overrides({"load": {"recorder_area_m2": instrument["flue_area_m2"]}})
+    controller = resolve_settings(_controller(protocol), rig)
     segments = _segments(protocol, rig.loop.control_rate_hz)
     total = sum(seg.duration_s for seg in segments)
     if total > MAX_DURATION_S:
@@ -228,5 +238,4 @@ def make_plan(protocol: Protocol) -> Plan:
     if protocol.start is not None and protocol.start.equilibrium_pa > protocol.safety.max_pressure_pa:
         raise ParameterError("start.equilibrium_pa", protocol.start.equilibrium_pa,
                              f"<= safety.max_pressure_pa = {protocol.safety.max_pressure_pa:g} Pa")
-    instrument = instrument_constants(protocol, rig.loop.control_rate_hz)
     return Plan(protocol, rig, controller, segments, instrument)

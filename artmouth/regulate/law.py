@@ -81,17 +81,24 @@ N_STATE = 10
 SCHEDULE_FIXED, SCHEDULE_ADAPTIVE, SCHEDULE_POLE = 0, 1, 2
 
 
-def pack_controller(settings: ControllerSettings, dt_s: float, v0: float, k_ref: float,
-                    k_floor: float, tau_per_k: float, u_min: float | None = None,
+def pack_controller(settings: ControllerSettings, dt_s: float, v0: float | None = None, k_ref: float | None = None,
+                    k_floor: float | None = None, tau_per_k: float | None = None, u_min: float | None = None,
                     u_max: float | None = None) -> np.ndarray:
-    """Pack resolved settings into the kernel's parameter array.
+    """Pack settings resolved by :func:`artmouth.regulate.resolve.resolve_settings` into the kernel's array.
 
-    ``v0``, ``k_ref``, ``k_floor`` and ``tau_per_k`` are the values to use where the
-    settings leave them to the rig model (``None``). ``u_min`` and ``u_max`` (V), when
-    given, replace the command clamps: the rig keeps the lower clamp below its closing
-    command and the upper one at its flow-limit interlock.
+    ``v0``, ``k_ref``, ``k_floor`` and ``tau_per_k`` stand in for values the settings
+    leave ``None`` (unit tests of the law without a plant). ``u_min`` and ``u_max``
+    (V), when given, replace the command clamps (the rig's flow-limit interlock).
     """
     s = settings
+    missing = [name for name, given, value in (("estimator_offset_v", v0, s.estimator_offset_v),
+                                               ("k_ref_kpa_per_v", k_ref, s.k_ref_kpa_per_v),
+                                               ("k_floor_kpa_per_v", k_floor, s.k_floor_kpa_per_v),
+                                               ("tau_per_k_s", tau_per_k, s.tau_per_k_s)) if given is None and value is None]
+    if missing:
+        raise ValueError(f"pack_controller needs resolved settings (resolve_settings): {', '.join(missing)} unset")
+    if v0 is None:
+        v0 = s.estimator_offset_v
     p = np.zeros(N_PARAMS)
     p[P_OPEN_LOOP] = 1.0 if s.open_loop else 0.0
     p[P_KP] = s.kp_v_per_kpa

@@ -38,6 +38,7 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
+from artmouth.regulate.resolve import resolve_settings
 
 
 class ModelError(ArtmouthError):
@@ -138,14 +139,12 @@ def controller_gains(settings: ControllerSettings | PIGains, rig: RigParameters,
         notch = {"notch_hz": s.dither_frequency_hz, "notch_q": s.dither_notch_q}
     if s.gain_schedule == "fixed":
         return PIGains(s.kp_v_per_kpa, s.ki_v_per_kpa_s, **notch)
-    k_floor = s.k_floor_kpa_per_v if s.k_floor_kpa_per_v is not None else sm.k_static_kpa_per_v(rig, 10.0)
-    k = max(sm.k_static_kpa_per_v(rig, pm0_pa), k_floor)
+    s = resolve_settings(s, rig)  # the plant-dependent defaults, as the rig resolves them
+    k = max(sm.k_static_kpa_per_v(rig, pm0_pa), s.k_floor_kpa_per_v)
     if s.gain_schedule == "adaptive_ki":
-        k0 = s.k_ref_kpa_per_v if s.k_ref_kpa_per_v is not None else sm.k_static_kpa_per_v(rig, s.reference_pressure_pa)
-        ki = s.beta * s.ki_v_per_kpa_s * k0 / k
+        ki = s.beta * s.ki_v_per_kpa_s * s.k_ref_kpa_per_v / k
     else:
-        tau_per_k = s.tau_per_k_s if s.tau_per_k_s is not None else sm.tau_per_k_s_v_per_kpa(rig)
-        ki = s.kp_v_per_kpa / (tau_per_k * k)
+        ki = s.kp_v_per_kpa / (s.tau_per_k_s * k)
     return PIGains(s.kp_v_per_kpa, min(ki, s.ki_max_v_per_kpa_s), **notch)
 
 

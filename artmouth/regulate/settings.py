@@ -51,7 +51,8 @@ class ControllerSettings:
     estimator_offset_v: float | None = None  #: V0 of K = Pm/(Vdac - V0) (V); None: the rig's opening command
     estimator_lowpass_s: float = 0.0  #: time constant of a low-pass on K_hat (s); 0 = off (not in the paper)
     k_ref_kpa_per_v: float | None = None  #: K0, K at the reference point (kPa/V); None: from the rig model
-    k_floor_kpa_per_v: float | None = None  #: floor of K_hat (kPa/V); None: K at 10 Pa from the rig model
+    k_floor_kpa_per_v: float | None = None  #: floor of K_hat (kPa/V); None: K at k_floor_pressure_pa from the rig model
+    k_floor_pressure_pa: float = 10.0  #: operating point whose K floors K_hat (Pa): the paper's lowest pressure
     reference_pressure_pa: float = 3000.0  #: operating point where ki0 (and K0) hold (Pa)
     beta: float = 1.0  #: proportionality constant of eq. 27
     tau_per_k_s: float | None = None  #: tau_hat / K_hat = 2 nu / Ksv (s V/kPa); None: from the rig model
@@ -109,6 +110,7 @@ class ControllerSettings:
         num("k_ref_kpa_per_v", 0.0, 1e6, optional=True, strict_lo=True)
         num("k_floor_kpa_per_v", 0.0, 1e6, optional=True, strict_lo=True)
         num("reference_pressure_pa", 0.0, 1e6, strict_lo=True)
+        num("k_floor_pressure_pa", 0.0, 1e6, strict_lo=True)
         num("beta", 0.0, 1e3, strict_lo=True)
         num("tau_per_k_s", 0.0, 1e3, optional=True, strict_lo=True)
         num("ki_max_v_per_kpa_s", 0.0, 1e8, strict_lo=True)

@@ -9,6 +9,7 @@ import scipy.linalg
 
 from artmouth import rng as _rng
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.rig import kernel as K
 from artmouth.plant import static_model as sm
@@ -20,8 +21,6 @@ from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 _EMPTY = np.zeros(1)
 
-#: The controller's lower clamp is never above V0 minus this (V): it can always close the valve.
-CLOSING_MARGIN_V = 0.5
 
 _ROWS = {
     "target_pa": K.OUT_TARGET, "pm_measured_pa": K.OUT_MEASURED, "pm_true_pa": K.OUT_TRUE,
@@ -164,20 +163,14 @@ class SimulatedRig:
 
     def configure(self, controller: ControllerSettings) -> None:
         """Load controller settings; the controller's memory restarts from rest."""
-        controller = controller.validate()
+        controller = resolve_settings(controller, self.params)  # a plan's controller is resolved already
         rig = self.params
-        v0 = sm.opening_command_v(rig)
         ceiling = sm.command_ceiling_v(rig) if rig.safety.interlocks else None
         self._q[K.Q_CTRL_UMAX] = controller.command_max_v
         self._x[K.X_CMD_CEIL] = self.params.dac.range_v if ceiling is None else ceiling
         self._cp = pack_controller(
             controller, 1.0 / self.control_rate_hz,
-            v0=v0, u_min=min(controller.command_min_v, v0 - CLOSING_MARGIN_V),
-            u_max=controller.command_max_v if ceiling is None else min(controller.command_max_v, ceiling),
-            k_ref=sm.k_static_kpa_per_v(rig, controller.reference_pressure_pa),
-            k_floor=sm.k_static_kpa_per_v(rig, 10.0),
-            tau_per_k=sm.tau_per_k_s_v_per_kpa(rig),
-        )
+            u_max=controller.command_max_v if ceiling is None else min(controller.command_max_v, ceiling))
         self._cs = initial_controller_state(self._cp)
         self.controller = controller
         self._x[K.X_SAFE] = 0.0

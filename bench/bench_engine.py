@@ -1,0 +1,94 @@
+"""The one engine against the code before it, in the same run: 120 s of regulation and the ramp_G4 protocol.
+
+Issue 12's must-show: wall times before/after <= 1.1x. The "before" is a git ref (default:
+the last commit with two run loops) checked out in a temporary worktree and run with the
+same Python; each figure is the median of N runs after one warm-up run (numba's cache).
+
+    python bench/bench_engine.py [--ref 9023648] [--runs 5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+REGULATION = """
+import time
+from artmouth.regulate import controller_preset
+from artmouth.regulate import targets as tg
+try:  # before: a loop of its own
+    from artmouth.engine.regulation import run_regulation
+    from artmouth.rig import SimulatedRig
+    rig = SimulatedRig(seed=1); rig.configure(controller_preset("adaptive-dither"))
+    t0 = time.perf_counter(); run_regulation(rig, tg.up_down_ramp(0.0, 300.0, 60.0, 60.0))
+except ImportError:  # after: a plan through the engine
+    from artmouth.engine import HalfStats, run
+    from artmouth.experiments.build import protocol_for
+    from artmouth.plant.parameters import RigParameters
+    from artmouth.protocol.plan import make_plan
+    from artmouth.rig import SimulatedRig
+    plan = make_plan(protocol_for(RigParameters(), controller_preset("adaptive-dither"),
+                                  tg.up_down_ramp(0.0, 300.0, 60.0, 60.0), seed=1))
+    rig = SimulatedRig(seed=1)
+    t0 = time.perf_counter(); run(plan, rig, [HalfStats()])
+print(time.perf_counter() - t0)
+"""
+
+
+def _time_regulation(src: Path) -> float:
+    out = subprocess.run([sys.executable, "-c", REGULATION], capture_output=True, text=True, check=True,
+                         env={"PYTHONPATH": str(src), "PATH": "/usr/bin:/bin"}, cwd=src)
+    return float(out.stdout.split()[-1])
+
+
+def _time_protocol(src: Path, out_dir: Path) -> float:
+    out = out_dir / f"r{time.monotonic_ns()}.mcap"
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "artmouth.cli", "protocol", "run", str(src / "protocols" / "ramp_G4.yaml"),
+                    "-o", str(out), "--quiet"], capture_output=True, text=True, check=True,
+                   env={"PYTHONPATH": str(src), "PATH": "/usr/bin:/bin"}, cwd=out_dir)
+    wall = time.perf_counter() - t0
+    out.unlink()
+    return wall
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--ref", default="9023648", help="git ref of the code before (default: %(default)s)")
+    ap.add_argument("--runs", type=int, default=5)
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        before = Path(d) / "before"
+        subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(before), args.ref],
+                       check=True, capture_output=True)
+        try:
+            results = {}
+            for label, src in (("before", before), ("after", REPO)):
+                _time_regulation(src), _time_protocol(src, Path(d))  # warm-up: numba's cache
+            for label, src in (("before", before), ("after", REPO)):
+                results[label] = {"regulation": [], "protocol": []}
+            for _ in range(args.runs):  # interleaved, so that the machine's load falls on both
+                for label, src in (("before", before), ("after", REPO)):
+                    results[label]["regulation"].append(_time_regulation(src))
+                    results[label]["protocol"].append(_time_protocol(src, Path(d)))
+        finally:
+            subprocess.run(["git", "-C", str(REPO), "worktree", "remove", "--force", str(before)], capture_output=True)
+    ok = True
+    print(f"{'median wall (s)':<44}{'before':>10}{'after':>10}{'ratio':>8}  target")
+    for key, what in (("regulation", "120 s of regulation (adaptive-dither)"),
+                      ("protocol", "protocol run ramp_G4.yaml (whole command)")):
+        b, a = statistics.median(results["before"][key]), statistics.median(results["after"][key])
+        ok &= a / b <= 1.1
+        print(f"{what:<44}{b:>10.3f}{a:>10.3f}{a / b:>8.2f}  <= 1.10 {'PASS' if a / b <= 1.1 else 'FAIL'}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,106 @@
+"""Layers that point one way: the import graph of the package, built from the sources with ``ast``.
+
+Every module belongs to a unit (a sub-package, or a top-level module); units sit in
+layers, and a unit may import only from its own layer or below. Computation
+(controllers, targets, linear models, tuning, identification fits, acoustics)
+imports no simulator, engine, CLI or I/O; the simulator imports the control law,
+not the reverse; the engine imports no concrete rig; commands live in the CLI layer.
+There is no import cycle between units.
+"""
+
+import ast
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2] / "artmouth"
+
+#: layer of each unit, lowest first
+LAYERS = {
+    0: {"__init__", "_jitcache", "errors", "constants", "signals", "rng", "yamlio", "paths"},
+    1: {"kernels", "plant"},
+    2: {"regulate", "instruments", "acoustics"},
+    3: {"rig", "firmware"},
+    4: {"protocol"},
+    5: {"io", "outputs"},
+    6: {"engine"},
+    7: {"runner", "experiments"},
+    8: {"report", "design"},
+    9: {"cli", "clitools", "commands"},
+}
+LAYER = {unit: level for level, units in LAYERS.items() for unit in units}
+
+
+def _unit(module: str) -> str:
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else "__init__"
+
+
+def import_graph() -> dict[str, set[tuple[str, str]]]:
+    """unit -> {(imported unit, importing file)} over every import statement (lazy ones included)."""
+    edges: dict[str, set[tuple[str, str]]] = defaultdict(set)
+    for path in ROOT.rglob("*.py"):
+        rel = path.relative_to(ROOT.parent).with_suffix("")
+        module = ".".join(rel.parts).removesuffix(".__init__")
+        src = _unit(module)
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and \
+                    node.module.split(".")[0] == "artmouth":
+                if node.module == "artmouth":  # a sub-module, or a name of the package itself
+                    names = [f"artmouth.{a.name}" if (ROOT / a.name).is_dir() or (ROOT / f"{a.name}.py").exists()
+                             else "artmouth" for a in node.names]
+                else:
+                    names = [node.module]
+            elif isinstance(node, ast.ImportFrom) and node.level > 0:
+                base = module.split(".")[: len(module.split(".")) - node.level + (1 if path.name == "__init__.py" else 0)]
+                names = [".".join(base + ([node.module] if node.module else []))]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names if a.name.split(".")[0] == "artmouth"]
+            for name in names:
+                target = _unit(name)
+                if target != src:
+                    edges[src].add((target, str(path.relative_to(ROOT.parent))))
+    return edges
+
+
+def test_every_unit_has_a_layer():
+    units = {p.name if p.is_dir() else p.stem for p in ROOT.iterdir()
+             if (p.is_dir() and (p / "__init__.py").exists()) or (p.suffix == ".py")}
+    assert units - set(LAYER) == set(), "give the new unit a layer in LAYERS"
+
+
+def test_no_import_points_up():
+    bad = sorted(f"{where}: {src} (layer {LAYER[src]}) imports {dst} (layer {LAYER[dst]})"
+                 for src, targets in import_graph().items() for dst, where in targets if LAYER[dst] > LAYER[src])
+    assert not bad, "\n".join(bad)
+
+
+def test_no_cycle_between_units():
+    graph = {src: {dst for dst, _ in targets} for src, targets in import_graph().items()}
+    state: dict[str, int] = {}
+
+    def visit(node, stack):
+        state[node] = 1
+        for nxt in graph.get(node, ()):
+            if state.get(nxt) == 1:
+                pytest.fail("import cycle: " + " -> ".join(stack[stack.index(nxt):] + [nxt]))
+            if nxt not in state:
+                visit(nxt, stack + [nxt])
+        state[node] = 2
+
+    for node in sorted(graph):
+        if node not in state:
+            visit(node, [node])
+
+
+def test_the_engine_imports_no_concrete_rig():
+    engine = {dst for dst, _ in import_graph()["engine"]}
+    assert "rig" not in engine and "firmware" not in engine
+
+
+def test_compiled_code_lives_in_one_package():
+    users = sorted({str(p.relative_to(ROOT.parent)).split("/")[1] for p in ROOT.rglob("*.py")
+                    if "@nb.njit" in p.read_text() or "@numba." in p.read_text() or "@njit" in p.read_text()})
+    assert users == ["kernels"], users
