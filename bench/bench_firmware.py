@@ -178,13 +178,14 @@ def main() -> None:
     if args.no_speed:
         return
     me = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {0})  # QEMU and the host on one core (the design note's finding)
+    core = min(me)
+    os.sched_setaffinity(0, {core})  # QEMU and the host on one core (the design note's finding)
     try:
-        print("\nlockstep, QEMU and host pinned to core 0 (median of 3):")
-        rate, rtt = speed(lambda: QemuUart(elf, cpu=0), r, n)
+        print(f"\nlockstep, QEMU and host pinned to core {core} (median of 3):")
+        rate, rtt = speed(lambda: QemuUart(elf, cpu=core), r, n)
         print(f"  UART0 -serial stdio : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
         sh = fwbuild.build("pil-sh")
-        rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=0), r, 5 * n)
+        rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=core), r, 5 * n)
         print(f"  semihosting FIFOs   : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
     finally:
         os.sched_setaffinity(0, me)

@@ -74,6 +74,9 @@ class _QemuBase:
             raise ArtmouthError(f"firmware ELF {self.elf} not found: build it with make -C firmware pil")
         cmd = []
         if cpu is not None and shutil.which("taskset"):
+            allowed = os.sched_getaffinity(0)
+            if cpu not in allowed:  # e.g. a container whose cpuset does not include core 0
+                cpu = min(allowed)
             cmd += ["taskset", "-c", str(cpu)]
         cmd += ["qemu-system-arm", "-M", MACHINE, "-display", "none", "-monitor", "none", "-kernel", str(self.elf)]
         if icount:
