@@ -8,7 +8,7 @@ import pytest
 
 from artmouth.firmware import wire as W
 
-from fw_helpers import FULL, LAW_CASES, bits, record, safety_params_from_rig
+from fw_helpers import LAW_CASES, bits, record, safety_params_from_rig
 
 
 @pytest.fixture(scope="module")
