@@ -101,3 +101,13 @@ def test_prime_notch_equals_python(hostlib):
         s_c = hostlib.HostLaw(p).state
         lib.am_host_law_prime_notch(p, s_c, pm)
         assert np.array_equal(bits(s_c), bits(s_py))
+
+
+def test_numba_reference_has_no_fused_multiply_add():
+    """The reference side of the bit-exact comparison does not contract a*b+c either (numba, fastmath off)."""
+    p, s = np.zeros(L.N_PARAMS), np.zeros(L.N_STATE)
+    L.controller_step(p, s, 0.0, 0.0, 0.0)
+    asm = "\n".join(L.controller_step.inspect_asm().values())
+    assert "mulsd" in asm or "vmulsd" in asm  # it is the float64 code
+    for fused in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub"):
+        assert fused not in asm
