@@ -92,9 +92,10 @@ def check_mcap(path: Path) -> int:
     if head != MAGIC:
         raise InputFileError(f"{name}: not an MCAP file (bad magic bytes)")
     if size < 16 or tail != MAGIC:
+        fixed = name[: -len(".partial")] if name.endswith(".partial") else "FIXED.mcap"
         raise InputFileError(
             f"{name}: truncated or unfinished MCAP file (no footer); "
-            f"`artmouth recover {name} FIXED.mcap` restores its complete chunks"
+            f"`artmouth recover {name} {fixed}` restores its complete chunks"
         )
     return size
 
