@@ -130,10 +130,18 @@ def analyze(recording: Recording, settings: AnalysisSettings | None = None) -> A
     amp_jet = jet_frames(rec.mouth_pa, rec.mouth_rate_hz, amps.t_s, amps.window_s, f1,
                          rec.W_m, rec.rho_kg_m3)
     frames = classify_frames(spec, modes, s)
+    return finish(rec, s, modes, amps, amp_jet, spec, frames, jet)
+
+
+def finish(rec, s: AnalysisSettings, modes: np.ndarray, amps: ModeAmplitudes,
+           amp_jet: JetFrames, spec: Spectrogram, frames: FrameClasses,
+           jet: JetFrames) -> AnalysisResult:
+    """The stages after frame classification, on per-frame arrays only (shared by
+    :func:`analyze` and the streaming analyser of :mod:`.stream`)."""
     hop = spec.hop_s
     pm_smooth = smooth(jet.pm_pa, hop, s.smooth_s)
     theta_smooth = smooth(jet.theta, hop, s.smooth_s)
-    sweeps = segment_sweeps(spec.t_s, jet.pm_pa, hop, s.smooth_s, s.sweep_fraction,
+    sweeps = segment_sweeps(frames.t_s, jet.pm_pa, hop, s.smooth_s, s.sweep_fraction,
                             s.min_sweep_pa)
     islands, frames = find_whistle_tones(frames, jet, sweeps, hop, s)
     whistles = describe_islands(islands, frames, jet, theta_smooth, pm_smooth, sweeps, amps,
@@ -147,5 +155,4 @@ def analyze(recording: Recording, settings: AnalysisSettings | None = None) -> A
                           pm_smooth, sweeps, transitions, hysteresis(transitions), whistles,
                           float(fraction))
 
-
-__all__ = ["AnalysisResult", "analyze"]
+__all__ = ["AnalysisResult", "analyze", "finish"]

@@ -103,20 +103,19 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
     """Analyse RECORDING (.mcap run, .wav or .csv): regime transitions, hysteresis,
     whistle tones and non-periodic fraction (paper section V)."""
     try:
-        from .analysis import analyze as run_analysis
-        from .recordings import load_recording
         from .settings import AnalysisSettings
+        from .stream import analyze_file
         from artmouth.outputs import atomic_output, check_output
 
         to_stdout = json_out is not None and str(json_out) == "-"
         if json_out is not None and not to_stdout:
             check_output(json_out, inputs=(recording,), force=force, what="--json")
         settings = AnalysisSettings(window_periods=window_periods)
-        rec = load_recording(recording, acoustic_channel=acoustic_channel,
-                             mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
-                             mouth_scale=mouth_scale, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho,
-                             fingering=fingering, mode_frequencies_hz=_modes(modes_text))
-        result = run_analysis(rec, settings)
+        # streamed: a .wav or .mcap is read block by block (bounded memory, same result)
+        result = analyze_file(recording, settings, acoustic_channel=acoustic_channel,
+                              mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
+                              mouth_scale=mouth_scale, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho,
+                              fingering=fingering, mode_frequencies_hz=_modes(modes_text))
         d = result.to_dict()
         text = json.dumps(d, indent=2)
         if to_stdout:

@@ -76,19 +76,157 @@ def load_mcap(path: str | Path, **overrides) -> Recording:
     p = Path(path)
     if not p.exists():
         raise InputFileError(f"recording not found: {p}")
-    try:
-        from artmouth.io import open_run
-    except ImportError as e:
-        raise ArtmouthError(f"MCAP input needs artmouth.io.open_run, not available here: {e}") from None
-    try:
-        run = open_run(p)
-    except ArtmouthError:
-        raise
-    except (OSError, ValueError) as e:
-        raise InputFileError(f"cannot read MCAP run {p.name}: {e}") from None
+    run = _open(p)
     try:
         return recording_from_run(run, source=str(p), **overrides)
     finally:
         close = getattr(run, "close", None)
         if callable(close):
             close()
+
+
+class _MedianStep:
+    """The median of the successive differences of a time stream, exactly as
+    ``np.median(np.diff(t))`` on the whole stream (a histogram of the few distinct
+    step values, not the times)."""
+
+    def __init__(self):
+        self.counts: dict[float, int] = {}
+        self.last: float | None = None
+        self.n_t = 0
+
+    def add(self, t: np.ndarray) -> None:
+        if not len(t):
+            return
+        self.n_t += len(t)
+        d = np.diff(np.concatenate(([self.last], t)) if self.last is not None else t)
+        self.last = float(t[-1])
+        vals, counts = np.unique(d, return_counts=True)
+        for v, c in zip(vals.tolist(), counts.tolist()):
+            self.counts[v] = self.counts.get(v, 0) + c
+
+    def rate(self, what: str, source: str) -> float:
+        if self.n_t < 2:
+            raise InputFileError(f"{source}: {what} has {self.n_t} samples; need at least 2")
+        vals = sorted(self.counts)
+        cum = np.cumsum([self.counts[v] for v in vals])
+        n = int(cum[-1])
+
+        def at(i):
+            return vals[int(np.searchsorted(cum, i, side="right"))]
+
+        step = at(n // 2) if n % 2 else float(np.mean(np.array([at(n // 2 - 1), at(n // 2)])))
+        if not step > 0:
+            raise InputFileError(f"{source}: {what} times do not increase")
+        return 1.0 / step
+
+
+def _windows(run, topic: str, signals, window_s: float):
+    """``(t, {signal: array})`` blocks of a topic, read window by window (bounded memory)."""
+    duration = float(getattr(run, "duration_s", 0.0) or 0.0)
+    n = max(1, int(np.ceil(duration / window_s)) + 1)
+    for w in range(n):
+        start = None if w == 0 else w * window_s
+        end = None if w == n - 1 else (w + 1) * window_s
+        for t, arrays, _rate in run.iter_blocks(topic, start, end, signals):
+            yield t, arrays
+
+
+def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fingering=None,
+               mode_frequencies_hz=None, source: str = "<mcap run>", window_s: float = 5.0):
+    """The analysis of an open run, read block by block (``run.iter_blocks`` over
+    successive windows of ``window_s``): the same result as
+    ``analyze(recording_from_run(run))`` in bounded memory. Two passes over the file:
+    the first finds each topic's start and sample rate, the second feeds the analyser."""
+    from .recordings import note_frequency
+    from .stream import StreamAnalyzer
+
+    meta = dict(getattr(run, "metadata", None) or {})
+    inst = dict(meta.get("instrument") or {})
+    ac_topic, ct_topic = "/acoustic", "/control"  # the run file's topics
+    steps = {}
+    first = {}
+    for topic, sig in ((ac_topic, ["p_acoustic_pa"]), (ct_topic, ["pm_measured_pa"])):
+        m = _MedianStep()
+        for t, _ in _windows(run, topic, sig, window_s):
+            first.setdefault(topic, float(t[0]))
+            m.add(t)
+        steps[topic] = m
+    if ac_topic not in first:
+        raise InputFileError(f"{source}: the run has no acoustic signal (silent rig?)")
+    fs = steps[ac_topic].rate("acoustic data", source)
+    fs_pm = steps[ct_topic].rate("control data", source)
+    t0 = max(first[ac_topic], first.get(ct_topic, first[ac_topic]))
+    if fingering is None:
+        fingering = inst.get("fingering")
+    if f1_hz is None:
+        f1_hz = inst.get("f1_hz")
+    if f1_hz is None and fingering:
+        f1_hz = note_frequency(fingering)
+    if mode_frequencies_hz is None and inst.get("mode_frequencies_hz"):
+        mode_frequencies_hz = tuple(float(f) for f in inst["mode_frequencies_hz"])
+    extra = {k: inst[k] for k in ("fingering", "geometry") if isinstance(inst.get(k), str)}
+    if f1_hz is None:
+        raise ArtmouthError("missing f1 (Hz): it is required")
+    if W_m is None and inst.get("W_m") is None:
+        raise ArtmouthError("missing W (m): it is required")
+    sa = StreamAnalyzer(fs, fs_pm, f1_hz, W_m if W_m is not None else inst.get("W_m"),
+                        rho_kg_m3 if rho_kg_m3 is not None else inst.get("rho_kg_m3", RHO_DEFAULT),
+                        mode_frequencies_hz, settings, live=False, source=source, meta={**extra, "t0_s": t0})
+    cut = t0 - 1e-12
+    ac = _windows(run, ac_topic, ["p_acoustic_pa"], window_s)
+    ct = _windows(run, ct_topic, ["pm_measured_pa", "target_pa"], window_s)
+    # interleave by time so that live-style state stays small
+    ac_t, ct_t = 0.0, 0.0
+    ac_done = ct_done = False
+    while not (ac_done and ct_done):
+        if not ac_done and (ct_done or ac_t <= ct_t):
+            blk = next(ac, None)
+            if blk is None:
+                ac_done = True
+                continue
+            t, a = blk
+            i = int(np.searchsorted(t, cut))
+            if i < len(t):
+                sa.feed_acoustic(a["p_acoustic_pa"][i:].astype(np.float64))
+            ac_t = float(t[-1])
+        else:
+            blk = next(ct, None)
+            if blk is None:
+                ct_done = True
+                continue
+            t, a = blk
+            i = int(np.searchsorted(t, cut))
+            if i < len(t):
+                target = a.get("target_pa")
+                sa.feed_mouth(a["pm_measured_pa"][i:].astype(np.float64),
+                              None if target is None else target[i:].astype(np.float64))
+            ct_t = float(t[-1])
+    return sa.finish()
+
+
+def stream_mcap(path: str | Path, settings=None, **overrides):
+    """Open an artmouth MCAP run and analyse it block by block (:func:`stream_run`)."""
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"recording not found: {p}")
+    run = _open(p)
+    try:
+        return stream_run(run, settings, source=str(p), **overrides)
+    finally:
+        close = getattr(run, "close", None)
+        if callable(close):
+            close()
+
+
+def _open(p: Path):
+    try:
+        from artmouth.io import open_run
+    except ImportError as e:
+        raise ArtmouthError(f"MCAP input needs artmouth.io.open_run, not available here: {e}") from None
+    try:
+        return open_run(p)
+    except ArtmouthError:
+        raise
+    except (OSError, ValueError) as e:
+        raise InputFileError(f"cannot read MCAP run {p.name}: {e}") from None

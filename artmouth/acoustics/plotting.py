@@ -95,7 +95,8 @@ def plot_pressure(recording: Recording, ax=None, max_points: int = 20_000):
     ax = _axes(ax)
     n = len(recording.mouth_pa)
     step = max(1, n // max_points)
-    t = np.arange(0, n, step) / recording.mouth_rate_hz
+    rate = getattr(recording, "plot_rate_hz", 0.0) or recording.mouth_rate_hz  # a streamed one: decimated
+    t = np.arange(0, n, step) / rate
     ax.plot(t, recording.mouth_pa[::step], lw=0.8, label="measured")
     if recording.target_pa is not None:
         ax.plot(t, recording.target_pa[::step], lw=0.8, ls="--", label="target")

@@ -98,16 +98,61 @@ def _steady(log_amp: np.ndarray, m: int, max_std: float) -> np.ndarray:
     return (c[hi + 1] - c[lo]) > 0
 
 
-def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
-                    settings: AnalysisSettings = AnalysisSettings()) -> FrameClasses:
-    """Classify every frame of ``spec`` given the pipe-mode frequencies (Hz)."""
+def mode_band(df_hz: float, n_bins: int, mode_hz: np.ndarray,
+              settings: AnalysisSettings) -> tuple[int, int]:
+    """Bin range ``[lo, hi)`` of the classifier's band (half f1 to above the top mode)."""
+    lo = max(1, int(0.5 * mode_hz[0] / df_hz))
+    hi = min(n_bins - 1, int(np.ceil(mode_hz[-1] * (1 + settings.mode_tolerance) / df_hz)) + 4)
+    return lo, hi
+
+
+@dataclass(frozen=True)
+class FrameFeatures:
+    """What the classifier needs from each spectrogram frame, computed row by row (so a
+    stream of frames gives the same values as the whole spectrogram).
+
+    floor_pa: noise floor (Pa); amp / freq [frame, mode]: strongest line in each mode
+    band (Pa) and its interpolated frequency (Hz); power: summed squared amplitudes of
+    the band over the ENBW; candidate: frames where some mode line is ``snr_db`` above
+    the floor (the only frames that can be tonal); line_row / line_hz / line_amp: the
+    spectral peaks of the candidate frames (frame index, Hz, Pa), in frame then bin order.
+    """
+
+    floor_pa: np.ndarray
+    amp: np.ndarray
+    freq: np.ndarray
+    power: np.ndarray
+    candidate: np.ndarray
+    line_row: np.ndarray
+    line_hz: np.ndarray
+    line_amp: np.ndarray
+
+    @staticmethod
+    def concatenate(parts: list["FrameFeatures"], n_modes: int) -> "FrameFeatures":
+        """Features of consecutive frame chunks joined (line rows renumbered)."""
+        if not parts:
+            z = np.zeros(0)
+            return FrameFeatures(z, np.zeros((0, n_modes)), np.zeros((0, n_modes)), z,
+                                 np.zeros(0, bool), np.zeros(0, np.int64), z, np.zeros(0, np.float32))
+        offsets = np.cumsum([0] + [len(p.floor_pa) for p in parts[:-1]])
+        return FrameFeatures(
+            np.concatenate([p.floor_pa for p in parts]),
+            np.concatenate([p.amp for p in parts]),
+            np.concatenate([p.freq for p in parts]),
+            np.concatenate([p.power for p in parts]),
+            np.concatenate([p.candidate for p in parts]),
+            np.concatenate([p.line_row + o for p, o in zip(parts, offsets)]),
+            np.concatenate([p.line_hz for p in parts]),
+            np.concatenate([p.line_amp for p in parts]))
+
+
+def frame_features(A: np.ndarray, df: float, enbw_bins: float, mode_hz: np.ndarray,
+                   settings: AnalysisSettings = AnalysisSettings()) -> FrameFeatures:
+    """Per-frame features of the amplitude spectra ``A[frame, bin]`` (bin spacing ``df``)."""
     s = settings
-    A = spec.amplitude_pa
     nf, nb = A.shape
-    df = spec.df_hz
     mode_hz = np.asarray(mode_hz, float)
-    lo = max(1, int(0.5 * mode_hz[0] / df))
-    hi = min(nb - 1, int(np.ceil(mode_hz[-1] * (1 + s.mode_tolerance) / df)) + 4)
+    lo, hi = mode_band(df, nb, mode_hz, s)
     band = A[:, lo:hi]
     k25 = max(0, int(0.25 * band.shape[1]) - 1)
     floor = np.maximum(np.partition(band, k25, axis=1)[:, k25].astype(np.float64), 1e-12)
@@ -126,8 +171,43 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
         amp[:, k] = A[rows, j]
         d = _parabolic(logA[rows, j - 1], logA[rows, j], logA[rows, np.minimum(j + 1, nb - 1)])
         freq[:, k] = (j + d) * df
+    power = np.sum(band.astype(np.float64) ** 2, axis=1) / enbw_bins
 
-    m_steady = max(4, int(round(s.steady_s / spec.hop_s)))
+    # spectral peaks of the frames that can be tonal
+    candidate = (amp >= floor[:, None] * 10 ** (s.snr_db / 20)).any(axis=1)
+    ti = np.flatnonzero(candidate)
+    if len(ti):
+        sub = A[ti, lo - 1:hi + 1]
+        mid = sub[:, 1:-1]
+        thr = np.maximum(floor[ti] * 10 ** (s.offcomb_snr_db / 20),
+                         mid.max(axis=1) * 10 ** (-s.peak_rel_db / 20))
+        is_line = (mid > sub[:, :-2]) & (mid >= sub[:, 2:]) & (mid >= thr[:, None])
+        fi, bi = np.nonzero(is_line)
+        bj = bi + lo
+        rr = ti[fi]
+        d = _parabolic(logA[rr, bj - 1], logA[rr, bj], logA[rr, bj + 1])
+        line_hz, line_amp = (bj + d) * df, A[rr, bj]
+    else:
+        rr, line_hz, line_amp = np.zeros(0, np.int64), np.zeros(0), np.zeros(0, A.dtype)
+    return FrameFeatures(floor, amp, freq, power, candidate, rr.astype(np.int64), line_hz, line_amp)
+
+
+def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
+                    settings: AnalysisSettings = AnalysisSettings()) -> FrameClasses:
+    """Classify every frame of ``spec`` given the pipe-mode frequencies (Hz)."""
+    feats = frame_features(spec.amplitude_pa, spec.df_hz, spec.enbw_bins, mode_hz, settings)
+    return classify_features(spec.t_s, feats, spec.df_hz, spec.hop_s, mode_hz, settings)
+
+
+def classify_features(t_s: np.ndarray, feats: FrameFeatures, df: float, hop_s: float,
+                      mode_hz: np.ndarray,
+                      settings: AnalysisSettings = AnalysisSettings()) -> FrameClasses:
+    """Classify frames from their :class:`FrameFeatures` (frame centres ``t_s``, s)."""
+    s = settings
+    amp, freq, floor = feats.amp, feats.freq, feats.floor_pa
+    nf = len(floor)
+    rows = np.arange(nf)
+    m_steady = max(4, int(round(s.steady_s / hop_s)))
     steady = _steady(np.log(np.maximum(amp, 1e-20)), m_steady, s.steady_max)
     tonal = (amp >= floor[:, None] * 10 ** (s.snr_db / 20)) & steady
     any_tonal = tonal.any(axis=1)
@@ -141,18 +221,9 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
     fb = np.full(nf, np.nan)
 
     # lines off the harmonic comb of f0 (tonal frames only)
-    ti = np.flatnonzero(any_tonal)
-    if len(ti):
-        sub = A[ti, lo - 1:hi + 1]
-        mid = sub[:, 1:-1]
-        thr = np.maximum(floor[ti] * 10 ** (s.offcomb_snr_db / 20),
-                         mid.max(axis=1) * 10 ** (-s.peak_rel_db / 20))
-        is_line = (mid > sub[:, :-2]) & (mid >= sub[:, 2:]) & (mid >= thr[:, None])
-        fi, bi = np.nonzero(is_line)
-        bj = bi + lo
-        rr = ti[fi]
-        d = _parabolic(logA[rr, bj - 1], logA[rr, bj], logA[rr, bj + 1])
-        fl = (bj + d) * df
+    keep = any_tonal[feats.line_row]
+    rr, fl, wl = feats.line_row[keep], feats.line_hz[keep], feats.line_amp[keep]
+    if len(rr):
         f0l = f0[rr]
         h = np.rint(fl / f0l)
         tol = df * (3.0 + 0.05 * np.maximum(h, 1))
@@ -161,7 +232,7 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
             m = np.arange(-_LATTICE, _LATTICE + 1)
             for r in np.unique(rr[off]):
                 sel = rr == r
-                lines, weights, offs = fl[sel], A[r, bj[sel]], off[sel]
+                lines, weights, offs = fl[sel], wl[sel], off[sel]
                 fbr = lines[offs][np.argmax(weights[offs])]
                 lattice = np.abs(m[:, None] * f0[r] + m[None, :] * fbr).ravel()
                 lattice = lattice[lattice > 0.5 * df]
@@ -172,17 +243,16 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
                     kind[r] = BROADBAND
 
     periodic_amp = amp[rows, dom][kind == PERIODIC]
-    min_frames = max(3, int(round(s.min_run_s / spec.hop_s)))
+    min_frames = max(3, int(round(s.min_run_s / hop_s)))
     main_level = float(np.percentile(periodic_amp, 90)) if len(periodic_amp) >= min_frames else 0.0
 
     # loud frames without a tonal mode are broadband, not silent
     if main_level > 0:
-        power = np.sum(band.astype(np.float64) ** 2, axis=1) / spec.enbw_bins
-        loud = np.sqrt(power) >= main_level * 10 ** (-s.broadband_rel_db / 20)
+        loud = np.sqrt(feats.power) >= main_level * 10 ** (-s.broadband_rel_db / 20)
         kind[(kind == SILENT) & loud] = BROADBAND
 
     # non-periodic stretches shorter than min_nonperiodic_s are transients
-    min_frames = max(1, int(round(s.min_nonperiodic_s / spec.hop_s)))
+    min_frames = max(1, int(round(s.min_nonperiodic_s / hop_s)))
     nonper = np.isin(kind, NONPERIODIC)
     start, stop, val = runs(nonper)
     for a, b, v in zip(start, stop, val):
@@ -190,5 +260,5 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
             kind[a:b] = np.where(regime[a:b] > 0, PERIODIC, SILENT)
             fb[a:b] = np.nan
     regime = np.where(kind == BROADBAND, 0, regime)
-    return FrameClasses(spec.t_s, kind, regime.astype(np.int64), f0, fb, amp, floor,
+    return FrameClasses(np.asarray(t_s), kind, regime.astype(np.int64), f0, fb, amp, floor,
                         main_level)
