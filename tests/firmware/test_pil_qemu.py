@@ -152,3 +152,103 @@ def test_pil_semihosting_a_whole_ramp(hostlib):
     assert pil.banner.board == "mps2-an500-sh"
     assert np.array_equal(bits(out["command_v"]), bits(r["command_v"]))
     assert state["index"] == n
+
+
+# ---------------------------------------------------------------- closed loop on the simulated plant
+def _kernel():
+    try:
+        from artmouth.kernels import rig as K  # after the engine refactor
+    except ImportError:  # before it
+        from artmouth.rig import kernel as K
+    return K
+
+
+def closed_loop_on_the_rig(step, preset="adaptive", target_pa=3000.0, n=5000, seed=3):
+    """The firmware closes the loop on a SimulatedRig (no sensor noise), one period at a time.
+
+    The rig runs open loop with zero feed-forward, so the command it applies is exactly the one
+    passed as its excitation: the firmware's. The reading of each period is the quantised true
+    pressure, which the host computes before the period (noise off) and the rig then measures too.
+    ``step(target, measured, ceiling) -> command`` is the firmware (QEMU or the host library).
+    Returns the rig's record and that of the same rig closing the loop itself.
+    """
+    from artmouth.regulate import controller_preset
+    from artmouth.rig import SimulatedRig
+
+    from fw_helpers import CLEAN
+
+    K = _kernel()
+    settings = controller_preset(preset)
+    ref = SimulatedRig(CLEAN, seed=seed)
+    ref.configure(settings)
+    cp, cs, x0 = ref._cp.copy(), ref._cs.copy(), ref._x.copy()
+    target = np.full(n, target_pa)
+    a = ref.run_block(target).control
+
+    rig = SimulatedRig(CLEAN, seed=seed)
+    rig.configure(controller_preset("open-loop", feedforward_static_v=0.0))
+    rig._x[:] = x0  # the same plant at rest as the reference (armature settled at the initial command)
+    q = rig._q
+    meas, cmd = np.empty(n), np.empty(n)
+    for k in range(n):
+        m = K._quantise(rig._x[K.X_PM], q[K.Q_SENS_LSB], q[K.Q_SENS_FS])
+        u = step(target[k], m, rig._x[K.X_CMD_CEIL])
+        b = rig.run_block(target[k:k + 1], np.array([u])).control
+        meas[k], cmd[k] = b["pm_measured_pa"][0], b["command_v"][0]
+        assert meas[k] == m
+    return {"cp": cp, "cs": cs, "q": q, "ref": a, "measured": meas, "command": cmd, "rig": rig}
+
+
+def test_host_lib_closes_the_loop_like_the_rig(hostlib):
+    """Sanity of the harness with the host library as the firmware: the rig's own closed loop, bit for bit."""
+    from fw_helpers import safety_params_from_rig
+
+    box = {}
+
+    def step(t, m, c):
+        return box["c"].run(np.array([t]), np.array([m]), ceiling_v=c)["command_v"][0]
+
+    def make(cp, cs, q):
+        box["c"] = hostlib.HostControl(cp, safety_params_from_rig(q))
+        box["c"].set_law_state(cs)
+
+    from artmouth.regulate import controller_preset
+    from artmouth.rig import SimulatedRig
+
+    from fw_helpers import CLEAN
+
+    pre = SimulatedRig(CLEAN, seed=3)
+    pre.configure(controller_preset("adaptive"))
+    make(pre._cp.copy(), pre._cs.copy(), pre._q)
+    r = closed_loop_on_the_rig(step, n=3000)
+    assert np.array_equal(bits(r["command"]), bits(r["ref"]["command_v"]))
+    assert np.array_equal(bits(r["measured"]), bits(r["ref"]["pm_measured_pa"]))
+
+
+def test_qemu_firmware_closes_the_loop_on_the_simulated_plant():
+    """The Cortex-M7 firmware in QEMU regulates the simulated rig in lockstep (a 3 kPa step, adaptive PI):
+    the pressure and every DAC command equal those of the rig's own closed loop, bit for bit."""
+    from fw_helpers import safety_params_from_rig, skip_unless
+
+    skip_unless("pil-sh")
+    from artmouth.firmware import build as fwbuild
+    from artmouth.firmware.pil import FirmwareLink, PilController
+    from artmouth.firmware.qemu import QemuSemihosting
+    from artmouth.regulate import controller_preset
+    from artmouth.rig import SimulatedRig
+
+    from fw_helpers import CLEAN
+
+    pre = SimulatedRig(CLEAN, seed=3)
+    pre.configure(controller_preset("adaptive"))
+    with QemuSemihosting(fwbuild.build("pil-sh"), cpu=0) as t:
+        link = FirmwareLink(t, timeout_s=30.0)
+        PilController(link, pre._cp.copy(), safety_params_from_rig(pre._q), law_state=pre._cs.copy())
+        t0 = time.perf_counter()
+        r = closed_loop_on_the_rig(lambda tg, m, c: link.exchange(tg, m, 0.0, c).command_v, n=5000)
+        rate = 5000 / (time.perf_counter() - t0)
+        link.stop()
+    print(f"closed loop firmware(QEMU) + simulated plant: {rate:.0f} periods/s")
+    assert np.array_equal(bits(r["command"]), bits(r["ref"]["command_v"]))
+    assert np.array_equal(bits(r["measured"]), bits(r["ref"]["pm_measured_pa"]))
+    assert abs(r["measured"][-1] - 3000.0) < 30.0  # and it did regulate
