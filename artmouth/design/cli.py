@@ -8,6 +8,7 @@ does the same.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -142,8 +143,22 @@ _controller_opt = click.option("--controller", default=None,
                                     "preset,key=value,... or kp=...,ki=...[,kd=...,tf=...].")
 _rig_opt = click.option("--rig", "rig_file", type=click.Path(dir_okay=False), default=None,
                         help="YAML file of rig parameter overrides.")
+def _checked_out(f):
+    """Check ``-o`` (and --force) before the command computes anything."""
+    @functools.wraps(f)
+    def command(*args, **kwargs):
+        if kwargs.get("out"):
+            from artmouth.outputs import check_output
+
+            force, inputs = _output_context()
+            check_output(kwargs["out"], inputs=inputs, force=force)
+        return f(*args, **kwargs)
+
+    return command
+
+
 def _out_opt(f):
-    f = _force_opt(f)
+    f = _force_opt(_checked_out(f))
     return click.option("-o", "--output", "out", type=click.Path(dir_okay=False), default=None,
                         help="Write the figure to this file (png, pdf, svg).")(f)
 _json_opt = click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
@@ -353,10 +368,18 @@ def experiment_command(kind, out, profile, rig_file, seed):
         if not profile:
             raise click.UsageError("give -o RUN.mcap to run the experiment, or --profile to print it")
         return
+    paths = []
     for e in exps:
         path = Path(out)
         if len(exps) > 1:
             path = path.with_name(f"{path.stem}-{e.name.split('-', 1)[1]}{path.suffix or '.mcap'}")
+        paths.append(path)
+    from artmouth.outputs import check_output
+
+    force, inputs = _output_context()
+    for path in paths:  # all of them before the first experiment runs
+        check_output(path, inputs=inputs, force=force)
+    for e, path in zip(exps, paths):
         _save_run(e.run(rig, seed=seed), path)
         click.echo(f"{e.name}: {e.duration_s:g} s written to {path}")
 
@@ -365,6 +388,7 @@ def experiment_command(kind, out, profile, rig_file, seed):
 @click.argument("number", type=click.Choice(FIGURES))
 @click.option("-o", "--output", "out", type=click.Path(dir_okay=False), required=True, help="Figure file.")
 @_force_opt
+@_checked_out
 @_rig_opt
 @click.option("--seed", type=int, default=0, show_default=True)
 def figure_command(number, out, rig_file, seed):
