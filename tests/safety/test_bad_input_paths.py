@@ -134,3 +134,57 @@ def test_export_of_a_corrupted_summary(tmp_path, good_run):
     run_bad_input_case(tmp_path, good_run, ["export", "{dir}/bad.mcap", "--to", "csv", "-o", "{dir}/x.csv"], files,
                        2, ["{dir}/bad.mcap", "damaged summary", "artmouth recover"])
     assert not (tmp_path / "x.csv").exists()
+
+
+# A full disk at any stage: the child's writes fail with ENOSPC past AM_FULL_AFTER bytes (MCAP
+# writers) or at the end of a CSV (a hook loaded through PYTHONPATH, inherited by the corpus runner).
+FULL_DISK_HOOK = """\
+import errno, importlib, os
+if os.environ.get("AM_FULL_AFTER"):
+    limit = int(os.environ["AM_FULL_AFTER"])
+
+    def _full():
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    from artmouth.io import _mcapw
+    _real_write = _mcapw.McapFileWriter._write
+
+    def _write(self, data):
+        if self._pos + len(data) > limit:
+            _full()
+        _real_write(self, data)
+
+    _mcapw.McapFileWriter._write = _write
+    ex = importlib.import_module("artmouth.io.export")
+    _real_csv = ex._csv
+
+    def _csv(path, windows, names):
+        _real_csv(path, windows, names)
+        _full()
+
+    ex._csv = _csv
+"""
+
+FULL_CASES = [
+    ("protocol run, disk full at start", 500, ["protocol", "run", "{dir}/p.yaml", "-o", "{dir}/o.mcap"], PROTO,
+     ["{dir}/o.mcap", "No space left on device"]),
+    ("protocol run, disk full mid-run", 300_000, ["protocol", "run", "{dir}/p.yaml", "-o", "{dir}/o.mcap", "--quiet"],
+     {"p.yaml": PROTOCOL.replace("duration_s: 0.2", "duration_s: 5")},
+     ["{dir}/o.mcap", "No space left on device", "o.mcap.partial"]),
+    ("recover, disk full", 1000, ["recover", "{dir}/r.mcap", "{dir}/o.mcap"], RUN,
+     ["{dir}/o.mcap", "No space left on device"]),
+    ("export, disk full", 0, _export("{dir}/o.mcap"), RUN, ["{dir}/o.mcap", "No space left on device"]),
+]
+
+
+@pytest.mark.parametrize("name,limit,args,files,needles", FULL_CASES, ids=[c[0] for c in FULL_CASES])
+def test_full_disk_at_any_stage(tmp_path, good_run, monkeypatch, name, limit, args, files, needles):
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(FULL_DISK_HOOK)
+    monkeypatch.setenv("PYTHONPATH", str(hook))
+    monkeypatch.setenv("AM_FULL_AFTER", str(limit))
+    run_bad_input_case(tmp_path, good_run, args, files, 2, needles)
+    assert not (tmp_path / "o.mcap").exists()  # never a file under the final name
+    partials = list(tmp_path.glob("*.partial"))
+    assert partials == ([tmp_path / "o.mcap.partial"] if "mid-run" in name else [])
