@@ -7,7 +7,3 @@ The package is organised along the data flow of a run:
 """
 
 __version__ = "0.1.0"
-
-from artmouth._jitcache import ensure_fresh_cache as _ensure_fresh_cache
-
-_ensure_fresh_cache()

@@ -5,7 +5,7 @@ advances it with the compiled :func:`recorder_step`, and :func:`drive` runs it
 standalone on a prescribed mouth pressure. See :mod:`.recorder` for equations.
 """
 
-from ._kernel import drive, recorder_step
+from artmouth.kernels.recorder import drive, recorder_step
 from .recorder import (
     CONTROL_RATE_HZ, DEFAULT_ACOUSTIC_RATE_HZ, MIN_ACOUSTIC_RATE_HZ, Fingering, Geometry, Mode,
     RecorderModel, load_fingering, load_geometry, parse_fingering, parse_geometry,

@@ -195,8 +195,8 @@ from artmouth import rng as _rng
 from artmouth.constants import air_density
 from artmouth.errors import InputFileError, ParameterError
 
-from . import _kernel as K
-from ._kernel import drive, recorder_step
+from artmouth.kernels import recorder as K
+from artmouth.kernels.recorder import drive, recorder_step
 from .datafiles import find
 
 SPEED_OF_SOUND = 343.2  #: m/s at 20 degC

@@ -267,7 +267,7 @@ class RigParameters:
 
     def max_flow_m3s(self, p1_rel_bar: float | None = None) -> float:
         """Valve flow at full opening, supercritical law eq. 4 (m^3/s at ambient density)."""
-        from artmouth.plant.valve import valve_flow_m3s  # local: avoids an import cycle
+        from artmouth.kernels.valve import valve_flow_m3s  # local: avoids an import cycle
 
         p1 = self.supply.p1_rel_bar if p1_rel_bar is None else p1_rel_bar
         return valve_flow_m3s(self.valve.kv, 1.0, (p1 * PA_PER_BAR + PATM_PA), PATM_PA,

@@ -81,7 +81,7 @@ def command_ceiling_v(rig: RigParameters, p1_rel_bar: float | None = None) -> fl
     so the ceiling computed at the highest supply holds at every lower one.
     """
     from artmouth.constants import PATM_PA
-    from artmouth.plant.valve import valve_flow_m3s
+    from artmouth.kernels.valve import valve_flow_m3s
 
     p1 = rig.highest_supply_bar if p1_rel_bar is None else p1_rel_bar
     p_max = rig.safety.max_pressure_pa

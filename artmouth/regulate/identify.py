@@ -26,14 +26,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numba as nb
 import numpy as np
 import scipy.optimize
 import scipy.signal
 
 from artmouth.constants import PA_PER_BAR, PATM_PA, air_density
 from artmouth.errors import ParameterError
-from artmouth.plant.valve import valve_flow_m3s
+from artmouth.kernels.armature import simulate_armature
+from artmouth.kernels.valve import valve_flow_m3s
+from artmouth.plant.armature import zoh_matrix
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class KvFit:
 
 def flow_law(kv: float, p1_rel_bar: np.ndarray, p2_rel_pa: np.ndarray | float = 0.0,
              temperature_k: float = 293.15, opening: float = 1.0) -> np.ndarray:
-    """Eq. 3/4 (via :func:`artmouth.plant.valve.valve_flow_m3s`) on arrays: m^3/s at ambient density."""
+    """Eq. 3/4 (via :func:`artmouth.kernels.valve.valve_flow_m3s`) on arrays: m^3/s at ambient density."""
     p1 = np.asarray(p1_rel_bar, dtype=float) * PA_PER_BAR + PATM_PA
     p2 = np.broadcast_to(np.asarray(p2_rel_pa, dtype=float), p1.shape) + PATM_PA
     rho = air_density(temperature_k, PATM_PA)
@@ -182,46 +183,6 @@ def fit_valve_characteristic(current_ma, flow_m3s, gain_ma_per_v: float = 20.0, 
 
 
 # ------------------------------------------------------------------ armature (eq. 5)
-@nb.njit(cache=True)
-def _simulate_armature(current, dt, nsub, w, xi, half_play, i_open, span, y0):
-    """Armature (exact ZOH per sub-step) -> play -> linear opening clipped to [0, 1]."""
-    h = dt / nsub
-    # exact discretisation of x'' = w^2 (i - x) - 2 xi w x' (underdamped or not)
-    a11, a12, a21, a22 = 0.0, 1.0, -w * w, -2.0 * xi * w
-    # matrix exponential of [[A, B], [0, 0]] h by scaling and squaring of a Taylor series
-    m = np.zeros((3, 3))
-    m[0, 0], m[0, 1], m[1, 0], m[1, 1], m[1, 2] = a11 * h, a12 * h, a21 * h, a22 * h, w * w * h
-    scale = 0
-    norm = np.abs(m).sum()
-    while norm > 0.5:
-        m = m / 2.0
-        norm = norm / 2.0
-        scale += 1
-    e = np.eye(3)
-    term = np.eye(3)
-    for k in range(1, 16):
-        term = term @ m / k
-        e = e + term
-    for _ in range(scale):
-        e = e @ e
-    n = current.shape[0]
-    out = np.empty(n)
-    y, yd, z = y0, 0.0, y0
-    for k in range(n):
-        c = current[k]
-        for _ in range(nsub):
-            yn = e[0, 0] * y + e[0, 1] * yd + e[0, 2] * c
-            yd = e[1, 0] * y + e[1, 1] * yd + e[1, 2] * c
-            y = yn
-            if z < y - half_play:
-                z = y - half_play
-            elif z > y + half_play:
-                z = y + half_play
-        x = (z - i_open) / span
-        out[k] = 0.0 if x < 0.0 else (1.0 if x > 1.0 else x)
-    return out
-
-
 @dataclass(frozen=True)
 class ArmatureFit:
     frequency_hz: Estimate
@@ -274,7 +235,8 @@ def fit_armature(t_s, current_ma, opening, band_hz: tuple[float, float] = (20.0,
 
     def resid(p):
         fr, xi, play, i_open, span = p
-        sim = _simulate_armature(i, dt, substeps, 2 * math.pi * fr, xi, 0.5 * play, i_open, span, float(i[0]))
+        sim = simulate_armature(i, zoh_matrix(fr, xi, dt / substeps), substeps, 0.5 * play, i_open, span,
+                                float(i[0]))
         return sim[skip:] - x[skip:]
 
     skip = min(int(0.02 / dt), t.size // 10)

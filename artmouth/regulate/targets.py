@@ -11,10 +11,10 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
-import numba as nb
 import numpy as np
 
 from artmouth.errors import ParameterError
+from artmouth.kernels.targets import fill_piecewise as _fill_piecewise
 
 
 def _check_pressure(name: str, value: float, max_pa: float | None = None) -> float:
@@ -141,20 +141,3 @@ def concatenate(parts: Sequence[PiecewiseLinear]) -> PiecewiseLinear:
     return PiecewiseLinear(tuple(times), tuple(values))
 
 
-@nb.njit(cache=True)
-def _fill_piecewise(times, values, start_index, rate_hz, out):
-    """out[i] = target at t = (start_index + i) / rate_hz; same convention as ``at``."""
-    n_knots = times.shape[0]
-    j = 0
-    for i in range(out.shape[0]):
-        t = (start_index + i) / rate_hz
-        if t >= times[n_knots - 1]:
-            out[i] = values[n_knots - 1]
-            continue
-        while j < n_knots - 2 and t >= times[j + 1]:
-            j += 1
-        t0, t1 = times[j], times[j + 1]
-        if t1 > t0:
-            out[i] = values[j] + (t - t0) / (t1 - t0) * (values[j + 1] - values[j])
-        else:
-            out[i] = values[j + 1]

@@ -5,16 +5,16 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import scipy.linalg
 
 from artmouth import rng as _rng
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
 from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.rig import kernel as K
+from artmouth.kernels import rig as K
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
-from artmouth.plant.valve import valve_flow_m3s
+from artmouth.kernels.valve import valve_flow_m3s
+from artmouth.plant.armature import zoh_matrix
 from artmouth.constants import PATM_PA
 from artmouth.errors import ParameterError
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
@@ -31,15 +31,11 @@ assert set(_ROWS) == set(CONTROL_SIGNALS)
 
 
 def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
-    """Plant parameter array for :func:`artmouth.rig.kernel.run_block`."""
+    """Plant parameter array for :func:`artmouth.kernels.rig.run_block`."""
     lo, v, s, a, se = rig.loop, rig.valve, rig.supply, rig.amplifier, rig.sensor
     dt = 1.0 / lo.control_rate_hz
     h = dt / lo.plant_substeps
-    w = 2.0 * math.pi * v.armature_frequency_hz
-    # armature x'' = w^2 (i - x) - 2 xi w x': exact zero-order-hold discretisation over h
-    A = np.array([[0.0, 1.0], [-w * w, -2.0 * v.armature_damping * w]])
-    B = np.array([[0.0], [w * w]])
-    M = scipy.linalg.expm(np.block([[A, B], [np.zeros((1, 3))]]) * h)
+    M = zoh_matrix(v.armature_frequency_hz, v.armature_damping, h)  # the armature, eq. 5
     q = np.zeros(K.N_PLANT_PARAMS)
     q[K.Q_DT] = dt
     q[K.Q_RATE_HZ] = 1.0 / dt
@@ -119,7 +115,7 @@ def initial_plant_state(rig: RigParameters) -> np.ndarray:
 
 
 class SimulatedRig:
-    """A physically faithful simulated rig (see :mod:`artmouth.rig.kernel`).
+    """A physically faithful simulated rig (see :mod:`artmouth.kernels.rig`).
 
     >>> rig = SimulatedRig(seed=1)
     >>> rig.configure(controller_preset("adaptive"))

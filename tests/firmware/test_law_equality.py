@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from artmouth.regulate import law as L
-from artmouth.rig import kernel as K
+from artmouth.kernels import rig as K
 
 from fw_helpers import FULL, LAW_CASES, bits, record, reference
 
@@ -105,9 +105,12 @@ def test_prime_notch_equals_python(hostlib):
 
 def test_numba_reference_has_no_fused_multiply_add():
     """The reference side of the bit-exact comparison does not contract a*b+c either (numba, fastmath off)."""
+    import numba
+
+    fresh = numba.njit(L.controller_step.py_func)  # compiled here: a cache-loaded dispatcher has no assembly
     p, s = np.zeros(L.N_PARAMS), np.zeros(L.N_STATE)
-    L.controller_step(p, s, 0.0, 0.0, 0.0)
-    asm = "\n".join(L.controller_step.inspect_asm().values())
+    fresh(p, s, 0.0, 0.0, 0.0)
+    asm = "\n".join(fresh.inspect_asm().values())
     assert "mulsd" in asm or "vmulsd" in asm  # it is the float64 code
     for fused in ("vfmadd", "vfmsub", "vfnmadd", "vfnmsub"):
         assert fused not in asm

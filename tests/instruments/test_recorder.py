@@ -248,7 +248,7 @@ def test_bad_geometry_file(tmp_path):
 
 # --------------------------------------------------------------- kernel numerics
 def test_fast_tanh_accuracy_and_monotonic():
-    from artmouth.instruments._kernel import TANH_CLIP, fast_tanh
+    from artmouth.kernels.recorder import TANH_CLIP, fast_tanh
     z = np.linspace(-8.0, 8.0, 40001)
     y = np.array([fast_tanh(v) for v in z])
     assert np.abs(y - np.tanh(z)).max() < 1e-4
@@ -261,7 +261,7 @@ def test_noise_deviate_unit_variance():
     import numba as nb
 
     from artmouth import rng as _rng
-    from artmouth.instruments._kernel import noise_deviate
+    from artmouth.kernels.recorder import noise_deviate
 
     @nb.njit
     def draw(r, n):
@@ -278,7 +278,7 @@ def test_noise_deviate_unit_variance():
 
 def test_jet_amplification_grows_with_jet_velocity():
     """G0(Uj) (growth law): weak at whistle-tone velocities, strong at the regime change."""
-    from artmouth.instruments import _kernel as K
+    from artmouth.kernels import recorder as K
     for geo in ("chamfered", "straight"):
         g0 = []
         for th in (3.5, 9.0):

@@ -12,7 +12,7 @@ from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
 from artmouth.plant import static_model as sm
-from artmouth.plant.valve import valve_flow_m3s
+from artmouth.kernels.valve import valve_flow_m3s
 
 
 @pytest.mark.parametrize("load", ["recorder", "leak"])

@@ -34,7 +34,7 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from artmouth.rng import next_u64
+from artmouth.kernels.random import next_u64
 
 # ---- params layout ---------------------------------------------------------
 P_FS = 0            # acoustic sample rate (Hz)

@@ -39,106 +39,108 @@ import math
 import numba as nb
 import numpy as np
 
-from artmouth import rng as _rng
 from artmouth.constants import PA_PER_BAR, PATM_PA
-from artmouth.regulate.law import P_UMAX, S_K_HAT, S_KI, controller_step
-from artmouth.instruments import recorder_step
-from artmouth.plant.valve import valve_flow_m3s
+from artmouth.kernels import random as _rng
+from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
+from artmouth.kernels.layout import declare
+from artmouth.kernels.recorder import recorder_step
+from artmouth.kernels.valve import valve_flow_m3s
 
-# plant parameter indices
-Q_DT = 0
-Q_NSUB = 1
-Q_DAC_LSB = 2
-Q_DAC_RANGE = 3
-Q_AMP_GAIN = 4
-Q_AMP_OFFSET = 5
-Q_IMIN = 6
-Q_IMAX = 7
-Q_PHI00 = 8
-Q_PHI01 = 9
-Q_PHI10 = 10
-Q_PHI11 = 11
-Q_GAM0 = 12
-Q_GAM1 = 13
-Q_I_FULL = 14
-Q_I_OPEN_REF = 15
-Q_I_OPEN_SLOPE = 16
-Q_HYST_REF = 17
-Q_HYST_SLOPE = 18
-Q_P1_REF = 19
-Q_FRICTION = 20
-Q_KV = 21
-Q_TEMP = 22
-Q_RHO = 23
-Q_P1 = 24
-Q_FLUCT_AMP = 25
-Q_FLUCT_PERIOD = 26
-Q_DRIFT_RMS = 27
-Q_DRIFT_A = 28
-Q_INV_NU = 29
-Q_ALPHA = 30
-Q_SENS_LSB = 31
-Q_SENS_FS = 32
-Q_WHITE = 33
-Q_TURB = 34
-Q_TURB_QREF = 35
-Q_TURB_A = 36
-Q_NOISE = 37
-Q_SUPER_PER_PA = 38  # supercritical full-opening flow per Pa of absolute P1 (m^3/s/Pa)
-Q_INST_ON = 39  # 1: an instrument model is attached and advanced in the loop
-Q_INST_EVERY = 40  # plant sub-steps per acoustic sample
-Q_ALPHA_INST = 41  # the instrument's quasi-static alpha (part of Q_ALPHA) (m^3/s/Pa^0.5)
-# safety layer (between controller and valve) and injected faults
-Q_SAFE_ON = 42  # 1: interlocks active
-Q_SAFE_PMAX = 43  # trip above this filtered measured pressure (Pa)
-Q_SAFE_RATE = 44  # trip above this |filtered rate| of the measured pressure (Pa/s)
-Q_SAFE_A_P = 45  # one-pole coefficient of the pressure filter (0.2 ms)
-Q_SAFE_A_R = 46  # one-pole coefficient of the rate filter (0.5 ms)
-Q_STUCK_N = 47  # periods of an unchanged reading that make it "stuck"
-Q_STUCK_V = 48  # command change during a frozen reading that proves it stuck (V)
-Q_SENS_FAULT = 49  # injected sensor fault: 0 none, 1 dropout (NaN), 2 stuck, 3 saturated
-Q_NOISE_GAIN = 50  # injected noise burst: multiplier of the sensor noise
-Q_VALVE_STUCK = 51  # injected: 1 freezes the armature where it is
-Q_SAFE_LEAD = 52  # anticipation of the overpressure trip (s): trips on pressure + rate * lead
-Q_SUPPLY_A = 53  # one-pole coefficient of the supply line (P1 follows its set value)
-Q_SAFE_A_RS = 54  # one-pole coefficient of the slow rate filter of the rate trip (10 ms)
-Q_RATE_HZ = 55  # control rate, 1 / Q_DT (Hz)
-Q_SAFE_CMD = 56  # the fail-safe command (V): the DAC's most negative code, the amplifier's minimum current
-Q_CEIL_FLOW = 57  # flow-limit interlock: the flow that holds max_pressure through the declared load (m^3/s)
-Q_CTRL_UMAX = 58  # the controller's own upper clamp (V); the interlock lowers it to the flow limit
-N_PLANT_PARAMS = 59
+#: the plant's parameter array (float64), packed by artmouth.rig.simulated.pack_plant
+N_PLANT_PARAMS = declare(globals(), "Q_", [
+    ('DT', 'control period (s)'),
+    ('NSUB', 'plant sub-steps per control period'),
+    ('DAC_LSB', 'DAC step (V)'),
+    ('DAC_RANGE', 'DAC range +/- (V)'),
+    ('AMP_GAIN', 'amplifier gain (mA/V)'),
+    ('AMP_OFFSET', 'amplifier current at 0 V (mA)'),
+    ('IMIN', 'amplifier minimum current (mA)'),
+    ('IMAX', 'amplifier maximum current (mA)'),
+    ('PHI00', 'armature ZOH transition matrix (per sub-step)'),
+    ('PHI01', ''),
+    ('PHI10', ''),
+    ('PHI11', ''),
+    ('GAM0', 'armature ZOH input vector (per sub-step)'),
+    ('GAM1', ''),
+    ('I_FULL', 'current of full opening (mA)'),
+    ('I_OPEN_REF', 'opening current at the reference supply (mA)'),
+    ('I_OPEN_SLOPE', 'its change per bar of P1 (mA/bar)'),
+    ('HYST_REF', 'friction play width at the reference supply (mA)'),
+    ('HYST_SLOPE', 'its change per bar of P1 (mA/bar)'),
+    ('P1_REF', 'reference supply pressure (bar, relative)'),
+    ('FRICTION', '1: friction play on'),
+    ('KV', 'valve flow coefficient (m^3/h)'),
+    ('TEMP', 'air temperature (K)'),
+    ('RHO', 'ambient air density (kg/m^3)'),
+    ('P1', 'supply pressure set value (bar, relative)'),
+    ('FLUCT_AMP', 'sinusoidal supply fluctuation (bar)'),
+    ('FLUCT_PERIOD', 'its period (s)'),
+    ('DRIFT_RMS', 'random supply drift rms (bar)'),
+    ('DRIFT_A', 'its one-pole coefficient'),
+    ('INV_NU', '1 / cavity compliance (Pa/m^3)'),
+    ('ALPHA', 'alpha of the quasi-static load (m^3/s/Pa^0.5)'),
+    ('SENS_LSB', 'pressure ADC step (Pa)'),
+    ('SENS_FS', 'pressure ADC full scale (Pa)'),
+    ('WHITE', 'sensor white noise rms (Pa)'),
+    ('TURB', 'turbulent noise rms at the reference flow (Pa)'),
+    ('TURB_QREF', 'reference flow of the turbulent noise (m^3/s)'),
+    ('TURB_A', 'one-pole coefficient of the turbulent noise'),
+    ('NOISE', '1: sensor noises on'),
+    ('SUPER_PER_PA', 'supercritical full-opening flow per Pa of absolute P1 (m^3/s/Pa)'),
+    ('INST_ON', '1: an instrument model is attached and advanced in the loop'),
+    ('INST_EVERY', 'plant sub-steps per acoustic sample'),
+    ('ALPHA_INST', "the instrument's quasi-static alpha (part of Q_ALPHA) (m^3/s/Pa^0.5)"),
+    ('SAFE_ON', '1: interlocks active'),
+    ('SAFE_PMAX', 'trip above this filtered measured pressure (Pa)'),
+    ('SAFE_RATE', 'trip above this |filtered rate| of the measured pressure (Pa/s)'),
+    ('SAFE_A_P', 'one-pole coefficient of the pressure filter (0.2 ms)'),
+    ('SAFE_A_R', 'one-pole coefficient of the rate filter (0.5 ms)'),
+    ('STUCK_N', 'periods of an unchanged reading that make it "stuck"'),
+    ('STUCK_V', 'command change during a frozen reading that proves it stuck (V)'),
+    ('SENS_FAULT', 'injected sensor fault: 0 none, 1 dropout (NaN), 2 stuck, 3 saturated'),
+    ('NOISE_GAIN', 'injected noise burst: multiplier of the sensor noise'),
+    ('VALVE_STUCK', 'injected: 1 freezes the armature where it is'),
+    ('SAFE_LEAD', 'anticipation of the overpressure trip (s): trips on pressure + rate * lead'),
+    ('SUPPLY_A', 'one-pole coefficient of the supply line (P1 follows its set value)'),
+    ('SAFE_A_RS', 'one-pole coefficient of the slow rate filter of the rate trip (10 ms)'),
+    ('RATE_HZ', 'control rate, 1 / Q_DT (Hz)'),
+    ('SAFE_CMD', "the fail-safe command (V): the DAC's most negative code, the amplifier's minimum current"),
+    ('CEIL_FLOW', 'flow-limit interlock: the flow that holds max_pressure through the declared load (m^3/s)'),
+    ('CTRL_UMAX', "the controller's own upper clamp (V); the interlock lowers it to the flow limit"),
+])
 
 # fault codes (state X_FAULT)
 FAULT_NONE, FAULT_OVERPRESSURE, FAULT_RATE, FAULT_NAN, FAULT_STUCK, FAULT_SATURATION = range(6)
 FAULT_NAMES = ("none", "overpressure", "pressure rate", "sensor reading not a number",
                "sensor reading stuck", "sensor at full scale")
 
-# plant state indices
-X_Y = 0  # armature position, as an equivalent current (mA)
-X_YDOT = 1  # its rate (mA/s)
-X_Z = 2  # output of the friction play (mA)
-X_PM = 3  # true mouth pressure, relative (Pa)
-X_DRIFT = 4  # random drift of P1 (bar)
-X_TURB = 5  # unit-variance turbulence state
-X_INDEX = 6  # control periods since the run started
-X_QI = 7  # valve flow at the end of the last period (m^3/s)
-X_OPENING = 8  # valve opening at the end of the last period
-X_INST_EXTRA = 9  # instrument flow minus its quasi-static part, held between acoustic samples (m^3/s)
-X_FAULT = 10  # fault code that tripped the safety layer (FAULT_*), 0 while healthy
-X_FAULT_INDEX = 11  # control period of the trip
-X_FAULT_VALUE = 12  # the value that tripped it (Pa, Pa/s, ...)
-X_PF = 13  # measured pressure, filtered 0.2 ms (Pa)
-X_RATE = 14  # its rate, filtered 0.5 ms (Pa/s)
-X_STUCK_COUNT = 15  # periods the reading has not changed
-X_STUCK_LAST = 16  # the last reading (Pa)
-X_STUCK_CMD = 17  # command when the reading froze (V)
-X_HELD = 18  # reading held by an injected stuck-sensor fault (Pa)
-X_LAST_CMD = 19  # last command (V)
-X_P1 = 20  # supply pressure of the line, following its set value Q_P1 (bar, relative)
-X_RATE_SLOW = 21  # rate of the measured pressure, filtered 10 ms (Pa/s), for the rate trip
-X_SAFE = 22  # 1 once the host commanded the fail-safe state (latched like a trip)
-X_CMD_CEIL = 23  # flow-limit interlock at the present supply pressure: highest command (V)
-N_PLANT_STATE = 24
+#: the plant's state array (float64), kept by the rig between blocks
+N_PLANT_STATE = declare(globals(), "X_", [
+    ('Y', 'armature position, as an equivalent current (mA)'),
+    ('YDOT', 'its rate (mA/s)'),
+    ('Z', 'output of the friction play (mA)'),
+    ('PM', 'true mouth pressure, relative (Pa)'),
+    ('DRIFT', 'random drift of P1 (bar)'),
+    ('TURB', 'unit-variance turbulence state'),
+    ('INDEX', 'control periods since the run started'),
+    ('QI', 'valve flow at the end of the last period (m^3/s)'),
+    ('OPENING', 'valve opening at the end of the last period'),
+    ('INST_EXTRA', 'instrument flow minus its quasi-static part, held between acoustic samples (m^3/s)'),
+    ('FAULT', 'fault code that tripped the safety layer (FAULT_*), 0 while healthy'),
+    ('FAULT_INDEX', 'control period of the trip'),
+    ('FAULT_VALUE', 'the value that tripped it (Pa, Pa/s, ...)'),
+    ('PF', 'measured pressure, filtered 0.2 ms (Pa)'),
+    ('RATE', 'its rate, filtered 0.5 ms (Pa/s)'),
+    ('STUCK_COUNT', 'periods the reading has not changed'),
+    ('STUCK_LAST', 'the last reading (Pa)'),
+    ('STUCK_CMD', 'command when the reading froze (V)'),
+    ('HELD', 'reading held by an injected stuck-sensor fault (Pa)'),
+    ('LAST_CMD', 'last command (V)'),
+    ('P1', 'supply pressure of the line, following its set value Q_P1 (bar, relative)'),
+    ('RATE_SLOW', 'rate of the measured pressure, filtered 10 ms (Pa/s), for the rate trip'),
+    ('SAFE', '1 once the host commanded the fail-safe state (latched like a trip)'),
+    ('CMD_CEIL', 'flow-limit interlock at the present supply pressure: highest command (V)'),
+])
 
 # rows of the output array
 OUT_TARGET, OUT_MEASURED, OUT_TRUE, OUT_COMMAND, OUT_CURRENT, OUT_OPENING, OUT_FLOW, OUT_KHAT, OUT_KI = range(9)
