@@ -20,14 +20,13 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 REGULATION = """
-import time
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 try:  # before: a loop of its own
     from artmouth.engine.regulation import run_regulation
     from artmouth.rig import SimulatedRig
     rig = SimulatedRig(seed=1); rig.configure(controller_preset("adaptive-dither"))
-    t0 = time.perf_counter(); run_regulation(rig, tg.up_down_ramp(0.0, 300.0, 60.0, 60.0))
+    wall = run_regulation(rig, tg.up_down_ramp(0.0, 300.0, 60.0, 60.0)).wall_s  # the loop
 except ImportError:  # after: a plan through the engine
     from artmouth.engine import HalfStats, run
     from artmouth.experiments.build import protocol_for
@@ -37,8 +36,8 @@ except ImportError:  # after: a plan through the engine
     plan = make_plan(protocol_for(RigParameters(), controller_preset("adaptive-dither"),
                                   tg.up_down_ramp(0.0, 300.0, 60.0, 60.0), seed=1))
     rig = SimulatedRig(seed=1)
-    t0 = time.perf_counter(); run(plan, rig, [HalfStats()])
-print(time.perf_counter() - t0)
+    wall = run(plan, rig, [HalfStats()]).wall_s  # the loop (start-up: configure, cache load, not counted)
+print(wall)
 """
 
 

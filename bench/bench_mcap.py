@@ -13,8 +13,12 @@ import tempfile
 import time
 from pathlib import Path
 
+import sys
+
 from artmouth.io import RunWriter, open_run
-from artmouth.io.synthetic import synthetic_blocks
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from fixtures.synthetic_blocks import synthetic_blocks  # noqa: E402  (the tests' synthetic run blocks)
 
 
 def main() -> None:

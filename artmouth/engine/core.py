@@ -8,7 +8,7 @@ document. Whatever consumes a run (the MCAP log, statistics, a progress display,
 an in-memory collector) is a :class:`Subscriber` (the bluesky pattern: a
 RunEngine executes plans, callbacks consume documents).
 
-The engine knows the rig only through :class:`artmouth.rig.base.Rig`. Its own
+The engine knows the rig only through :class:`artmouth.rig.interface.Rig`. Its own
 checks decide how a run ends: the rig's safety trip, the regulation-lost
 monitor, the watchdog on a stalled loop, and SIGINT/SIGTERM through a
 :class:`~artmouth.engine.interrupts.StopFlag` (a flag checked between start-up
@@ -33,7 +33,7 @@ from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, 
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ParameterError
 from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
-from artmouth.regulate.commands import evaluate_command
+from artmouth.regulate.profiles import evaluate_command
 from artmouth.signals import SignalBlock
 
 EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks

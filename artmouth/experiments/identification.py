@@ -36,7 +36,7 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.protocol.loader import parse_protocol
 from artmouth.protocol.schema import Protocol
 from artmouth.regulate import identify as idf
-from artmouth.regulate.commands import evaluate_command, segment_duration as _segment_duration
+from artmouth.regulate.profiles import evaluate_command, segment_duration as _segment_duration
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.plant import static_model as sm

@@ -225,7 +225,7 @@ def make_plan(protocol: Protocol) -> Plan:
         raise ParameterError("trajectory", total, f"a total duration <= {MAX_DURATION_S:g} s (24 h) of simulated "
                              "time, wait_until_settled counted at its timeout")
     if protocol.command:
-        from artmouth.regulate.commands import profile_duration
+        from artmouth.regulate.profiles import profile_duration
 
         length = profile_duration([c.model_dump() for c in protocol.command])
         if length > total + 1e-9:

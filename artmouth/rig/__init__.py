@@ -1,6 +1,6 @@
 """The physical world the controller acts on: parameters, models, simulated rig."""
 
-from artmouth.rig.base import Rig
+from artmouth.rig.interface import Rig
 from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.rig.simulated import SimulatedRig
 

@@ -1,4 +1,4 @@
-"""The simulated rig: the embedded default behind the :class:`~artmouth.rig.base.Rig` interface."""
+"""The simulated rig: the embedded default behind the :class:`~artmouth.rig.interface.Rig` interface."""
 
 from __future__ import annotations
 

@@ -40,7 +40,7 @@ def _assert_same(whole, streamed):
     assert streamed.to_dict() == whole.to_dict()
     for name in ("kind", "regime", "f0_hz", "mode_amp_pa", "floor_pa"):
         np.testing.assert_array_equal(getattr(streamed.frames, name), getattr(whole.frames, name))
-    np.testing.assert_array_equal(streamed.amplitudes.amplitude_pa, whole.amplitudes.amplitude_pa)
+    np.testing.assert_array_equal(np.asarray(streamed.amplitudes.amplitude_pa), whole.amplitudes.amplitude_pa)
     np.testing.assert_array_equal(streamed.jet.theta, whole.jet.theta)
     np.testing.assert_array_equal(streamed.amplitude_jet.theta, whole.amplitude_jet.theta)
     assert [(t.direction, t.from_regime, t.to_regime, t.theta) for t in streamed.transitions] == \
@@ -140,7 +140,7 @@ def test_live_estimate_follows_the_regimes_in_bounded_state(synth):
         frames += f
         changes += tr
         # nothing per frame is kept: the state stays small however long the stream
-        assert not sa.amp_parts and not sa.feature_parts and len(sa._pending_regime) < 200
+        assert sa.amp_rows is None and not sa.feature_parts and len(sa._pending_regime) < 200
     assert len(frames) > 0.9 * 24 / sa.hop_s
     got = [(t.direction, t.from_regime, t.to_regime) for t in changes]
     assert got == [("up", 0, 1), ("up", 1, 2), ("down", 2, 1), ("down", 1, 0)], got

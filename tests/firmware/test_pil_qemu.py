@@ -156,10 +156,8 @@ def test_pil_semihosting_a_whole_ramp(hostlib):
 
 # ---------------------------------------------------------------- closed loop on the simulated plant
 def _kernel():
-    try:
-        from artmouth.kernels import rig as K  # after the engine refactor
-    except ImportError:  # before it
-        from artmouth.rig import kernel as K
+    from artmouth.kernels import rig as K
+
     return K
 
 

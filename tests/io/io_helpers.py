@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from artmouth.io import RunWriter, open_run
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 
 METADATA = {
     "protocol": {"name": "ramp_test", "version": 1, "segments": [{"kind": "ramp", "from_pa": 200, "to_pa": 2000, "duration_s": 1.0}]},

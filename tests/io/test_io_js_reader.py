@@ -45,7 +45,7 @@ def test_js_reads_recovered_and_interrupted_runs(tmp_path):
 SIGINT_CHILD = """
 import signal, sys
 from artmouth.io import RunWriter
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 stop = []
 signal.signal(signal.SIGINT, lambda *a: stop.append(1))  # only a flag, as the engine does
 w = RunWriter(sys.argv[1], {"seed": 9})
@@ -66,7 +66,8 @@ print(n, flush=True)
 def test_sigint_gives_a_valid_interrupted_file(tmp_path, delay_blocks):
     _need_node()
     path = tmp_path / f"sigint{delay_blocks}.mcap"
-    p = subprocess.Popen([sys.executable, "-c", SIGINT_CHILD, str(path)], stdout=subprocess.PIPE, text=True)
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}  # the tests' fixtures
+    p = subprocess.Popen([sys.executable, "-c", SIGINT_CHILD, str(path)], stdout=subprocess.PIPE, text=True, env=env)
     assert p.stdout.readline().strip() == "running"
     if delay_blocks:
         import time

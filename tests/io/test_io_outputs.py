@@ -7,7 +7,7 @@ import os
 import pytest
 
 from artmouth.io import RunWriter, export, open_run, recover
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 from artmouth.outputs import (
     OutputBusyError,
     OutputExistsError,

@@ -3,6 +3,7 @@
 import os
 import signal
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -101,8 +102,9 @@ def test_sigkill_loses_at_most_the_unflushed_second(tmp_path):
     path = tmp_path / "killed.mcap"
     code = f"""
 import sys, time
+sys.path.insert(0, {str(Path(__file__).resolve().parents[1])!r})
 from artmouth.io import RunWriter
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 w = RunWriter({str(path)!r}, {{"seed": 5}})
 for i, b in enumerate(synthetic_blocks(8.0, acoustic_rate_hz=50000.0)):
     w.write_block(b)

@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+from pathlib import Path
 import sys
 
 import numpy as np
@@ -10,7 +11,7 @@ from mcap.reader import make_reader
 
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.io import RunWriter, open_run
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 from io_helpers import run2s, METADATA, START_NS, stored, write_run
@@ -176,8 +177,10 @@ def test_interrupted_finish(tmp_path):
 def test_forgotten_finish_at_program_end_leaves_a_valid_file(tmp_path):
     path = tmp_path / "forgot.mcap"
     code = (
+        "import sys\n"
+        f"sys.path.insert(0, {str(Path(__file__).parents[1])!r})\n"
         "from artmouth.io import RunWriter\n"
-        "from artmouth.io.synthetic import synthetic_blocks\n"
+        "from fixtures.synthetic_blocks import synthetic_blocks\n"
         f"w = RunWriter({str(path)!r}, {{'seed': 2}})\n"
         "for b in synthetic_blocks(0.3, acoustic_rate_hz=0): w.write_block(b)\n"
     )

@@ -6,7 +6,7 @@ import numpy as np
 from mcap.reader import make_reader
 
 from artmouth.io import RunWriter, open_run
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 
 
 def _stall_compression(w):

@@ -7,7 +7,7 @@ from artmouth.engine import Collector, McapLog, run
 from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol
 from artmouth.protocol.plan import make_plan
-from artmouth.rig.base import Rig
+from artmouth.rig.interface import Rig
 from artmouth.rig.replay import ReplayRig
 from artmouth.runner import run_protocol
 

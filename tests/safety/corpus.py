@@ -15,7 +15,7 @@ import numpy as np
 from scipy.io import wavfile
 
 from artmouth.io import RunWriter
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 
 
 def make_good_run(path):

@@ -15,7 +15,7 @@ import pytest
 from artmouth.errors import InputFileError
 from artmouth.io import RunWriter, export, open_run, recover
 from artmouth.io._mcapw import McapFileWriter
-from artmouth.io.synthetic import synthetic_blocks
+from fixtures.synthetic_blocks import synthetic_blocks
 
 from corpus import make_good_run
 
