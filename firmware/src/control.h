@@ -1,5 +1,5 @@
 /* One control period of the firmware: safety check, controller (or fail-safe), flow-limit
- * ceiling, DAC quantisation. The same sequence as artmouth.rig.kernel.run_block between
+ * ceiling, DAC quantisation. The same sequence as artmouth.kernels.rig.run_block between
  * "1. sensor" and the amplifier; the ceiling (the kernel's X_CMD_CEIL) is an input here,
  * because the supply-pressure sensor is simulated on the host for now. */
 #ifndef AM_CONTROL_H

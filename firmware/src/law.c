@@ -1,4 +1,4 @@
-/* Port of artmouth.regulate.law (controller_step and helpers); see law.h.
+/* Port of controller_step and its helpers (artmouth/kernels/law.py, artmouth/regulate/law.py); see law.h.
  * Every expression keeps the Python operand order: with -ffp-contract=off the
  * result is the numba result bit for bit. Do not "simplify" the arithmetic. */
 #include "law.h"

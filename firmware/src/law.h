@@ -1,4 +1,5 @@
-/* The 25 kHz mouth-pressure control law: a port of artmouth.regulate.law.controller_step.
+/* The 25 kHz mouth-pressure control law: a port of controller_step (artmouth/kernels/law.py, re-exported by
+ * artmouth.regulate.law with pack_controller and the named P_ and S_ slots).
  *
  * Float64 throughout, evaluated in the same order as the Python/numba reference, and
  * compiled with -ffp-contract=off (no fused multiply-add): the result is the numba

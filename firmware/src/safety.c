@@ -1,4 +1,4 @@
-/* Port of the safety layer of artmouth.rig.kernel.run_block; see safety.h.
+/* Port of the safety layer of artmouth.kernels.rig.run_block; see safety.h.
  * Same operand order as the kernel (bit-exact filters with -ffp-contract=off). */
 #include "safety.h"
 

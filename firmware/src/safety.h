@@ -1,4 +1,4 @@
-/* The safety layer: a port of section "2. safety layer" of artmouth.rig.kernel.run_block,
+/* The safety layer: a port of section "2. safety layer" of artmouth.kernels.rig.run_block,
  * plus the host's "close" latch and a link watchdog.
  *
  * Trips (latched, first one wins, checked on every reading while enabled):
