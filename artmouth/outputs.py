@@ -182,9 +182,10 @@ def atomic_output(path: str | os.PathLike, *, inputs=(), force: bool = False, wh
                 raise OutputFileError(str(e).replace(str(tmp), str(p))) from None
             raise
         commit(tmp, p, force=force, label=label)
-    finally:
-        with contextlib.suppress(OSError):
+    except BaseException:
+        with contextlib.suppress(OSError):  # ours until committed; afterwards the name may be another's
             os.unlink(tmp)
+        raise
 
 
 def check_directory_output(path: str | os.PathLike, *, force: bool = False, what: str = "-o") -> Path:
