@@ -102,18 +102,18 @@ def test_pil_closed_loop_on_a_plant(pil_elf):
 
 
 def test_pil_link_watchdog_in_qemu(pil_elf, hostlib):
-    """No frame for link_timeout periods (SysTick time, 200 ms): the firmware reports "link lost" and fails safe."""
+    """No frame for link_timeout periods (SysTick time, 0.5 s): the firmware reports "link lost" and fails safe."""
     from artmouth.firmware.pil import FirmwareLink, PilController
     from artmouth.firmware.qemu import QemuUart
 
     rig, s, t, _ = LAW_CASES["step-3kpa-fixed"]
     r = record(rig, s, t)
-    sp = safety_params_from_rig(r["q"], link_timeout=5000)  # 200 ms: no false trip on a loaded machine
+    sp = safety_params_from_rig(r["q"], link_timeout=12_500)  # 0.5 s: no false trip on a loaded machine
     with QemuUart(pil_elf, cpu=0) as tr:
         link = FirmwareLink(tr, timeout_s=30.0)
         pil = PilController(link, r["cp"], sp, law_state=r["cs"])
         assert pil.run_block(r["target_pa"][:10], r["measured_pa"][:10], ceiling_v=r["ceiling_v"][1])["fault"][-1] == 0
-        time.sleep(1.5)
+        time.sleep(2.0)
         hb = link.heartbeat()
         assert hb["fault"] == W.FAULT_LINK_LOST and hb["status"] & W.ST_LINK_LOST
         assert link.async_errors and link.async_errors[0][0] == W.E_LINK_LOST
