@@ -39,6 +39,28 @@ class RunResult:
     seed: int
     exit_code: int = 0
 
+    def to_pandas(self):
+        """One row per segment: its type, start, duration and tracking error (measured - target, Pa)."""
+        import pandas as pd
+
+        return pd.DataFrame([s.to_dict() for s in self.segments]).set_index("index")
+
+    def plot(self, ax=None):
+        """Bar chart of each segment's mean and rms tracking error (Pa); returns ``ax``."""
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure(figsize=(6, 3.5), layout="constrained").subplots()
+        df = self.to_pandas()
+        x = np.arange(len(df))
+        ax.bar(x - 0.2, df["mean_error_pa"], 0.4, label="mean error")
+        ax.bar(x + 0.2, df["rms_error_pa"], 0.4, label="rms error")
+        ax.set_xticks(x, [f"{i}:{t}" for i, t in zip(df.index, df["type"])])
+        ax.set_ylabel("measured - target (Pa)")
+        ax.set_title(f"{self.output.name}: {self.status}", fontsize=9)
+        ax.legend(fontsize=8)
+        return ax
+
     @property
     def size_bytes(self) -> int:
         return self.output.stat().st_size if self.output.exists() else 0

@@ -133,6 +133,25 @@ class Collector(Subscriber):
     def stop(self, doc: Stop) -> None:
         self.stopped = doc
 
+    def to_pandas(self):
+        """The kept control signals, indexed by time (s)."""
+        import pandas as pd
+
+        return pd.DataFrame(self.arrays()).set_index("t_s")
+
+    def plot(self, ax=None, signals=("target_pa", "pm_measured_pa")):
+        """Draw the kept signals against time; returns ``ax``."""
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure(figsize=(7, 3.5), layout="constrained").subplots()
+        data = self.arrays()
+        for name in signals:
+            ax.plot(data["t_s"], data[name], label=name, lw=0.8)
+        ax.set_xlabel("time (s)")
+        ax.legend(fontsize=8)
+        return ax
+
     def arrays(self) -> dict[str, np.ndarray]:
         """Control signals and ``t_s`` (s) as arrays; ``p_acoustic_pa`` when acoustic blocks were kept."""
         if not self.blocks:

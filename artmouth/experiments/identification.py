@@ -157,6 +157,11 @@ def load_run(path: str | Path) -> ExperimentRun:
 
     run = open_run(path)
     arrays = {k: np.asarray(v, dtype=float) for k, v in run.control_arrays().items()}
+    events = run.events()
+    ends = events[events["kind"] == "segment_end"]["t_s"] if len(events) else []
+    if len(ends):  # the trajectory only: not the closing log (valve in its fail-safe state) after it
+        keep = arrays["t_s"] < float(np.max(ends)) - 0.5 / float(run.metadata["rig"]["parameters"]["loop"]["control_rate_hz"])
+        arrays = {k: v[keep] for k, v in arrays.items()}
     return ExperimentRun(None, arrays, dict(run.metadata))
 
 

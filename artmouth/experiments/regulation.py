@@ -57,6 +57,25 @@ class StepResponse:
     t_s: np.ndarray
     response: np.ndarray  #: (Pm - Pm0) / step
 
+    def to_pandas(self):
+        """The normalised response against time after the step (s)."""
+        import pandas as pd
+
+        return pd.DataFrame({"t_s": self.t_s, "response": self.response}).set_index("t_s")
+
+    def plot(self, ax=None, label: str | None = None, **style):
+        """Draw the normalised response (time in ms) on ``ax`` (a new figure's axes by default); returns ``ax``."""
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure(figsize=(6, 4), layout="constrained").subplots()
+        if label is None:
+            label = f"Pm0 = {self.pm0_pa:g} Pa (rise {self.rise_time_s * 1e3:.2f} ms)"
+        ax.plot(self.t_s * 1e3, self.response, label=label, **style)
+        ax.set_xlabel("time after the step (ms)")
+        ax.set_ylabel("(Pm - Pm0) / step")
+        return ax
+
 
 def step_response(params: RigParameters, controller: ControllerSettings, pm0_pa: float,
                   step_fraction: float = 0.1, settle_s: float = 0.5, after_s: float = 0.3,
@@ -139,6 +158,24 @@ class LimitCycleRun:
     def to_dict(self) -> dict:
         return {"pm0_pa": self.pm0_pa, "pressure": self.pressure.to_dict(), "current": self.current.to_dict(),
                 "oscillates": self.oscillates()}
+
+    def to_pandas(self):
+        """The measured true mouth pressure (Pa) against time (s)."""
+        import pandas as pd
+
+        return pd.DataFrame({"t_s": self.t_s, "pm_pa": self.pm_pa}).set_index("t_s")
+
+    def plot(self, ax=None, **style):
+        """Draw the pressure around Pm0 with the measured oscillation's amplitude in the label; returns ``ax``."""
+        if ax is None:
+            from matplotlib.figure import Figure
+
+            ax = Figure(figsize=(6, 4), layout="constrained").subplots()
+        ax.plot(self.t_s, self.pm_pa - self.pm0_pa, label=f"{self.pm0_pa:g} Pa: first harmonic "
+                f"{self.pressure.amplitude:.3g} Pa at {self.pressure.frequency_hz:.0f} Hz", **style)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("Pm - Pm0 (Pa)")
+        return ax
 
 
 def limit_cycle_run(params: RigParameters, pm0_pa: float, settings: ControllerSettings, kick: float = 0.05,

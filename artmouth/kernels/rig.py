@@ -254,8 +254,12 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
                     if math.isnan(stuck_cmd):
                         stuck_cmd = last_cmd  # the command when the reading froze
                     stuck_count += 1.0
-                    if stuck_count >= stuck_n and (noise or abs(last_cmd - stuck_cmd) > stuck_v):
-                        code = FAULT_STUCK
+                    if noise or math.isinf(stuck_cmd):  # a noisy reading, or one frozen since the command moved
+                        if stuck_count >= stuck_n:
+                            code = FAULT_STUCK
+                    elif abs(last_cmd - stuck_cmd) > stuck_v:  # the command moved: count from now on
+                        stuck_cmd = math.inf
+                        stuck_count = 0.0
                 else:
                     stuck_count = 0.0
                     stuck_last = measured

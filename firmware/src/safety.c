@@ -55,9 +55,14 @@ void am_safety_check(const am_safety_params *p, am_safety_state *s, double measu
             if (__builtin_isnan(s->stuck_cmd))
                 s->stuck_cmd = s->last_cmd;
             s->stuck_count += 1.0;
-            if (s->stuck_count >= p->stuck_n &&
-                (p->noise_expected > 0.5 || __builtin_fabs(s->last_cmd - s->stuck_cmd) > p->stuck_v))
-                code = AM_FAULT_STUCK;
+            if (p->noise_expected > 0.5 || __builtin_isinf(s->stuck_cmd)) {
+                /* a noisy reading, or one frozen since the command moved */
+                if (s->stuck_count >= p->stuck_n)
+                    code = AM_FAULT_STUCK;
+            } else if (__builtin_fabs(s->last_cmd - s->stuck_cmd) > p->stuck_v) {
+                s->stuck_cmd = __builtin_inf(); /* the command moved: count from now on */
+                s->stuck_count = 0.0;
+            }
         } else {
             s->stuck_count = 0.0;
             s->stuck_last = measured;

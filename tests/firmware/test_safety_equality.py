@@ -21,9 +21,8 @@ HOLD = tg.constant(400.0, 0.8)
 TRIP_CASES = {
     "nan": (FULL, "adaptive-dither", HOLD, (12_500, "sensor_dropout", None), K.FAULT_NAN),
     "stuck-noisy": (FULL, "adaptive", tg.ramp(50.0, 500.0, 0.8), (10_000, "sensor_stuck", None), K.FAULT_STUCK),
-    "stuck-command-moved": (CLEAN.with_overrides({"supply": {"p1_rel_bar": 0.3}}), "fixed",
-                            tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0)), None,
-                            K.FAULT_STUCK),
+    # noise off: a stuck sensor is proven by a reading that stays frozen stuck_sensor_s after the command moved
+    "stuck-command-moved": (CLEAN, "fixed", tg.ramp(50.0, 500.0, 1.0), (10_000, "sensor_stuck", None), K.FAULT_STUCK),
     "saturation": (FULL, "fixed", HOLD, (12_500, "sensor_saturation", None), K.FAULT_SATURATION),
     "overpressure": (FULL.with_overrides({"safety": {"max_pressure_pa": 600.0}}), "adaptive",
                      tg.constant(560.0, 0.8), (12_500, "noise_burst", 400.0), K.FAULT_OVERPRESSURE),

@@ -40,3 +40,26 @@ def test_python_experiment_and_shipped_protocol_give_the_same_data(tmp_path):
     n = data["t_s"].size
     for name in ("command_v", "current_ma", "opening", "flow_m3s", "pm_measured_pa"):
         np.testing.assert_allclose(recorded[name][:n], data[name].astype(np.float32), rtol=0, atol=0, err_msg=name)
+
+
+def test_results_are_values(tmp_path):
+    """A run result, a step response and a collected run give a DataFrame and draw themselves."""
+    from matplotlib.figure import Figure
+
+    from artmouth.experiments import regulation as rex
+    from artmouth.plant.parameters import RigParameters
+    from artmouth.regulate import controller_preset
+
+    result = run_protocol(load_protocol_text("version: 1\ninstrument: {model: recorder, acoustic: false}\n"
+                                             "trajectory:\n  - {type: hold, pressure_pa: 100, duration_s: 0.2}\n"
+                                             "  - {type: hold, pressure_pa: 150, duration_s: 0.2}\n", "v"),
+                          output=tmp_path / "v.mcap")
+    df = result.to_pandas()
+    assert list(df["type"]) == ["hold", "hold"] and df["n_samples"].sum() == 10_000
+    ax = Figure().subplots()
+    assert result.plot(ax) is ax and len(ax.patches) == 4
+    step = rex.step_response(RigParameters().with_overrides({"sensor": {"noise": False}}), controller_preset("fixed"),
+                             3000.0, settle_s=0.2, after_s=0.05)
+    frame = step.to_pandas()
+    assert frame["response"].iloc[-1] == pytest.approx(1.0, abs=0.05)
+    assert len(step.plot().lines) == 1

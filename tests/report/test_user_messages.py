@@ -18,11 +18,6 @@ from click.testing import CliRunner
 from artmouth.cli import main
 
 IDENTIFY_PROTOCOLS = ("identify_kv", "identify_valve", "identify_armature", "identify_process")
-#: The valve fit sees the 0.1 s closing log (current 0 mA after the fail-safe command) as a step
-#: far steeper than the slow sweep, and refuses the record: artmouth.experiments.identification's
-#: load_run should stop at the trajectory's end. Strict: when it is fixed, this test says so.
-CLOSING_LOG_BUG = pytest.mark.xfail(strict=True, reason="identify valve reads the closing log of a protocol "
-                                                        "run (load_run keeps it): 'a one-way or constant record'")
 
 
 def _protocol_file(name: str):
@@ -58,8 +53,7 @@ def test_advertised_identify_command_is_a_command(name):
         assert fit[:3] == words[:3] and fit[3] == run[run.index("-o") + 1]
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=CLOSING_LOG_BUG) if n == "identify_valve" else n
-                                  for n in IDENTIFY_PROTOCOLS])
+@pytest.mark.parametrize("name", IDENTIFY_PROTOCOLS)
 def test_advertised_identify_command_fits_the_protocols_run(name, tmp_path):
     """Run the protocol, then exactly the advertised command on its file."""
     run_file = tmp_path / f"{name}.mcap"
