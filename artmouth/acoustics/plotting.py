@@ -16,7 +16,14 @@ from artmouth.errors import InputFileError
 from .analysis import AnalysisResult
 from .recording import Recording
 
-_UP, _DOWN = "tab:red", "tab:blue"
+#: Minimum width of a saved figure (px).
+PUBLICATION_PX = 1600
+
+#: Colour of each pipe mode's amplitude in the transition diagram (mode 1, 2, ...).
+MODE_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
+MODE_COLOUR_NAMES = ("blue", "orange", "green", "purple")
+DIRECTION_TITLES = {"up": "increasing pressure (up sweeps)", "down": "decreasing pressure (down sweeps)"}
+_WHISTLE = "0.82"
 
 
 def _axes(ax, size=(7.0, 4.5)):
@@ -26,53 +33,106 @@ def _axes(ax, size=(7.0, 4.5)):
     return fig.add_subplot()
 
 
-def plot_transition_diagram(result: AnalysisResult, ax=None, modes: tuple[int, ...] = (1, 2)):
-    """Figs. 18-19: amplitude (dB re 20 uPa) of the first mode components against
-    theta, increasing (up, filled) and decreasing (down, open) pressure marked,
-    hysteresis thresholds annotated and whistle-tone islands shaded."""
-    ax = _axes(ax)
-    amps, theta = result.amplitudes, result.amplitude_jet.theta
-    direction = result.frame_directions(amps.t_s)
-    level = amps.level_db()
-    mode_colours = ("tab:blue", "tab:orange", "tab:green", "tab:purple")
-    for i, mode in enumerate(modes):
-        if mode - 1 >= level.shape[1]:
-            continue
-        colour = mode_colours[i % len(mode_colours)]
-        for d, marker in (("up", "o"), ("down", "v")):
-            sel = direction == d
-            if sel.any():
-                ax.plot(theta[sel], level[sel, mode - 1], ls="none", marker=marker, ms=1.5,
-                        mfc=colour if d == "up" else "none", mec=colour, alpha=0.45 if d == "up" else 0.3,
-                        label=f"mode {mode}, {'increasing (filled)' if d == 'up' else 'decreasing (open)'}")
+def transition_caption(modes: tuple[int, ...] = (1, 2)) -> str:
+    """The caption of :func:`plot_transition_diagram` (what it draws, colours included)."""
+    names = ", ".join(f"{m} ({MODE_COLOUR_NAMES[i % len(MODE_COLOUR_NAMES)]})" for i, m in enumerate(modes))
+    return ("Amplitude (dB re 20 \u00b5Pa, one-period frames) of pipe modes " + names +
+            " against the dimensionless jet velocity \u03b8 = Uj/(f1 W): increasing pressure in the "
+            "upper panel, decreasing pressure in the lower one. Dashed lines: the regime thresholds "
+            "found in that direction, labelled with the regime change and \u03b8; grey bands: "
+            "whistle-tone islands (mode, level re the main regime).")
+
+
+def _threshold_marks(result: AnalysisResult, direction: str) -> list[tuple[float, str]]:
+    """(theta, label) of the thresholds found on ``direction`` sweeps (mean over sweeps)."""
+    marks = []
     for h in result.hysteresis:
-        for value, colour, word in ((h.theta_up, _UP, "up"), (h.theta_down, _DOWN, "down")):
-            if value is not None:
-                ax.axvline(value, color=colour, lw=0.8, ls="--")
-                ax.annotate(f"{h.from_regime}\u2192{h.to_regime} " if word == "up" else
-                            f"{h.to_regime}\u2192{h.from_regime} ", (value, 1),
-                            xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
-                            fontsize=7, color=colour)
-                ax.annotate(f"{word} {value:.2f}", (value, 0.75), xycoords=("data", "axes fraction"),
-                            rotation=90, va="top", ha="right", fontsize=7, color=colour)
-    for k, w in enumerate(result.whistle_tones):
-        ax.axvspan(w.theta_min, w.theta_max, color="0.85", alpha=0.6, lw=0, zorder=0)
-        ax.annotate(f"whistle m{w.mode} {w.level_db_re_main:.0f} dB", (w.theta_min, 0.03 + 0.05 * (k % 4)),
-                    xycoords=("data", "axes fraction"), fontsize=6)
-    finite = level[:, [m - 1 for m in modes if m - 1 < level.shape[1]]]
+        value = h.theta_up if direction == "up" else h.theta_down
+        if value is None:
+            continue
+        a, b = (h.from_regime, h.to_regime) if direction == "up" else (h.to_regime, h.from_regime)
+        name = {(0, 1): "onset", (1, 0): "offset"}.get((a, b), f"{a}\u2192{b}")
+        marks.append((float(value), f"{name} \u03b8={value:.2f}"))
+    return sorted(marks)
+
+
+def _label_rows(xs: list[float], span: float, min_gap: float = 0.09) -> list[int]:
+    """Row (0, 1, 2, ...) of each label so that labels closer than ``min_gap`` of the
+    axis span never share a row."""
+    rows, last = [], {}
+    for x in xs:
+        r = 0
+        while r in last and (x - last[r]) < min_gap * span:
+            r += 1
+        last[r] = x
+        rows.append(r)
+    return rows
+
+
+def plot_transition_diagram(result: AnalysisResult, ax=None, modes: tuple[int, ...] = (1, 2),
+                            direction: str = "up"):
+    """Figs. 18-19 for one sweep direction ("up" or "down"): amplitude (dB re 20 uPa)
+    of the first mode components against theta on the frames of that direction, one
+    colour per mode (:data:`MODE_COLOURS`), the thresholds found in that direction
+    dashed and labelled on staggered rows, whistle-tone islands of that direction
+    shaded and labelled. :func:`transition_diagram` draws both directions."""
+    if direction not in DIRECTION_TITLES:
+        raise ValueError(f"direction must be 'up' or 'down', not {direction!r}")
+    ax = _axes(ax)
+    amps, theta = result.amplitudes, np.asarray(result.amplitude_jet.theta)
+    sel = result.frame_directions(amps.t_s) == direction
+    level = amps.level_db()
+    used = [m for m in modes if m - 1 < level.shape[1]]
+    for i, mode in enumerate(used):
+        if sel.any():
+            ax.plot(theta[sel], level[sel, mode - 1], ls="none", marker="o", ms=1.6, mew=0,
+                    color=MODE_COLOURS[i % len(MODE_COLOURS)], alpha=0.5, rasterized=True,
+                    label=f"mode {mode}")
+    finite = level[:, [m - 1 for m in used]]
     finite = finite[np.isfinite(finite)]
-    if finite.size:
-        top = float(finite.max())
-        ax.set_ylim(top - 100.0, top + 8.0)
+    top = float(finite.max()) if finite.size else 100.0
+    ax.set_ylim(top - 100.0, top + 22.0)
+    lo_x = float(np.nanmin(theta)) if theta.size else 0.0
+    hi_x = float(np.nanmax(theta)) if theta.size else 1.0
+    ax.set_xlim(lo_x, hi_x + 0.02 * (hi_x - lo_x))
+    span = max(hi_x - lo_x, 1e-9)
+    marks = _threshold_marks(result, direction)
+    for (value, text), row in zip(marks, _label_rows([m[0] for m in marks], span)):
+        ax.axvline(value, color="0.15", lw=0.9, ls="--", zorder=3)
+        ax.annotate(text, (value, 1.0), xycoords=("data", "axes fraction"),
+                    xytext=(3, -4 - 12 * row), textcoords="offset points", va="top", ha="left",
+                    fontsize=8, color="0.1", zorder=4,
+                    bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
+    whistles = [w for w in result.whistle_tones if w.direction == direction]
+    for (w, row) in zip(whistles, _label_rows([w.theta_min for w in whistles], span)):
+        ax.axvspan(w.theta_min, w.theta_max, color=_WHISTLE, alpha=0.7, lw=0, zorder=0)
+        ax.annotate(f"whistle m{w.mode}\n{w.level_db_re_main:.0f} dB", (w.theta_min, 0.0),
+                    xycoords=("data", "axes fraction"), xytext=(1, 3 + 22 * row),
+                    textcoords="offset points", fontsize=7, va="bottom", color="0.2", zorder=4,
+                    bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
+    ax.set_title(DIRECTION_TITLES[direction], fontsize=9, loc="left")
     ax.set_xlabel(r"dimensionless jet velocity $\theta = U_j/(f_1 W)$")
-    ax.set_ylabel("component amplitude (dB re 20 \u00b5Pa)")
-    ax.legend(fontsize=7, markerscale=4, loc="lower right")
+    ax.set_ylabel("amplitude (dB re 20 \u00b5Pa)")
+    if used:
+        ax.legend(fontsize=8, markerscale=5, loc="lower right", framealpha=0.9)
     return ax
 
 
+def transition_diagram(result: AnalysisResult, axes=None, modes: tuple[int, ...] = (1, 2)):
+    """Both directions: up sweeps on ``axes[0]``, down sweeps on ``axes[1]`` (a new
+    two-panel figure, 8 x 7 in, when ``axes`` is None); returns the axes."""
+    if axes is None:
+        fig = Figure(figsize=(8.0, 7.0), layout="constrained")
+        axes = list(fig.subplots(2, 1, sharex=True, sharey=True))
+    for d, ax in zip(("up", "down"), axes):
+        plot_transition_diagram(result, ax, modes, d)
+    axes[0].set_xlabel("")
+    return axes
+
+
 def plot_spectrogram(result: AnalysisResult, ax=None, dynamic_range_db: float = 80.0):
-    """Fig. 20: spectrogram of the acoustic pressure (dB re 20 uPa), mode
-    frequencies marked on the right."""
+    """Fig. 20: spectrogram of the acoustic pressure (dB re 20 uPa), the pipe modes
+    numbered on a right-hand axis labelled "pipe mode"."""
     ax = _axes(ax)
     spec = result.spec
     level = spec.level_db()
@@ -81,12 +141,13 @@ def plot_spectrogram(result: AnalysisResult, ax=None, dynamic_range_db: float = 
               spec.f_hz[0] - spec.df_hz / 2, spec.f_hz[-1] + spec.df_hz / 2)
     im = ax.imshow(level.T, origin="lower", aspect="auto", extent=extent, cmap="magma",
                    vmin=top - dynamic_range_db, vmax=top, interpolation="nearest")
-    for k, f in enumerate(result.modes_hz, 1):
-        ax.annotate(f"{k}", (1.0, f), xycoords=("axes fraction", "data"), fontsize=7,
-                    xytext=(2, 0), textcoords="offset points", va="center")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("frequency (Hz)")
-    ax.figure.colorbar(im, ax=ax, label="dB re 20 \u00b5Pa")
+    modes = ax.secondary_yaxis("right")  # the pipe modes' numbers at their frequencies
+    modes.set_yticks(list(result.modes_hz), [str(k) for k in range(1, len(result.modes_hz) + 1)],
+                     fontsize=7)
+    modes.set_ylabel("pipe mode", fontsize=8)
+    ax.figure.colorbar(im, ax=ax, label="dB re 20 \u00b5Pa", pad=0.02)
     return ax
 
 
@@ -114,14 +175,14 @@ def save_figures(result: AnalysisResult, directory: str | Path, fmt: str = "png"
     except OSError as e:
         raise InputFileError(f"cannot create figure directory {out}: {e.strerror or e}") from None
     paths = []
-    for name, draw in (("transition_diagram", lambda ax: plot_transition_diagram(result, ax)),
-                       ("spectrogram", lambda ax: plot_spectrogram(result, ax)),
-                       ("pressure", lambda ax: plot_pressure(result.recording, ax))):
-        ax = _axes(None)
-        draw(ax)
+    for name, draw in (("transition_diagram", lambda: transition_diagram(result)[0].figure),
+                       ("spectrogram", lambda: plot_spectrogram(result).figure),
+                       ("pressure", lambda: plot_pressure(result.recording).figure)):
+        fig = draw()
         path = out / f"{name}.{fmt}"
         try:
-            ax.figure.savefig(path, dpi=120)
+            # publication size: at least 1600 px wide
+            fig.savefig(path, dpi=max(120, int(np.ceil(PUBLICATION_PX / fig.get_figwidth()))))
         except OSError as e:
             raise InputFileError(f"cannot write {path}: {e.strerror or e}") from None
         paths.append(path)

@@ -71,31 +71,56 @@ def _parabolic(la: np.ndarray, lb: np.ndarray, lc: np.ndarray) -> np.ndarray:
     return np.clip(d, -0.5, 0.5)
 
 
-def _steady(log_amp: np.ndarray, m: int, max_std: float) -> np.ndarray:
+def _steady(log_amp: np.ndarray, m: int, max_std: float, chunk: int = 16384,
+            of_amplitude: bool = False) -> np.ndarray:
     """Frames (rows) covered by at least one run of ``m`` frames over which the
     log-amplitude, detrended, varies by less than ``max_std`` (std). A self-sustained
     oscillation is steady; noise filtered by a pipe resonance fluctuates like a
-    Rayleigh variable (std of ln A about 0.5) however far it rises above the floor."""
+    Rayleigh variable (std of ln A about 0.5) however far it rises above the floor.
+
+    Moving sums from running sums (``np.cumsum`` is sequential, so carrying the last
+    sum from one chunk of ``chunk`` windows to the next gives the same numbers as one
+    sum over all rows): temporaries are a few chunks, whatever the length. With
+    ``of_amplitude`` the input is the amplitude and its log is taken chunk by chunk."""
     n = len(log_amp)
     m = min(m, n)
     if m < 4:
         return np.ones(log_amp.shape, bool)
-    y = log_amp - log_amp.mean(axis=0)
-    x = (np.arange(n) - 0.5 * n)[:, None]
 
-    def window_sums(a):
-        c = np.concatenate([np.zeros((1,) + a.shape[1:]), np.cumsum(a, axis=0)])
-        return (c[m:] - c[:-m]) / m
+    def rows(r0, r1):
+        a = log_amp[r0:r1]
+        return np.log(np.maximum(a, 1e-20)) if of_amplitude else a
 
-    my, myy, mxy = window_sums(y), window_sums(y * y), window_sums(x * y)
-    xc = x[: n - m + 1] + 0.5 * (m - 1)  # centre of each window
-    cov = mxy - my * xc
-    res = myy - my**2 - cov**2 / ((m * m - 1) / 12.0)
-    ok = (res < max_std**2).astype(np.int64)
-    c = np.concatenate([np.zeros((1, ok.shape[1]), np.int64), np.cumsum(ok, axis=0)])
-    j = np.arange(n)
-    lo, hi = np.clip(j - m + 1, 0, n - m), np.clip(j, 0, n - m)
-    return (c[hi + 1] - c[lo]) > 0
+    # the column means: summed row after row, as np.mean over axis 0 does
+    total = np.zeros((1,) + log_amp.shape[1:])
+    for r0 in range(0, n, chunk):
+        total = np.cumsum(np.concatenate((total, rows(r0, r0 + chunk))), axis=0)[-1:]
+    mean = total[0] / n
+    n_win = n - m + 1
+    K = log_amp.shape[1:]
+    ok = np.empty((n_win,) + K, bool)
+    carry = np.zeros((3, 1) + K)  # running sums of y, y*y, x*y before row w0
+    den = (m * m - 1) / 12.0
+    for w0 in range(0, n_win, chunk):
+        w1 = min(n_win, w0 + chunk)
+        r1 = w1 + m - 1  # rows [w0, r1) give the running sums c[w0 .. r1]
+        y = rows(w0, r1) - mean
+        x = (np.arange(w0, r1) - 0.5 * n)[:, None]
+        cs = [np.cumsum(np.concatenate((carry[i], a)), axis=0)
+              for i, a in enumerate((y, y * y, x * y))]
+        carry = np.stack([c[w1 - w0:w1 - w0 + 1] for c in cs])
+        my, myy, mxy = ((c[m:] - c[:-m]) / m for c in cs)
+        xc = x[: w1 - w0] + 0.5 * (m - 1)  # centre of each window
+        cov = mxy - my * xc
+        res = myy - my**2 - cov**2 / den
+        ok[w0:w1] = res < max_std**2
+    c = np.concatenate([np.zeros((1,) + K, np.int32), np.cumsum(ok, axis=0, dtype=np.int32)])
+    out = np.empty(log_amp.shape, bool)
+    for j0 in range(0, n, chunk):
+        j = np.arange(j0, min(n, j0 + chunk))
+        lo, hi = np.clip(j - m + 1, 0, n - m), np.clip(j, 0, n - m)
+        out[j0:j0 + len(j)] = (c[hi + 1] - c[lo]) > 0
+    return out
 
 
 def mode_band(df_hz: float, n_bins: int, mode_hz: np.ndarray,
@@ -126,24 +151,6 @@ class FrameFeatures:
     line_row: np.ndarray
     line_hz: np.ndarray
     line_amp: np.ndarray
-
-    @staticmethod
-    def concatenate(parts: list["FrameFeatures"], n_modes: int) -> "FrameFeatures":
-        """Features of consecutive frame chunks joined (line rows renumbered)."""
-        if not parts:
-            z = np.zeros(0)
-            return FrameFeatures(z, np.zeros((0, n_modes)), np.zeros((0, n_modes)), z,
-                                 np.zeros(0, bool), np.zeros(0, np.int64), z, np.zeros(0, np.float32))
-        offsets = np.cumsum([0] + [len(p.floor_pa) for p in parts[:-1]])
-        return FrameFeatures(
-            np.concatenate([p.floor_pa for p in parts]),
-            np.concatenate([p.amp for p in parts]),
-            np.concatenate([p.freq for p in parts]),
-            np.concatenate([p.power for p in parts]),
-            np.concatenate([p.candidate for p in parts]),
-            np.concatenate([p.line_row + o for p, o in zip(parts, offsets)]),
-            np.concatenate([p.line_hz for p in parts]),
-            np.concatenate([p.line_amp for p in parts]))
 
 
 def frame_features(A: np.ndarray, df: float, enbw_bins: float, mode_hz: np.ndarray,
@@ -208,14 +215,25 @@ def classify_features(t_s: np.ndarray, feats: FrameFeatures, df: float, hop_s: f
     nf = len(floor)
     rows = np.arange(nf)
     m_steady = max(4, int(round(s.steady_s / hop_s)))
-    steady = _steady(np.log(np.maximum(amp, 1e-20)), m_steady, s.steady_max)
-    tonal = (amp >= floor[:, None] * 10 ** (s.snr_db / 20)) & steady
-    any_tonal = tonal.any(axis=1)
-    amp_t = np.where(tonal, amp, 0.0)
-    strong = amp_t >= amp_t.max(axis=1, keepdims=True) * 10 ** (-s.dominance_db / 20)
-    dom = np.argmax(strong & tonal, axis=1)
+    steady = _steady(amp, m_steady, s.steady_max, of_amplitude=True)
+    # row by row (in chunks: the temporaries stay small however many frames)
+    any_tonal = np.empty(nf, bool)
+    dom = np.empty(nf, np.int64)
+    for r0 in range(0, nf, 1 << 16):
+        sl = slice(r0, r0 + (1 << 16))
+        a = amp[sl]
+        tonal = (a >= floor[sl, None] * 10 ** (s.snr_db / 20)) & steady[sl]
+        any_tonal[sl] = tonal.any(axis=1)
+        amp_t = np.where(tonal, a, 0.0)
+        strong = amp_t >= amp_t.max(axis=1, keepdims=True) * 10 ** (-s.dominance_db / 20)
+        dom[sl] = np.argmax(strong & tonal, axis=1)
+    del steady
     regime = np.where(any_tonal, dom + 1, 0)
-    f0 = np.where(any_tonal, freq[rows, dom], np.nan)
+    f0 = np.empty(nf)
+    for r0 in range(0, nf, 1 << 16):  # ``freq`` may be rows kept on disk (the stream)
+        sl = slice(r0, r0 + (1 << 16))
+        fr = np.asarray(freq[sl])
+        f0[sl] = np.where(any_tonal[sl], fr[np.arange(len(fr)), dom[sl]], np.nan)
 
     kind = np.where(any_tonal, PERIODIC, SILENT).astype(np.int8)
     fb = np.full(nf, np.nan)

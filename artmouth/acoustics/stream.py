@@ -46,6 +46,9 @@ from .spectrogram import Spectrogram
 from .stft import _CHUNK_SAMPLES, ModeAmplitudes, interior_slices, make_stft, nearest_bins
 
 
+_FEATURE_FIELDS = ("floor_pa", "amp", "freq", "power", "candidate", "line_row", "line_hz", "line_amp")
+
+
 class OnlineSTFT:
     """Interior frames of a :class:`scipy.signal.ShortTimeFFT` computed as samples
     arrive: :meth:`feed` returns ``(t_s, A[frame, bin])`` for the frames completed by
@@ -60,7 +63,9 @@ class OnlineSTFT:
         self.start0 = self.p0 * self.hop - sft.m_num_mid
         self.sel = slice(None) if bins is None else bins
         self.n_cols = sft.f_pts if bins is None else len(np.arange(sft.f_pts)[self.sel])
-        self.step = max(1, _CHUNK_SAMPLES // max(self.mfft, self.n))
+        # FFT chunk: the rows are transformed independently, so any chunk gives the same
+        # values; a small one bounds the temporaries (the whole-array path uses 4 M samples)
+        self.step = max(1, min(_CHUNK_SAMPLES, 1 << 18) // max(self.mfft, self.n))
         self.buf = np.zeros(0, dtype)
         self.buf_start = 0  # absolute index of buf[0]
         self.frames = 0  # frames returned so far
@@ -160,6 +165,85 @@ class OnlineFrameMeans:
         out = self._means(self.k, n_frames, self.n)
         self.k = max(self.k, n_frames)
         return out
+
+
+class _RowFile:
+    """Rows of float64 appended to an anonymous temporary file (page cache, not the
+    process's memory), read back by row range."""
+
+    def __init__(self, n_cols: int):
+        import tempfile
+
+        self.f = tempfile.TemporaryFile(prefix="artmouth-stream-")
+        self.n_cols, self.rows = n_cols, 0
+
+    def append(self, a: np.ndarray) -> None:
+        a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, self.n_cols)
+        self.f.seek(0, 2)
+        self.f.write(a.tobytes())
+        self.rows += len(a)
+
+    def read(self, r0: int, r1: int) -> np.ndarray:
+        r0, r1 = max(0, r0), min(self.rows, r1)
+        if r1 <= r0:
+            return np.zeros((0, self.n_cols))
+        self.f.flush()
+        self.f.seek(r0 * self.n_cols * 8)
+        return np.fromfile(self.f, np.float64, (r1 - r0) * self.n_cols).reshape(-1, self.n_cols)
+
+
+class DiskRows:
+    """A read-only 2-D float64 array kept in a temporary file: ``a[i0:i1, k]`` and
+    ``a[i0:i1]`` read only those rows; ``np.asarray(a)`` reads them all (the figures)."""
+
+    def __init__(self, rows: _RowFile, n_rows: int, col: int | None = None):
+        self._rows, self._n, self._col = rows, n_rows, col
+        self.dtype = np.dtype(np.float64)
+
+    @property
+    def shape(self):
+        return (self._n,) if self._col is not None else (self._n, self._rows.n_cols)
+
+    def __len__(self):
+        return self._n
+
+    def _read(self, r0, r1):
+        a = self._rows.read(r0, min(r1, self._n))
+        return a[:, self._col] if self._col is not None else a
+
+    def __getitem__(self, key):
+        rows, rest = (key[0], key[1:]) if isinstance(key, tuple) else (key, ())
+        if isinstance(rows, slice):
+            r0, r1, step = rows.indices(self._n)
+            a = self._read(r0, r1)[::step] if step > 0 else np.asarray(self)[rows]
+        else:
+            a = np.asarray(self)[rows]
+        return a[(slice(None),) + rest] if rest else a
+
+    def __array__(self, dtype=None, copy=None):
+        a = self._read(0, self._n)
+        return a if dtype is None else a.astype(dtype)
+
+
+class DiskJetFrames:
+    """:class:`.jet.JetFrames` whose Pm lives in a temporary file (the one-period grid
+    of a long recording): arrays computed when read."""
+
+    def __init__(self, t_s: np.ndarray, pm: DiskRows, f1_hz: float, W_m: float, rho: float):
+        self.t_s, self._pm, self._c = t_s, pm, (f1_hz, W_m, rho)
+
+    @property
+    def pm_pa(self) -> np.ndarray:
+        return np.asarray(self._pm)
+
+    @property
+    def uj_m_s(self) -> np.ndarray:
+        return np.sqrt(2.0 * np.maximum(self.pm_pa, 0.0) / self._c[2])
+
+    @property
+    def theta(self) -> np.ndarray:
+        f1, W, _ = self._c
+        return self.uj_m_s / (f1 * W)
 
 
 class _Decimated:
@@ -297,8 +381,9 @@ class StreamAnalyzer:
         self.amp_sft = sa
         self.amp_stft = OnlineSTFT(sa, self.amp_bins)
         self.amp_means = OnlineFrameMeans(self.fs_pm, sa.m_num / fs, sa.lower_border_end[1], sa.delta_t)
-        self.amp_parts: list[np.ndarray] = []
-        self.amp_pm_parts: list[np.ndarray] = []
+        # one-period frames: amplitudes and frame-mean Pm spilled to temporary files
+        self.amp_rows = _RowFile(len(modes)) if keep_result else None
+        self.amp_pm_rows = _RowFile(1) if keep_result else None
         # detection spectrogram
         fmax = modes[-1] * (1 + s.mode_tolerance) * s.fmax_factor
         if fmax >= fs / 2:
@@ -311,7 +396,11 @@ class StreamAnalyzer:
         self.det_sft = sd
         self.det_stft = OnlineSTFT(sd, slice(0, self.n_bins), np.float32)
         self.det_means = OnlineFrameMeans(self.fs_pm, sd.m_num / fs, sd.lower_border_end[1], sd.delta_t)
-        self.feature_parts: list[FrameFeatures] = []
+        # per-frame features, field by field (joined one field at a time at the end);
+        # the mode amplitudes are spectrogram values, float32 exactly
+        self.feature_parts: dict[str, list[np.ndarray]] = {f: [] for f in _FEATURE_FIELDS}
+        self.n_det = 0
+        self.freq_rows = _RowFile(len(modes)) if keep_result else None
         self.det_pm_parts: list[np.ndarray] = []
         self.spec_keep = _Decimated(keep_spectrogram_frames)
         self.spec_t_keep = _Decimated(keep_spectrogram_frames)
@@ -347,12 +436,22 @@ class StreamAnalyzer:
         self.n_ac += len(x)
         _, a = self.amp_stft.feed(x)
         if self.keep_result and len(a):
-            self.amp_parts.append(a)
+            self.amp_rows.append(a)
         t, A = self.det_stft.feed(x)
         if len(t):
             feats = frame_features(A, self.det_sft.delta_f, self.enbw, self.modes, self.s)
             if self.keep_result:
-                self.feature_parts.append(feats)
+                self.freq_rows.append(feats.freq)
+                for f in _FEATURE_FIELDS:
+                    v = getattr(feats, f)
+                    if f == "freq":
+                        continue  # on disk: only the dominant mode's is read back
+                    if f == "line_row":
+                        v = v + self.n_det
+                    elif f == "amp":
+                        v = v.astype(np.float32)
+                    self.feature_parts[f].append(v)
+                self.n_det += len(t)
                 self.spec_keep.add(A)
                 self.spec_t_keep.add(t)
             if self.live:
@@ -372,7 +471,7 @@ class StreamAnalyzer:
         a = self.amp_means.feed(pm)
         d = self.det_means.feed(pm)
         if self.keep_result:
-            self.amp_pm_parts.append(a)
+            self.amp_pm_rows.append(a)
             self.det_pm_parts.append(d)
             self.pm_keep.add(pm)
             if self.has_target and target is not None:
@@ -458,6 +557,23 @@ class StreamAnalyzer:
         return frames, tr
 
     # ------------------------------------------------------------------ result
+    def _features(self) -> FrameFeatures:
+        """The stored features joined, each field's parts released once joined."""
+        K = len(self.modes)
+        empty = {"amp": np.zeros((0, K), np.float32), "freq": np.zeros((0, K)),
+                 "candidate": np.zeros(0, bool), "line_row": np.zeros(0, np.int64),
+                 "line_amp": np.zeros(0, np.float32)}
+        out = {}
+        out["freq"] = DiskRows(self.freq_rows, self.n_det)
+        for f in _FEATURE_FIELDS:
+            if f == "freq":
+                continue
+            parts = self.feature_parts[f]
+            a = np.concatenate(parts) if parts else empty.get(f, np.zeros(0))
+            parts.clear()
+            out[f] = a.astype(np.float64) if f == "amp" else a
+        return FrameFeatures(**out)
+
     def finish(self):
         """The :class:`.analysis.AnalysisResult` of everything fed (needs
         ``keep_result=True``); equal to :func:`.analysis.analyze` on the whole arrays."""
@@ -478,20 +594,21 @@ class StreamAnalyzer:
         s, sa, sd = self.s, self.amp_sft, self.det_sft
         n_amp = self.amp_stft.expected_frames()
         n_det = self.det_stft.expected_frames()
-        amp_a = np.concatenate(self.amp_parts)[:n_amp]
-        amp_pm = np.concatenate(self.amp_pm_parts + [self.amp_means.finish(n_amp)])[:n_amp]
+        self.amp_pm_rows.append(self.amp_means.finish(n_amp))
+        amp_a = DiskRows(self.amp_rows, n_amp)
+        amp_pm = DiskRows(self.amp_pm_rows, n_amp, col=0)
         det_pm = np.concatenate(self.det_pm_parts + [self.det_means.finish(n_det)])[:n_det]
         t_amp = np.arange(sa.lower_border_end[1], sa.lower_border_end[1] + n_amp) * sa.delta_t
         t_det = np.arange(sd.lower_border_end[1], sd.lower_border_end[1] + n_det) * sd.delta_t
         amps = ModeAmplitudes(t_amp, np.asarray(self.modes, float), sa.f[self.amp_bins], amp_a,
                               sa.m_num / self.fs, sa.hop / self.fs)
-        feats = FrameFeatures.concatenate(self.feature_parts, len(self.modes))
+        feats = self._features()
         spec = Spectrogram(self.spec_t_keep.array(), sd.f[:self.n_bins],
                            self.spec_keep.array((0, self.n_bins), np.float32),
                            sd.m_num / self.fs, sd.hop / self.fs, sd.delta_f, self.enbw)
         frames = classify_features(t_det, feats, sd.delta_f, spec.hop_s, self.modes, s)
         jet = _jet(t_det, det_pm, self.f1, self.W, self.rho)
-        amp_jet = _jet(t_amp, amp_pm, self.f1, self.W, self.rho)
+        amp_jet = DiskJetFrames(t_amp, amp_pm, self.f1, self.W, self.rho)
         step = self.pm_keep.step
         rec = StreamRecording(self.fs, self.fs_pm, self.f1, self.W, self.rho,
                               self.mode_frequencies_hz, self.n_ac, self.pm_keep.array(),

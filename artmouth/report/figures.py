@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from artmouth.acoustics.plotting import plot_pressure, plot_spectrogram, plot_transition_diagram
+from artmouth.acoustics.plotting import (PUBLICATION_PX, plot_pressure, plot_spectrogram,
+                                         plot_transition_diagram, transition_caption)
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
 from .runs import RunAnalysis
@@ -34,12 +35,28 @@ def _title(run: RunAnalysis) -> str:
 
 
 def transition_figure(runs: list[RunAnalysis]) -> Figure:
-    """Transition diagrams (figs. 18-19) side by side, same amplitude axis."""
-    fig, axes = _row(len(runs), sharey=True)
-    for run, ax in zip(runs, axes):
-        plot_transition_diagram(run.result, ax=ax)
-        ax.set_title(_title(run), fontsize=9)
+    """Transition diagrams (figs. 18-19): one column per run, increasing pressure on
+    the upper row and decreasing pressure on the lower one, same axes throughout
+    (caption: :func:`transition_figure_caption`)."""
+    n = len(runs)
+    fig = Figure(figsize=(max(8.0, 6.5 * n), 7.5), layout="constrained")
+    grid = fig.subplots(2, n, squeeze=False, sharex=True, sharey=True)
+    for k, run in enumerate(runs):
+        for row, direction in enumerate(("up", "down")):
+            ax = grid[row][k]
+            plot_transition_diagram(run.result, ax=ax, direction=direction)
+            if row == 0:
+                ax.set_xlabel("")
+                ax.set_title(f"{_title(run)}\n{ax.get_title(loc='left')}", fontsize=9, loc="left")
+            if k:
+                ax.set_ylabel("")
     return fig
+
+
+def transition_figure_caption(n_runs: int = 1) -> str:
+    """What :func:`transition_figure` draws, in words (the HTML caption)."""
+    cols = " One column per run." if n_runs > 1 else ""
+    return transition_caption() + cols
 
 
 def spectrogram_figure(runs: list[RunAnalysis]) -> Figure:
@@ -98,9 +115,11 @@ def figure_format(path: Path) -> str:
 
 
 def save_figure(fig: Figure, path: Path, dpi: int = 120) -> Path:
-    """Write ``fig`` to ``path`` in the format given by its suffix."""
+    """Write ``fig`` to ``path`` in the format given by its suffix (PNG at least
+    :data:`PUBLICATION_PX` wide; PDF and SVG are vector, dense point clouds rasterised)."""
     p = Path(path)
     fmt = figure_format(p)
+    dpi = max(dpi, int(np.ceil(PUBLICATION_PX / fig.get_figwidth())))
     try:
         fig.savefig(p, format=fmt, dpi=dpi)
     except OSError as e:

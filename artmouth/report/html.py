@@ -137,8 +137,7 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
 
     parts.append("<h2>Transition diagrams</h2>")
     parts.append(_figure("fig-transitions", F.transition_figure(runs),
-                         "Mode amplitudes against the dimensionless jet velocity theta; "
-                         "increasing (red) and decreasing (blue) pressure, thresholds dashed.", dpi))
+                         F.transition_figure_caption(len(runs)), dpi))
 
     parts.append("<h2>Whistle tones</h2>")
     rows = []
@@ -155,7 +154,8 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
 
     parts.append("<h2>Spectrograms</h2>")
     parts.append(_figure("fig-spectrograms", F.spectrogram_figure(runs),
-                         "Spectrogram of the acoustic pressure; pipe modes numbered on the right.", dpi))
+                         "Spectrogram of the acoustic pressure (dB re 20 \u00b5Pa); the right-hand axis "
+                         "numbers the pipe modes at their frequencies.", dpi))
 
     parts.append("<h2>Regulation quality</h2>")
     parts.append("<p>Tracking error measured &minus; target after the first "

@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.acoustics import analyze
-from artmouth.acoustics.cli import analyze as analyze_cmd
+from artmouth.commands.analyze import analyze as analyze_cmd
 from artmouth.acoustics.recordings import load_recording
 from artmouth.acoustics.stft import amplitude_frames, make_stft
 from artmouth.acoustics.stream import OnlineFrameMeans, OnlineSTFT, StreamAnalyzer, analyze_file
@@ -140,7 +140,7 @@ def test_live_estimate_follows_the_regimes_in_bounded_state(synth):
         frames += f
         changes += tr
         # nothing per frame is kept: the state stays small however long the stream
-        assert sa.amp_rows is None and not sa.feature_parts and len(sa._pending_regime) < 200
+        assert sa.amp_rows is None and not any(sa.feature_parts.values()) and len(sa._pending_regime) < 200
     assert len(frames) > 0.9 * 24 / sa.hop_s
     got = [(t.direction, t.from_regime, t.to_regime) for t in changes]
     assert got == [("up", 0, 1), ("up", 1, 2), ("down", 2, 1), ("down", 1, 0)], got
