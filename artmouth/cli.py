@@ -16,15 +16,15 @@ from artmouth.errors import ArtmouthError
 
 #: Sub-commands defined in other modules, imported only when used (fast start-up).
 LAZY_COMMANDS = {
-    "protocol": "artmouth.protocol.cli:protocol",
-    "inspect": "artmouth.io.cli:inspect_command",
-    "export": "artmouth.io.cli:export_command",
-    "recover": "artmouth.io.cli:recover_command",
-    "analyze": "artmouth.acoustics.cli:analyze",
-    "report": "artmouth.report.cli:report",
-    "reproduce": "artmouth.report.cli:reproduce",
-    "design": "artmouth.design.cli:design",
-    "identify": "artmouth.design.cli:identify",
+    "protocol": "artmouth.commands.protocol:protocol",
+    "inspect": "artmouth.commands.files:inspect_command",
+    "export": "artmouth.commands.files:export_command",
+    "recover": "artmouth.commands.files:recover_command",
+    "analyze": "artmouth.commands.analyze:analyze",
+    "report": "artmouth.commands.report:report",
+    "reproduce": "artmouth.commands.report:reproduce",
+    "design": "artmouth.commands.design:design",
+    "identify": "artmouth.commands.design:identify",
 }
 
 

@@ -7,7 +7,7 @@ import pytest
 from click.testing import CliRunner
 from scipy.io import wavfile
 
-from artmouth.acoustics.cli import analyze
+from artmouth.commands.analyze import analyze
 
 
 def _synthetic():

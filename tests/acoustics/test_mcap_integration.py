@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from artmouth.acoustics.cli import analyze
+from artmouth.commands.analyze import analyze
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 io = pytest.importorskip("artmouth.io")

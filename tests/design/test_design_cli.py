@@ -9,7 +9,7 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.cli import ArtmouthGroup
-from artmouth.design.cli import design, identify
+from artmouth.commands.design import design, identify
 
 from design_helpers import experiment_run
 
@@ -100,7 +100,7 @@ def test_experiment_profile_is_yaml():
 
 
 def test_real_process_stderr_one_line():
-    code = ("from artmouth.cli import main; from artmouth.design.cli import design, identify; "
+    code = ("from artmouth.cli import main; from artmouth.commands.design import design, identify; "
             "main.add_command(design); main.add_command(identify); main()")
     p = subprocess.run([sys.executable, "-c", code, "design", "step", "--points", "0,3000"],
                        capture_output=True, text=True, timeout=120)

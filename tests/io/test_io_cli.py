@@ -8,7 +8,7 @@ import pytest
 from click.testing import CliRunner
 from scipy.io import wavfile
 
-from artmouth.io.cli import export_command, inspect_command, recover_command
+from artmouth.commands.files import export_command, inspect_command, recover_command
 
 from io_helpers import run2s, stored
 

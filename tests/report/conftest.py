@@ -43,7 +43,7 @@ def report_html(tmp_path_factory, synthetic_pair):
     """A comparison report of the synthetic pair, written through the CLI."""
     from click.testing import CliRunner
 
-    from artmouth.report.cli import report
+    from artmouth.commands.report import report
 
     out = tmp_path_factory.mktemp("html") / "report.html"
     res = CliRunner().invoke(report, ["compare", *map(str, synthetic_pair), "-o", str(out)])

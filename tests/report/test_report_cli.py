@@ -10,7 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.cli import ArtmouthGroup
-from artmouth.report.cli import report, reproduce
+from artmouth.commands.report import report, reproduce
 
 
 def invoke(*args):

@@ -8,7 +8,7 @@ from click.testing import CliRunner
 import report_helpers as rh
 from artmouth.errors import ArtmouthError
 from artmouth.report import compare, load_runs
-from artmouth.report.cli import report
+from artmouth.commands.report import report
 
 
 @pytest.fixture(scope="module")

@@ -12,7 +12,7 @@ import report_helpers as rh
 from artmouth.errors import ArtmouthError
 from artmouth.report import load_run
 from artmouth.report import reproduce as R
-from artmouth.report.cli import reproduce as reproduce_command
+from artmouth.commands.report import reproduce as reproduce_command
 
 
 def _no_linear(monkeypatch):

@@ -11,12 +11,12 @@ import json
 
 import click
 
-from artmouth.clitools import OneLineCommand
+from artmouth.commands.oneline import OneLineCommand
 
 
-from .export import FORMATS, WAV_FORMATS, export
-from .reader import open_run
-from .recover import recover
+from artmouth.io.export import FORMATS, WAV_FORMATS, export
+from artmouth.io.reader import open_run
+from artmouth.io.recover import recover
 
 
 def _size(n: int) -> str:

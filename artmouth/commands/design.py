@@ -2,7 +2,7 @@
 
 User errors raise :class:`~artmouth.errors.ArtmouthError` or ``click.ClickException``;
 the main group turns them into one line ``error: ...`` on stderr and exit code 2.
-When these groups are run on their own (``standalone_mode``), :class:`~artmouth.clitools.OneLineGroup`
+When these groups are run on their own (``standalone_mode``), :class:`~artmouth.commands.oneline.OneLineGroup`
 does the same.
 """
 
@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from artmouth.clitools import OneLineGroup
+from artmouth.commands.oneline import OneLineGroup
 
 from artmouth.errors import ArtmouthError, ParameterError
 

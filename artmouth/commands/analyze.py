@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from artmouth.clitools import OneLineCommand, fail
+from artmouth.commands.oneline import OneLineCommand, fail
 
 from artmouth.errors import ArtmouthError, InputFileError
 
@@ -53,7 +53,7 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
 
     from artmouth.outputs import check_output, commit
 
-    from .plotting import save_figures
+    from artmouth.acoustics.plotting import save_figures
 
     try:
         figures.mkdir(parents=True, exist_ok=True)
@@ -103,8 +103,8 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
     """Analyse RECORDING (.mcap run, .wav or .csv): regime transitions, hysteresis,
     whistle tones and non-periodic fraction (paper section V)."""
     try:
-        from .settings import AnalysisSettings
-        from .stream import analyze_file
+        from artmouth.acoustics.settings import AnalysisSettings
+        from artmouth.acoustics.stream import analyze_file
         from artmouth.outputs import atomic_output, check_output
 
         to_stdout = json_out is not None and str(json_out) == "-"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import click
 
-from artmouth.clitools import OneLineCommand, OneLineGroup
+from artmouth.commands.oneline import OneLineCommand, OneLineGroup
 
 
 
@@ -52,9 +52,9 @@ def compare_command(runs, output, pdf_path, json_path, allow_mixed, title, force
     spectrograms, regulation quality and metadata."""
     import json
 
-    from .compare import compare
-    from .html import write_html
-    from .runs import load_runs, precheck
+    from artmouth.report.compare import compare
+    from artmouth.report.html import write_html
+    from artmouth.report.runs import load_runs, precheck
 
     from artmouth.errors import InputFileError
 
@@ -71,7 +71,7 @@ def compare_command(runs, output, pdf_path, json_path, allow_mixed, title, force
     click.echo(_summary(cmp))
     click.echo(f"wrote {output}")
     if pdf_path is not None:
-        from .pdf import write_pdf
+        from artmouth.report.pdf import write_pdf
 
         with atomic_output(pdf_path, inputs=runs, force=force, what="--pdf") as tmp:
             write_pdf(cmp, tmp)
@@ -110,8 +110,8 @@ def _figure_command(kind: str):
     def command(run, output, force):
         from artmouth.outputs import atomic_output
 
-        from .figures import figure_format, save_figure, single_figure
-        from .runs import load_run
+        from artmouth.report.figures import figure_format, save_figure, single_figure
+        from artmouth.report.runs import load_run
 
         figure_format(output)
         _check_outputs(output, inputs=(run,), force=force)
@@ -152,8 +152,8 @@ def reproduce(out_dir, keep_runs, strict, as_json, force):
 
     from artmouth.outputs import check_directory_output
 
-    from .reproduce import reproduce as run_all
-    from .reproduce import summary_line, text_table
+    from artmouth.report.reproduce import reproduce as run_all
+    from artmouth.report.reproduce import summary_line, text_table
 
     check_directory_output(out_dir, force=force)
     res = run_all(out_dir, keep_runs=keep_runs, log=lambda m: click.echo(m, err=True))
