@@ -1,0 +1,99 @@
+"""The streaming acoustic analysis as an engine subscriber (a thin adapter).
+
+:class:`AnalysisSubscriber` feeds every block's acoustic pressure and measured mouth
+pressure to an :class:`artmouth.acoustics.stream.StreamAnalyzer` (bounded state:
+``keep_result=False``) and hands on the live values: ``on_frame(LiveFrame)`` for
+each detection frame (current regime, theta, Pm) and ``on_transition(LiveTransition)``
+for each regime change, with run times (s). The instrument (f1, W, rho, pipe modes)
+comes from the run's metadata; a run without an acoustic signal or without those
+data is left alone (``active`` is False). All the computation is in
+:mod:`artmouth.acoustics.stream`; this module only wires documents to it.
+
+It runs on the thread that calls it: the engine's, or (for the live view,
+:mod:`artmouth.engine.live`) a worker thread fed from a bounded queue. A gap in the
+blocks (a block the live view dropped) restarts the analyser at the next block.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from artmouth.acoustics.stream import LiveFrame, LiveTransition, StreamAnalyzer
+from artmouth.engine.core import Start, Stop, Subscriber
+from artmouth.signals import SignalBlock
+
+
+def _instrument(metadata: dict) -> dict | None:
+    inst = dict((metadata or {}).get("instrument") or {})
+    f1, W = inst.get("f1_hz"), inst.get("W_m")
+    if not f1 or not W:
+        return None
+    modes = inst.get("mode_frequencies_hz")
+    return {"f1_hz": float(f1), "W_m": float(W), "rho_kg_m3": inst.get("rho_kg_m3"),
+            "mode_frequencies_hz": tuple(float(f) for f in modes) if modes else None}
+
+
+class AnalysisSubscriber(Subscriber):
+    """Live regime and theta of a run (see the module docstring)."""
+
+    def __init__(self, on_frame: Callable[[LiveFrame], None] | None = None,
+                 on_transition: Callable[[LiveTransition], None] | None = None,
+                 settings=None):
+        self.on_frame, self.on_transition, self.settings = on_frame, on_transition, settings
+        self.instrument: dict | None = None
+        self.analyzer: StreamAnalyzer | None = None
+        self.active = False
+        self.transitions: list[LiveTransition] = []
+        self.last: LiveFrame | None = None
+        self.restarts = 0
+        self._next = (0, 0)  # expected control and acoustic start indices
+        self._t0 = 0.0
+
+    def start(self, doc: Start) -> None:
+        self.instrument = _instrument(doc.metadata)
+        self.active = self.instrument is not None
+
+    def _restart(self, block: SignalBlock) -> None:
+        self.analyzer = StreamAnalyzer(block.acoustic_rate_hz, block.control_rate_hz,
+                                       settings=self.settings, keep_result=False, **self.instrument)
+        # the two streams start together: at the later of the two first samples
+        t_ct = block.start_index / block.control_rate_hz
+        t_ac = block.acoustic_start_index / block.acoustic_rate_hz
+        self._t0 = max(t_ct, t_ac)
+        self._skip = (int(round((self._t0 - t_ct) * block.control_rate_hz)),
+                      int(round((self._t0 - t_ac) * block.acoustic_rate_hz)))
+
+    def block(self, block: SignalBlock, segment: int | None) -> None:
+        if not self.active or block.acoustic_rate_hz <= 0 or segment is None:
+            return
+        ac = block.acoustic.get("p_acoustic_pa")
+        pm = block.control.get("pm_measured_pa")
+        if ac is None or pm is None or not len(ac):
+            return
+        if self.analyzer is None or (block.start_index, block.acoustic_start_index) != self._next:
+            if self.analyzer is not None:
+                self.restarts += 1
+            self._restart(block)
+        else:
+            self._skip = (0, 0)
+        self._next = (block.start_index + len(pm), block.acoustic_start_index + len(ac))
+        sc, sa = self._skip
+        self.analyzer.feed_acoustic(np.asarray(ac[sa:], np.float64))
+        self.analyzer.feed_mouth(np.asarray(pm[sc:], np.float64))
+        frames, transitions = self.analyzer.poll()
+        for f in frames:
+            f = LiveFrame(f.t_s + self._t0, f.pm_pa, f.theta, f.regime, f.amplitude_pa)
+            self.last = f
+            if self.on_frame is not None:
+                self.on_frame(f)
+        for tr in transitions:
+            tr = LiveTransition(tr.t_s + self._t0, tr.from_regime, tr.to_regime, tr.theta, tr.pm_pa,
+                                tr.direction)
+            self.transitions.append(tr)
+            if self.on_transition is not None:
+                self.on_transition(tr)
+
+    def stop(self, doc: Stop) -> None:
+        self.analyzer = None

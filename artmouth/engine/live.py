@@ -1,0 +1,236 @@
+"""Live view of a run: a Foxglove WebSocket server fed by an engine subscriber.
+
+``artmouth protocol run FILE --live [--port 8765] [--host 127.0.0.1]`` adds a
+:class:`LiveServer` to the run's subscribers. It serves, with the Foxglove SDK
+(``foxglove-sdk``), the topics of the run file with the file's own schemas:
+
+* ``/telemetry`` (``artmouth.Telemetry``, protobuf): the control signals (target and
+  measured pressure, command, K-hat, ki, ...) and the tracking error, averaged per
+  millisecond of run time (1 kHz), exactly as in the file;
+* ``/events`` (``artmouth.Event``, JSON): segment starts and ends, faults, trips, ...;
+
+and the live analysis (:mod:`artmouth.engine.analysis_subscriber`):
+
+* ``/regime`` (``artmouth.Regime``, JSON): per detection frame (about 100 per second
+  of run), the current regime (pipe mode, 0 = silent), theta and the frame's Pm;
+* ``/regime/transitions`` (``artmouth.RegimeTransition``, JSON): each regime change.
+
+Message log times are run times (ns since the run's start, offset by the wall clock
+at the start) so that a plot's time axis is the run's. Layout: ``layouts/artmouth.json``.
+
+What never happens: slowing the control loop or losing logged data. The engine thread
+only copies the block's arrays it needs and puts them on a bounded queue
+(``put_nowait``; when the queue is full the item is dropped and counted); a worker
+thread drains the queue, decimates, analyses and logs to the server, which keeps a
+bounded backlog per client and drops its oldest messages for a slow one. The MCAP
+file is written by its own subscriber, independently. Binding is loopback unless a
+host is given explicitly.
+"""
+
+from __future__ import annotations
+
+import json
+import queue
+import threading
+import time
+
+import numpy as np
+
+from artmouth.errors import ArtmouthError
+from artmouth.engine.analysis_subscriber import AnalysisSubscriber
+from artmouth.engine.core import Start, Stop, Subscriber
+from artmouth.signals import SignalBlock
+
+REGIME_TOPIC = "/regime"
+REGIME_TRANSITIONS_TOPIC = "/regime/transitions"
+REGIME_SCHEMA = {
+    "title": "artmouth.Regime",
+    "description": "Live regime estimate of one analysis frame (causal; the offline analysis of "
+                   "the file is the reference).",
+    "type": "object",
+    "properties": {
+        "t_s": {"type": "number", "description": "frame centre, time since run start (s)"},
+        "regime": {"type": "integer", "description": "pipe mode sounding, 0 = silent"},
+        "theta": {"type": "number", "description": "dimensionless jet velocity Uj/(f1 W)"},
+        "pm_pa": {"type": "number", "description": "mouth pressure averaged over the frame (Pa)"},
+        "amplitude_pa": {"type": "number", "description": "amplitude of the regime's line (Pa)"},
+    },
+    "required": ["t_s", "regime", "theta"],
+}
+TRANSITION_SCHEMA = {
+    "title": "artmouth.RegimeTransition",
+    "description": "A regime change seen live (new regime steady for min_run_s), dated at its start.",
+    "type": "object",
+    "properties": {
+        "t_s": {"type": "number"}, "from_regime": {"type": "integer"}, "to_regime": {"type": "integer"},
+        "theta": {"type": "number"}, "pm_pa": {"type": "number"}, "direction": {"type": "string"},
+    },
+    "required": ["t_s", "from_regime", "to_regime", "theta"],
+}
+
+
+def _foxglove():
+    try:
+        import foxglove
+    except ImportError:
+        raise ArtmouthError("--live needs the Foxglove SDK: pip install foxglove-sdk") from None
+    return foxglove
+
+
+class LiveServer(Subscriber):
+    """Serves a run live over a Foxglove WebSocket (see the module docstring).
+
+    The server starts at construction (so that its address can be shown before the
+    run); ``port=0`` picks a free port (:attr:`port`). ``queue_items`` bounds what waits
+    for the worker; ``dropped`` counts what a full queue refused.
+    """
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8765, *, queue_items: int = 256,
+                 backlog_messages: int = 4096, analysis: bool = True, name: str = "artmouth"):
+        fg = _foxglove()
+        self._fg = fg
+        self.host = host
+        self.context = fg.Context()
+        try:
+            self.server = fg.start_server(name=name, host=host, port=port, context=self.context,
+                                          message_backlog_size=backlog_messages)
+        except Exception as e:  # the SDK raises its own error types (address in use, ...)
+            raise ArtmouthError(f"--live: cannot serve on {host}:{port}: {e}") from None
+        self.port = int(self.server.port)
+        self.queue: queue.Queue = queue.Queue(maxsize=queue_items)
+        self.dropped = 0
+        self.published = {"telemetry": 0, "events": 0, "regime": 0, "transitions": 0}
+        self.analysis = AnalysisSubscriber(self._on_frame, self._on_transition) if analysis else None
+        self._channels: dict = {}
+        self._codec = None
+        self._signals: tuple[str, ...] = ()
+        self._t0_ns = 0
+        self._worker: threading.Thread | None = None
+        self.error: str | None = None
+
+    @property
+    def url(self) -> str:
+        return f"ws://{self.host}:{self.port}"
+
+    # ------------------------------------------------------------------ engine thread
+    def _put(self, item) -> None:
+        try:
+            self.queue.put_nowait(item)
+        except queue.Full:
+            self.dropped += 1
+
+    def start(self, doc: Start) -> None:
+        from artmouth.io import schemas as S
+
+        fg = self._fg
+        try:
+            kept = doc.plan.protocol.recording.signals  # the file's subset, or "all"
+        except AttributeError:
+            kept = "all"
+        from artmouth.signals import CONTROL_SIGNALS
+
+        keep = set(CONTROL_SIGNALS) if kept == "all" else {"target_pa", "pm_measured_pa", *kept}
+        self._signals = tuple(s for s in CONTROL_SIGNALS if s in keep)  # as the file's writer keeps
+        spec = S.telemetry_spec(self._signals)
+        self._codec = S.TelemetryCodec(spec)
+        self._channels = {
+            "telemetry": fg.Channel(S.TELEMETRY_TOPIC, context=self.context, message_encoding="protobuf",
+                                    schema=fg.Schema(name=spec.full_name, encoding="protobuf",
+                                                     data=spec.descriptor_set())),
+            "events": fg.Channel(S.EVENTS_TOPIC, context=self.context, message_encoding="json",
+                                 schema=fg.Schema(name=S.EVENT_SCHEMA_NAME, encoding="jsonschema",
+                                                  data=S.EVENT_JSON_SCHEMA)),
+            "regime": fg.Channel(REGIME_TOPIC, context=self.context, schema=REGIME_SCHEMA),
+            "transitions": fg.Channel(REGIME_TRANSITIONS_TOPIC, context=self.context,
+                                      schema=TRANSITION_SCHEMA),
+        }
+        self._t0_ns = time.time_ns()
+        self._worker = threading.Thread(target=self._drain, name="artmouth-live", daemon=True)
+        self._worker.start()
+        self._put(("start", doc))
+
+    def block(self, block: SignalBlock, segment: int | None) -> None:
+        control = {k: np.array(block.control[k], copy=True) for k in self._signals if k in block.control}
+        acoustic = {k: np.array(v, copy=True) for k, v in block.acoustic.items()}
+        self._put(("block", SignalBlock(block.start_index, block.control_rate_hz, control,
+                                        block.acoustic_start_index, block.acoustic_rate_hz, acoustic),
+                   segment))
+
+    def event(self, kind: str, t_s: float, fields: dict) -> None:
+        self._put(("event", kind, t_s, dict(fields)))
+
+    def stop(self, doc: Stop) -> None:
+        self._put(("stop", doc))
+        try:
+            self.queue.put(None, timeout=1.0)
+        except queue.Full:
+            pass
+        if self._worker is not None:
+            self._worker.join(timeout=5.0)
+
+    def close(self) -> None:
+        """Stop serving (after the run, once a viewer has had the last messages)."""
+        try:
+            self.server.stop()
+        except Exception:  # pragma: no cover - best effort at shutdown
+            pass
+
+    # ------------------------------------------------------------------ worker thread
+    def _log_time(self, t_s: float) -> int:
+        return self._t0_ns + int(round(t_s * 1e9))
+
+    def _drain(self) -> None:
+        while True:
+            item = self.queue.get()
+            if item is None:
+                return
+            try:
+                kind = item[0]
+                if kind == "block":
+                    self._telemetry(item[1])
+                    if self.analysis is not None:
+                        self.analysis.block(item[1], item[2])
+                elif kind == "event":
+                    _, k, t_s, fields = item
+                    msg = {"kind": k, "t_s": float(t_s), **fields}
+                    self._channels["events"].log(json.dumps(msg, default=str).encode(),
+                                                 log_time=self._log_time(t_s))
+                    self.published["events"] += 1
+                elif kind == "start" and self.analysis is not None:
+                    self.analysis.start(item[1])
+                elif kind == "stop" and self.analysis is not None:
+                    self.analysis.stop(item[1])
+            except Exception as e:  # the live view must never end the run
+                self.error = f"{type(e).__name__}: {e}"
+
+    def _telemetry(self, block: SignalBlock) -> None:
+        """Per-millisecond means of the block's control signals (the file's /telemetry)."""
+        n = block.n
+        if not n:
+            return
+        rate = block.control_rate_hz
+        i = block.start_index + np.arange(n)
+        ms = np.floor(i * 1000.0 / rate).astype(np.int64)
+        starts = np.flatnonzero(np.r_[True, ms[1:] != ms[:-1]])
+        counts = np.diff(np.r_[starts, n])
+        values = {"t_s": ms[starts] / 1000.0}
+        for k, v in block.control.items():
+            values[k] = np.add.reduceat(np.asarray(v, np.float64), starts) / counts
+        if "target_pa" in values and "pm_measured_pa" in values:
+            values["error_pa"] = values["target_pa"] - values["pm_measured_pa"]
+        data = self._codec.encode_many(values)
+        size = self._codec.message_size
+        ch = self._channels["telemetry"]
+        for j, t in enumerate(values["t_s"]):
+            ch.log(data[j * size:(j + 1) * size], log_time=self._log_time(t))
+        self.published["telemetry"] += len(values["t_s"])
+
+    def _on_frame(self, f) -> None:
+        self._channels["regime"].log({"t_s": f.t_s, "regime": int(f.regime), "theta": float(f.theta),
+                                      "pm_pa": float(f.pm_pa), "amplitude_pa": float(f.amplitude_pa)},
+                                     log_time=self._log_time(f.t_s))
+        self.published["regime"] += 1
+
+    def _on_transition(self, tr) -> None:
+        self._channels["transitions"].log(tr.to_dict(), log_time=self._log_time(tr.t_s))
+        self.published["transitions"] += 1
