@@ -4,8 +4,9 @@
  * Trips (latched, first one wins, checked on every reading while enabled):
  *   NaN reading, ADC at full scale, overpressure (0.2 ms-filtered pressure extrapolated
  *   by its positive 0.5 ms-filtered rate over `lead_s`), pressure rate (10 ms-filtered
- *   rate), stuck reading (unchanged for stuck_n periods while the command moved by more
- *   than stuck_v, or at once when sensor noise is expected), and the link watchdog (no
+ *   rate), stuck reading (unchanged for stuck_n periods when sensor noise is expected; without
+ *   noise, unchanged for stuck_n periods counted from when the command moved by more than
+ *   stuck_v while the reading stayed frozen), and the link watchdog (no
  *   valid host frame for link_timeout periods).
  * After a trip or a close, the command is the fail-safe command (the DAC's most negative
  * code, -10 V: the amplifier's minimum current, the valve closed at any supply pressure).
@@ -59,7 +60,7 @@ typedef struct {
     double rate_slow;   /* X_RATE_SLOW (Pa/s) */
     double stuck_count; /* X_STUCK_COUNT */
     double stuck_last;  /* X_STUCK_LAST, NaN at start */
-    double stuck_cmd;   /* X_STUCK_CMD, NaN at start */
+    double stuck_cmd;   /* X_STUCK_CMD, NaN at start; +inf once the command moved during a freeze */
     double last_cmd;    /* X_LAST_CMD: last command before the DAC (V) */
     double fault_value; /* X_FAULT_VALUE */
     uint32_t fault;     /* X_FAULT (AM_FAULT_*) */

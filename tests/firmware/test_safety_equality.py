@@ -82,7 +82,7 @@ def test_no_trip_on_a_healthy_run(hostlib):
 def test_interlocks_off_never_trip_nor_cap(hostlib):
     """With the safety layer off (rig.safety.interlocks false) neither side trips or applies the ceiling."""
     rig = CLEAN.with_overrides({"supply": {"p1_rel_bar": 0.3}, "safety": {"interlocks": False}})
-    target = tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0))  # trips "stuck" when on
+    target = tg.PiecewiseLinear((0.0, 0.3, 0.3, 0.6), (3500.0, 3500.0, 200.0, 200.0))  # saturates, then drops
     r = record(rig, controller_preset("fixed"), target, seed=2)
     assert r["rig"].fault is None
     sp = safety_params_from_rig(r["q"])
