@@ -70,12 +70,12 @@ def control_range(elf: Path) -> tuple[int, int]:
     return addr["__control_start"], addr["__control_end"]
 
 
-def counted_run(elf: Path, plugin: Path, r: dict, n: int) -> tuple[int, int, float]:
+def counted_run(elf: Path, plugin: Path, r: dict, n: int, transport=QemuUart) -> tuple[int, int, float]:
     """(total, control) instructions and the wall time of a run of n lockstep periods."""
     lo, hi = control_range(elf)
     with tempfile.TemporaryDirectory() as d:
         out = Path(d) / "counts"
-        q = QemuUart(elf, cpu=0, plugin=f"{plugin},start={lo:#x},end={hi:#x},out={out}")
+        q = transport(elf, cpu=0, plugin=f"{plugin},start={lo:#x},end={hi:#x},out={out}")
         t0 = time.perf_counter()
         try:
             pil = PilController(FirmwareLink(q, timeout_s=60.0), r["cp"], r["sp"], law_state=r["cs"])
@@ -169,6 +169,11 @@ def main() -> None:
         print(f"{name:34s} {ctl:17.1f} {100 * ctl / CYCLES_480:9.2f}% {whole:13.0f} {100 * whole / CYCLES_480:9.1f}%")
 
     r = recs["adaptive-dither (notch), ramp"]
+    sh = fwbuild.build("pil-sh")
+    tot0, ctl0, _ = counted_run(sh, plugin, r, 0, QemuSemihosting)
+    tot1, ctl1, _ = counted_run(sh, plugin, r, n, QemuSemihosting)
+    print(f"{'  same, over semihosting':34s} {(ctl1 - ctl0) / n:17.1f} {'':10s} {(tot1 - tot0) / n:13.0f} "
+          f"{100 * (tot1 - tot0) / n / CYCLES_480:9.1f}%  (no byte interrupts; SysTick share not subtracted)")
     law = HostLaw(r["cp"], r["cs"])
     t, m = np.tile(r["target"], 10), np.tile(r["measured"], 10)
     t0 = time.perf_counter()
