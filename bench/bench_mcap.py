@@ -35,7 +35,7 @@ def main() -> None:
     for _ in range(args.repeat):
         t0 = time.perf_counter()
         max_put = 0.0
-        w = RunWriter(path, {"bench": True})
+        w = RunWriter(path, {"bench": True}, force=True)
         for b in blocks:
             t = time.perf_counter()
             w.write_block(b)

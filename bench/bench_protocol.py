@@ -113,7 +113,7 @@ def hundred(tmp: Path) -> None:
     t0 = time.perf_counter()
     for k in range(100):
         out = tmp / f"short{k % 2}.mcap"
-        run_protocol(load_protocol_text(text, f"short{k}"), output=out, seed=k)
+        run_protocol(load_protocol_text(text, f"short{k}"), output=out, seed=k, force=True)
         rss.append(_rss_mb())
     wall = time.perf_counter() - t0
     growth = max(rss[10:]) - rss[9]

@@ -156,7 +156,7 @@ def reproduce(out_dir, keep_runs, strict, as_json, force):
     from artmouth.report.reproduce import summary_line, text_table
 
     check_directory_output(out_dir, force=force)
-    res = run_all(out_dir, keep_runs=keep_runs, log=lambda m: click.echo(m, err=True))
+    res = run_all(out_dir, keep_runs=keep_runs, force=force, log=lambda m: click.echo(m, err=True))
     status = res.exit_status(strict)
     if as_json:
         click.echo(json.dumps(res.to_dict(out_dir)))

@@ -402,7 +402,8 @@ def dither_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
 
 # --------------------------------------------------------------------------- section V
 def run_protocols(run_dir: Path, log: Callable[[str], None],
-                  protocols: dict[str, str | Path] | None = None) -> dict[str, Path]:
+                  protocols: dict[str, str | Path] | None = None,
+                  force: bool = False) -> dict[str, Path]:
     """Run each protocol (name or file; default :data:`RUNS`) to ``run_dir``."""
     from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
@@ -411,7 +412,7 @@ def run_protocols(run_dir: Path, log: Callable[[str], None],
     for key, name in (protocols or dict(RUNS)).items():
         path = run_dir / f"{Path(str(name)).stem}.mcap"
         t0 = time.perf_counter()
-        res = run_protocol(load_protocol(name), output=path)
+        res = run_protocol(load_protocol(name), output=path, force=force)
         if res.status != "complete":
             raise ArtmouthError(f"{name}: the run ended {res.status} ({res.reason})")
         log(f"  ran {name}: {res.duration_s:.0f} s simulated in {time.perf_counter() - t0:.1f} s")
@@ -657,7 +658,7 @@ def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s:
             f"<th class=\"text\">note</th></tr></thead><tbody>{''.join(tr)}</tbody></table>{fit}{figs}</body></html>\n")
 
 
-def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
+def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, force: bool = False,
               log: Callable[[str], None] = print,
               protocols: dict[str, str | Path] | None = None) -> Reproduction:
     """Run everything, write figures and the claims table to ``out_dir``.
@@ -711,7 +712,7 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False,
     try:
         def section_v():
             t0 = time.perf_counter()
-            paths = run_protocols(run_dir, log, protocols)
+            paths = run_protocols(run_dir, log, protocols, force=force)
             timings["protocol runs"] = time.perf_counter() - t0
             t0 = time.perf_counter()
             runs = {k: load_run(p, label=p.stem) for k, p in paths.items()}

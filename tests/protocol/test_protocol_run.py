@@ -96,7 +96,8 @@ instrument: {model: recorder, fingering: G4, geometry: chamfered}
 controller: {type: adaptive-dither}
 trajectory:
   - {type: up_down_ramp, low_pa: 10.0, high_pa: 300.0, up_s: 30.0, down_s: 30.0}
-safety: {max_pressure_pa: 1000.0, max_rate_pa_s: 100.0}
+safety: {max_pressure_pa: 1000.0, max_rate_pa_s: 100.0, watchdog_s: 120.0}
+faults: [{type: stall, at_s: 5.0, duration_s: 60.0}]  # the loop waits 60 s (wall) at t = 5 s: killed meanwhile
 seed: 2
 """
 
@@ -117,7 +118,8 @@ def _start(tmp_path, name):
 
 def test_sigkill_then_recover(tmp_path):
     p, out = _start(tmp_path, "killed")
-    time.sleep(1.0)
+    time.sleep(1.0)  # inside the stall: 5 s of the run are in the writer, most of them on disk
+    assert p.poll() is None
     os.killpg(p.pid, signal.SIGKILL)
     p.communicate(timeout=60)
     fixed = tmp_path / "fixed.mcap"
