@@ -91,6 +91,7 @@ class LiveServer(Subscriber):
         self._fg = fg
         self.host = host
         self.context = fg.Context()
+        self._make_channels()
         try:
             self.server = fg.start_server(name=name, host=host, port=port, context=self.context,
                                           message_backlog_size=backlog_messages)
@@ -101,9 +102,6 @@ class LiveServer(Subscriber):
         self.dropped = 0
         self.published = {"telemetry": 0, "events": 0, "regime": 0, "transitions": 0}
         self.analysis = AnalysisSubscriber(self._on_frame, self._on_transition) if analysis else None
-        self._channels: dict = {}
-        self._codec = None
-        self._signals: tuple[str, ...] = ()
         self._t0_ns = 0
         self._worker: threading.Thread | None = None
         self.error: str | None = None
@@ -119,18 +117,15 @@ class LiveServer(Subscriber):
         except queue.Full:
             self.dropped += 1
 
-    def start(self, doc: Start) -> None:
+    def _make_channels(self) -> None:
+        """The channels, created before any viewer connects (a channel added while a
+        client is connected can be advertised before the server accepts subscriptions
+        to it); /telemetry has the schema of a file keeping every control signal."""
         from artmouth.io import schemas as S
-
-        fg = self._fg
-        try:
-            kept = doc.plan.protocol.recording.signals  # the file's subset, or "all"
-        except AttributeError:
-            kept = "all"
         from artmouth.signals import CONTROL_SIGNALS
 
-        keep = set(CONTROL_SIGNALS) if kept == "all" else {"target_pa", "pm_measured_pa", *kept}
-        self._signals = tuple(s for s in CONTROL_SIGNALS if s in keep)  # as the file's writer keeps
+        fg = self._fg
+        self._signals = tuple(CONTROL_SIGNALS)
         spec = S.telemetry_spec(self._signals)
         self._codec = S.TelemetryCodec(spec)
         self._channels = {
@@ -144,6 +139,8 @@ class LiveServer(Subscriber):
             "transitions": fg.Channel(REGIME_TRANSITIONS_TOPIC, context=self.context,
                                       schema=TRANSITION_SCHEMA),
         }
+
+    def start(self, doc: Start) -> None:
         self._t0_ns = time.time_ns()
         self._worker = threading.Thread(target=self._drain, name="artmouth-live", daemon=True)
         self._worker.start()

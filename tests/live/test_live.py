@@ -45,6 +45,11 @@ async def _client(url, got, subscribed, done):
                 return
             if isinstance(raw, str):
                 msg = json.loads(raw)
+                if msg.get("op") == "status" and "Unknown channel" in msg.get("message", ""):
+                    await asyncio.sleep(0.05)  # advertised a moment before it accepts subscriptions
+                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
+                        {"id": sid, "channelId": ch["id"]} for sid, ch in subs.items()
+                        if str(ch["id"]) == msg["message"].rsplit(":", 1)[-1].strip()]}))
                 if msg.get("op") == "advertise":
                     new = []
                     for ch in msg["channels"]:
