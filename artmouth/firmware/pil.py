@@ -37,6 +37,20 @@ class LinkStats:
     frames_received: int = 0
     round_trips: int = 0
     round_trip_s: float = 0.0
+    crc_errors: int = 0  #: frames from the firmware that failed their CRC (host side)
+    framing_errors: int = 0  #: undecodable frames from the firmware (COBS, length)
+    error_frames: int = 0  #: ERROR frames the firmware sent (e.g. its own CRC check of a host frame)
+    timeouts: int = 0  #: replies that did not come in time
+    resets: int = 0  #: boot banners after the settings: the firmware restarted
+    worst_latency_s: float = 0.0  #: longest request -> reply round trip
+
+    def to_dict(self) -> dict:
+        return {"frames_sent": self.frames_sent, "frames_received": self.frames_received,
+                "round_trips": self.round_trips, "crc_errors": self.crc_errors,
+                "framing_errors": self.framing_errors, "error_frames": self.error_frames,
+                "timeouts": self.timeouts, "resets": self.resets, "resends": 0,
+                "worst_latency_s": self.worst_latency_s,
+                "mean_latency_s": self.round_trip_s / self.round_trips if self.round_trips else 0.0}
 
 
 class FirmwareLink:
@@ -59,9 +73,23 @@ class FirmwareLink:
         while not self._queue:
             left = deadline - time.monotonic()
             if left <= 0:
+                self.stats.timeouts += 1
                 raise FirmwareError(f"no frame from the firmware within {timeout_s:g} s")
-            for block in self.reader.feed(self.t.read(min(left, 0.5))):
-                self._queue.append(W.decode_frame(block))
+            try:
+                blocks = self.reader.feed(self.t.read(min(left, 0.5)))
+            except W.WireError as exc:
+                self.stats.framing_errors += 1
+                raise FirmwareError(f"bytes from the firmware: {exc}", exc.code) from None
+            for block in blocks:
+                try:
+                    frame = W.decode_frame(block)
+                except W.WireError as exc:
+                    if exc.code == W.E_CRC:
+                        self.stats.crc_errors += 1
+                    else:
+                        self.stats.framing_errors += 1
+                    raise FirmwareError(f"frame from the firmware: {exc}", exc.code) from None
+                self._queue.append(frame)
                 self.stats.frames_received += 1
         return self._queue.pop(0)
 
@@ -77,6 +105,7 @@ class FirmwareLink:
         while True:
             ftype, rseq, payload = self._next_frame(self.timeout_s if timeout_s is None else timeout_s)
             if ftype == W.ERROR:
+                self.stats.error_frames += 1
                 code, ref, detail = W.decode_error(payload)
                 if code == W.E_LINK_LOST and (seq is None or rseq != seq):
                     self.async_errors.append((code, ref, detail))
@@ -84,6 +113,10 @@ class FirmwareLink:
                 raise FirmwareError(f"firmware error: {W.error_message(code)} (frame type 0x{ref:02x}, "
                                     f"seq {rseq}, detail {detail})", code)
             if ftype == W.BANNER and expect_type != W.BANNER:
+                if self.settings_hash is not None:  # a boot banner after the settings: it restarted
+                    self.stats.resets += 1
+                    raise FirmwareError("the firmware restarted (a boot banner mid-run): its settings and "
+                                        "state are gone", W.E_NOT_CONFIGURED)
                 continue  # a late boot banner
             if ftype != expect_type or (seq is not None and rseq != seq):
                 raise FirmwareError(f"unexpected {W.TYPE_NAMES.get(ftype, hex(ftype))} seq {rseq} while waiting "
@@ -94,8 +127,11 @@ class FirmwareLink:
         t0 = time.perf_counter()
         seq = self.send(ftype, payload)
         out = self.receive(expect_type, seq)
+        dt = time.perf_counter() - t0
         self.stats.round_trips += 1
-        self.stats.round_trip_s += time.perf_counter() - t0
+        self.stats.round_trip_s += dt
+        if dt > self.stats.worst_latency_s:
+            self.stats.worst_latency_s = dt
         return out
 
     # ----------------------------------------------------------- protocol

@@ -1,17 +1,20 @@
-"""Which rig a plan runs on: the embedded simulated rig (``sim``), later a board (``serial:PORT``, ``pil``)."""
+"""Which rig a plan runs on: the embedded simulated rig (``sim``), the firmware in QEMU against the simulated
+plant (``pil``: semihosting link, ``pil:uart``: UART0), later a board (``serial:PORT``)."""
 
 from __future__ import annotations
 
 from artmouth.errors import ParameterError
 from artmouth.rig.simulated import SimulatedRig
 
-TARGETS = ("sim",)
+TARGETS = ("sim", "pil", "pil:uart")
+#: targets whose rig lives in a higher-level unit: target -> "module:factory(plan, seed, target, instrument)"
+_PLUGINS = {"pil": "artmouth.firmware.rig:make_pil_rig", "pil:uart": "artmouth.firmware.rig:make_pil_rig"}
 
 
 def make_rig(plan, seed: int, target: str = "sim"):
     """The rig of a plan (:class:`artmouth.protocol.plan.Plan`): its parameters, and the instrument model
     when the instrument sounds."""
-    if target != "sim":
+    if target not in TARGETS:
         raise ParameterError("--target", target, "one of " + ", ".join(TARGETS))
     inst = plan.protocol.instrument
     instrument = None
@@ -20,4 +23,11 @@ def make_rig(plan, seed: int, target: str = "sim"):
 
         instrument = make_instrument(inst.fingering, inst.geometry, seed=seed,
                                      pm_max_pa=plan.protocol.safety.max_pressure_pa)
+    if target in _PLUGINS:
+        # imported by name when asked (QEMU and the cross compiler only then): the firmware unit builds on
+        # this one (its PilRig steps the simulated plant), so a static import would be a cycle
+        import importlib
+
+        module, attr = _PLUGINS[target].split(":")
+        return getattr(importlib.import_module(module), attr)(plan, seed, target, instrument)
     return SimulatedRig(plan.rig, seed=seed, instrument=instrument)

@@ -1,0 +1,392 @@
+"""The firmware in QEMU as a :class:`~artmouth.rig.interface.Rig`: processor-in-the-loop (``--target pil``).
+
+The controller and the safety layer are the Cortex-M7 firmware's (``firmware/``), running
+unchanged in ``qemu-system-arm -M mps2-an500``; the plant is the simulated rig's, stepped on
+the host around each exchange (:mod:`artmouth.kernels.pil_plant`: the reading of the period,
+then the plant on the firmware's DAC command). One EXCHANGE frame per control period,
+lockstep. With the same parameters and seed a PIL run reproduces the simulated rig's run
+sample for sample (``artmouth firmware verify``).
+
+Link faults (a corrupted or undecodable frame, an error frame, no reply within the timeout,
+the firmware restarting, QEMU exiting) raise :class:`LinkLost` from :meth:`PilRig.run_block`
+after QEMU is killed: the engine turns it into an aborted run, its clean-up then drives the
+host plant with the fail-safe command (what the firmware's link watchdog does on a board)
+and records the valve's measured state. The firmware's own link watchdog (no frame for
+``link_timeout_s``) reports the fault "link lost" like any trip. :meth:`PilRig.close_valve`
+never raises: the clean-up must run whole.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.firmware import build as fwbuild
+from artmouth.firmware import wire as W
+from artmouth.firmware.pil import FirmwareError, FirmwareLink
+from artmouth.kernels import pil_plant as PK
+from artmouth.kernels import rig as K
+from artmouth.plant.parameters import RigParameters
+from artmouth.rig.simulated import _ROWS, SimulatedRig
+from artmouth.signals import SignalBlock
+
+#: transports: name -> (make target of the ELF, board name in its banner)
+TRANSPORTS = {"semihosting": ("pil-sh", "mps2-an500-sh"), "uart": ("pil", "mps2-an500")}
+
+
+class LinkLost(ArtmouthError):
+    """The link to the firmware failed mid-run; QEMU was stopped and the valve is in its fail-safe state."""
+
+    exit_code = 3  # the run's file says "aborted": the exit code agrees
+
+
+class FirmwareMismatch(ArtmouthError):
+    """The firmware is not the one the host expects (protocol, parameter counts, build id, settings hash)."""
+
+
+def safety_params(q: np.ndarray, link_timeout: float = 0.0) -> np.ndarray:
+    """The firmware's safety parameters from the simulated rig's plant array (kernel ``Q_*``)."""
+    return W.pack_safety(
+        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
+        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
+        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
+        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
+        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout)
+
+
+class PilRig:
+    """The firmware (QEMU) regulating the simulated plant (host), one frame per control period.
+
+    >>> rig = PilRig(RigParameters(), seed=1)
+    >>> rig.connect()                       # QEMU, banner, HELLO (identity, versions, build id)
+    >>> rig.configure(controller_preset("adaptive")); rig.warm_up()   # settings + hash, state
+    >>> block = rig.run_block(np.full(2500, 500.0))
+
+    transport: ``semihosting`` (two FIFOs, ~10^4 periods/s) or ``uart`` (UART0 on stdio, ~10^3
+    periods/s, the one whose SysTick link watchdog sees a stalled host). ``link_timeout_s``: the
+    firmware's watchdog (0 = off); ``reply_timeout_s``: how long the host waits for a reply.
+    ``wrap_transport``: a callable wrapping the byte transport (fault injection in tests).
+    """
+
+    kind = "pil"
+
+    def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, *,
+                 transport: str = "semihosting", elf: str | Path | None = None, link_timeout_s: float = 1.0,
+                 reply_timeout_s: float = 5.0, cpu: int | None = None, wrap_transport=None, qemu_args=()):
+        if transport not in TRANSPORTS:
+            raise ParameterError("transport", transport, "one of " + ", ".join(TRANSPORTS))
+        self._sim = SimulatedRig(params, seed=seed, instrument=instrument)
+        self.params, self.instrument, self.seed = self._sim.params, instrument, seed
+        self.transport_name = transport
+        self._elf = Path(elf) if elf is not None else None
+        self.link_timeout_s = float(link_timeout_s)
+        self.reply_timeout_s = float(reply_timeout_s)
+        self._cpu, self._wrap, self._qemu_args = cpu, wrap_transport, tuple(qemu_args)
+        self._qemu = None
+        self.link: FirmwareLink | None = None
+        self.banner: W.Banner | None = None
+        self._lock = threading.RLock()
+        self._dead: str | None = None  # why the link is gone (None while it lives)
+        self._armed = False  # settings accepted for the current configuration
+        self._close_pending = False
+        self._closed = False
+        self._fault: dict | None = None
+        self._fault_code = 0
+        self._index = 0
+        self._last_command_v = self.params.fail_safe_command_v
+        self._last_current_ma = self.params.fail_safe_current_ma
+        self._meter_rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
+        self.log: list[str] = []  #: what happened on the link, for the operator
+        self._out = np.zeros((K.N_OUT, 0))
+        self._safe_cmd = float(K._quantise(self._sim._q[K.Q_SAFE_CMD], self._sim._q[K.Q_DAC_LSB],
+                                           self._sim._q[K.Q_DAC_RANGE]))
+
+    # ------------------------------------------------------------ the link
+    def connect(self) -> W.Banner:
+        """Start QEMU and shake hands: banner, HELLO, protocol version, parameter counts, build id."""
+        if self.link is not None:
+            return self.banner
+        target, board = TRANSPORTS[self.transport_name]
+        from artmouth.firmware import qemu
+
+        elf = self._elf or fwbuild.build(target)
+        make = qemu.QemuSemihosting if self.transport_name == "semihosting" else qemu.QemuUart
+        self._qemu = make(elf, cpu=self._cpu, extra_args=self._qemu_args)
+        try:
+            t = self._qemu if self._wrap is None else self._wrap(self._qemu)
+            self.link = FirmwareLink(t, timeout_s=self.reply_timeout_s)
+            self.link.wait_banner(timeout_s=max(self.reply_timeout_s, 10.0))
+            try:
+                self.banner = self.link.hello()
+            except FirmwareError as exc:
+                raise FirmwareMismatch(f"the firmware in {elf} does not match this host: {exc}") from None
+            if self._elf is None:
+                expected = fwbuild.build_id()
+                if self.banner.build_id != expected:
+                    raise FirmwareMismatch(f"the firmware's build id {self.banner.build_id} is not the sources' "
+                                           f"{expected}: rebuild it (artmouth firmware build)")
+            self._log(f"connected: {self.banner.board} firmware {'.'.join(map(str, self.banner.firmware_version))} "
+                      f"build {self.banner.build_id}, protocol {self.banner.protocol_version}")
+        except BaseException:
+            self._kill()
+            raise
+        return self.banner
+
+    def _kill(self) -> None:
+        q, self._qemu = self._qemu, None
+        if q is not None:
+            q.close()
+
+    def _log(self, message: str) -> None:
+        self.log.append(message)
+
+    def _lose(self, reason: str) -> str:
+        """The link failed: stop QEMU; from now on the host plant gets the fail-safe command."""
+        if self._dead is None:
+            self._dead = reason
+            self._log(f"link lost: {reason}; QEMU stopped, valve in its fail-safe state")
+        self._kill()
+        return self._dead
+
+    def _send_settings(self) -> None:
+        sim = self._sim
+        timeout = round(self.link_timeout_s * self.control_rate_hz) if self.link_timeout_s > 0 else 0
+        sp = safety_params(sim._q, link_timeout=float(timeout))
+        try:
+            self.settings_hash = self.link.configure(sim._cp, sp)
+            self.link.set_law_state(sim._cs)
+        except FirmwareError as exc:
+            if exc.code in (W.E_SETTINGS_HASH, W.E_SETTINGS_INVALID):
+                raise FirmwareMismatch(str(exc)) from None
+            raise
+        self._armed = True
+        self._closed = self._close_pending = False
+        self._fault, self._fault_code = None, 0
+
+    def stop(self) -> None:
+        """Clean stop (STOP frame: fail-safe command, settings dropped) and QEMU ended."""
+        with self._lock:
+            if self.link is not None and self._dead is None and self._qemu is not None:
+                try:
+                    self.link.stop()
+                except (ArtmouthError, OSError, EOFError):
+                    pass
+            self._kill()
+
+    def __del__(self):
+        try:
+            self._kill()
+        except Exception:  # noqa: BLE001
+            pass
+
+    # ------------------------------------------------------------ Rig
+    @property
+    def control_rate_hz(self) -> float:
+        return self._sim.control_rate_hz
+
+    @property
+    def max_pressure_pa(self) -> float:
+        return self._sim.max_pressure_pa
+
+    @property
+    def controller(self):
+        return self._sim.controller
+
+    def configure(self, controller) -> None:
+        """Load controller settings: the host resolves them; the firmware gets them at warm-up (or now, if
+        connected), with their hash checked. New settings re-arm a tripped or closed firmware."""
+        with self._lock:
+            self._sim.configure(controller)
+            self._armed = False
+            if self.link is not None and self._dead is None and self._index > 0:
+                self._send_settings()
+
+    def set_pressure(self, pm_pa: float) -> None:
+        """Start from an equilibrium at Pm: the host plant, and the controller state sent to the firmware."""
+        self._sim.set_pressure(pm_pa)
+        self._armed = False
+
+    def warm_up(self) -> None:
+        """Compile the plant kernel, start QEMU, shake hands, send the settings and check their hash."""
+        q, x = self._sim._q.copy(), self._sim._x.copy()
+        rng = self._sim._rng.copy()
+        PK.sense(q, x, rng)
+        PK.actuate(q, x, rng, self._safe_cmd, np.zeros((K.N_OUT, 1)), 0, self._sim._ip, self._sim._ist.copy(),
+                   self._sim._irng.copy(), np.zeros(64), 0)
+        with self._lock:
+            if self._dead is not None:
+                raise LinkLost(f"the link to the firmware is gone: {self._dead}")
+            self.connect()
+            if not self._armed:
+                try:
+                    self._send_settings()
+                except BaseException:
+                    self._kill()
+                    raise
+
+    def run_block(self, target_pa: np.ndarray, excitation_v: np.ndarray | None = None) -> SignalBlock:
+        target = np.ascontiguousarray(target_pa, dtype=np.float64)
+        n = target.shape[0]
+        exc = np.zeros(n) if excitation_v is None else np.ascontiguousarray(excitation_v, dtype=np.float64)
+        if exc.shape != target.shape:
+            raise ValueError("excitation_v must have the shape of target_pa")
+        sim = self._sim
+        q, x, rng, ip, ist, irng = sim._q, sim._x, sim._rng, sim._ip, sim._ist, sim._irng
+        m_ac = sim._acoustic_per_control
+        out = np.empty((K.N_OUT, n))
+        acoustic = np.empty(n * m_ac)
+        a_idx = 0
+        with self._lock:
+            if n and self._dead is None and (self.link is None or not self._armed):
+                raise ArtmouthError("the PIL rig is not ready: call warm_up() first")
+            link = self.link
+            enc, send, recv = W.encode_exchange, link.send if link else None, link.receive if link else None
+            first_fault = -1
+            for k in range(n):
+                m = PK.sense(q, x, rng)
+                if self._dead is None:
+                    if self._close_pending:
+                        self._close_now()
+                    try:
+                        t0 = time.perf_counter()
+                        seq = send(W.EXCHANGE, enc(target[k], m, exc[k], x[K.X_CMD_CEIL]))
+                        r = W.decode_exchange_reply(recv(W.EXCHANGE_REPLY, seq))
+                        dt = time.perf_counter() - t0
+                    except (ArtmouthError, OSError, EOFError, ValueError) as e:
+                        reason = self._lose(f"{type(e).__name__}: {e} (period {self._index + k})")
+                        raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
+                                       f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state") from None
+                    st = link.stats
+                    st.round_trips += 1
+                    st.round_trip_s += dt
+                    if dt > st.worst_latency_s:
+                        st.worst_latency_s = dt
+                    command, k_hat, ki = r.command_v, r.k_hat, r.ki
+                    if r.fault and first_fault < 0 and self._fault is None:
+                        first_fault, self._fault_code = k, r.fault
+                else:  # no firmware: the fail-safe command (its watchdog's, on a board)
+                    command, k_hat, ki = self._safe_cmd, np.nan, np.nan
+                a_idx = PK.actuate(q, x, rng, command, out, k, ip, ist, irng, acoustic, a_idx)
+                out[K.OUT_TARGET, k] = target[k]
+                out[K.OUT_MEASURED, k] = m
+                out[K.OUT_KHAT, k] = k_hat
+                out[K.OUT_KI, k] = ki
+            if first_fault >= 0:
+                self._record_fault(self._index + first_fault)
+        block = SignalBlock(self._index, self.control_rate_hz, {name: out[row] for name, row in _ROWS.items()},
+                            acoustic_start_index=self._index * m_ac, acoustic_rate_hz=self.control_rate_hz * m_ac,
+                            acoustic={"p_acoustic_pa": acoustic} if m_ac else {})
+        se = self.params.sensor
+        if se.flow_meter_noise_m3s > 0.0:  # the simulated rig's meter noise, drawn the same way
+            block.control["flow_m3s"] += se.flow_meter_noise_m3s * self._meter_rng.standard_normal(n)
+        if se.position_noise > 0.0:
+            block.control["opening"] += se.position_noise * self._meter_rng.standard_normal(n)
+        self._index += n
+        if n:
+            self._last_command_v = out[K.OUT_COMMAND, n - 1]
+            self._last_current_ma = out[K.OUT_CURRENT, n - 1]
+        return block
+
+    def _record_fault(self, period: int) -> None:
+        code = self._fault_code
+        value, index = float("nan"), period
+        try:
+            s = self.link.get_state()
+            value, index = float(s["safety"][7]), int(s["fault_index"])
+        except (ArtmouthError, OSError, EOFError) as e:
+            self._log(f"fault {code}: state not read ({e})")
+        name = W.FAULT_NAMES[code] if 0 <= code < len(W.FAULT_NAMES) else f"fault {code}"
+        self._fault = {"code": code, "reason": name, "t_s": index / self.control_rate_hz, "value": value}
+        self._log(f"firmware fault: {name} at period {index} (value {value:.6g})")
+
+    def _close_now(self) -> None:
+        self._close_pending = False
+        try:
+            self.link.close_valve()
+            self._closed = True
+        except (ArtmouthError, OSError, EOFError) as e:
+            self._lose(f"no answer to CLOSE: {e}")
+
+    def close_valve(self) -> None:
+        """The firmware's CLOSE (fail-safe from the next period, latched); never raises.
+
+        From another thread (the engine's watchdog) while a block runs, the close is sent before
+        the next period; without a link the host plant already gets the fail-safe command."""
+        self._close_pending = True
+        if not self._lock.acquire(timeout=0.0 if threading.current_thread() is not threading.main_thread()
+                                  else 1.0):
+            return
+        try:
+            if self._dead is None and self.link is not None and self._qemu is not None:
+                self._close_now()
+            else:
+                self._close_pending = False
+        finally:
+            self._lock.release()
+
+    def valve_state(self) -> dict:
+        """Measured at the host plant; with the link's statistics and the firmware's identity (they end up in
+        the run's ``fail_safe`` event)."""
+        return {"command_v": float(self._last_command_v), "current_ma": float(self._last_current_ma),
+                "opening": float(self._sim._x[K.X_OPENING]), "link": self.link_statistics(),
+                "firmware": self.firmware_identity()}
+
+    def safety_status(self) -> dict | None:
+        return self._fault
+
+    @property
+    def fault(self) -> dict | None:
+        return self._fault
+
+    def flow_limit_command_v(self) -> float | None:
+        return self._sim.flow_limit_command_v()
+
+    FAULTS = SimulatedRig.FAULTS  #: all on the host plant side
+
+    def inject(self, kind: str, value: float | None = None) -> None:
+        """Start a fault of the simulated plant (sensor, supply, valve, leak, noise) on the host side."""
+        self._sim.inject(kind, value)
+
+    def clear(self, kind: str) -> None:
+        self._sim.clear(kind)
+
+    @property
+    def true_pressure_pa(self) -> float:
+        return self._sim.true_pressure_pa
+
+    # ------------------------------------------------------------ description
+    def firmware_identity(self) -> dict:
+        target, board = TRANSPORTS[self.transport_name]
+        d = {"transport": self.transport_name, "machine": "qemu-system-arm -M mps2-an500", "make_target": target}
+        if self.banner is not None:
+            b = self.banner
+            d.update(board=b.board, version=".".join(map(str, b.firmware_version)), build_id=b.build_id,
+                     protocol_version=b.protocol_version)
+        if getattr(self, "settings_hash", None) is not None:
+            d["settings_hash"] = f"0x{self.settings_hash:08x}"
+        return d
+
+    def link_statistics(self) -> dict:
+        d = self.link.stats.to_dict() if self.link is not None else {}
+        d.update(periods=self._index, link_lost=self._dead, link_timeout_s=self.link_timeout_s,
+                 reply_timeout_s=self.reply_timeout_s)
+        return d
+
+    def describe(self) -> dict:
+        d = {"kind": "pil", "seed": self.seed, "parameters": self.params.to_dict(),
+             "firmware": self.firmware_identity(), "link": self.link_statistics()}
+        if self.instrument is not None:
+            d["instrument"] = self.instrument.metadata()
+        return d
+
+
+def make_pil_rig(plan, seed: int, target: str = "pil", instrument=None) -> PilRig:
+    """The PIL rig of a plan (``artmouth.rig.factory.make_rig(plan, seed, "pil" | "pil:uart")``), connected:
+    QEMU runs and the firmware is identified before the run's metadata is written."""
+    rig = PilRig(plan.rig, seed=seed, instrument=instrument, transport="uart" if target == "pil:uart" else "semihosting")
+    rig.connect()
+    return rig
