@@ -25,6 +25,7 @@ LAZY_COMMANDS = {
     "reproduce": "artmouth.commands.report:reproduce",
     "design": "artmouth.commands.design:design",
     "identify": "artmouth.commands.design:identify",
+    "firmware": "artmouth.commands.firmware:firmware",
 }
 
 
