@@ -46,8 +46,9 @@ def build_command(board: str) -> None:
 
 # ---------------------------------------------------------------------------------- verify
 def truncate_plan(plan, seconds: float):
-    """The plan's first ``seconds``: later segments dropped, the crossing one cut (a wait_until_settled's
-    timeout shortened to what is left)."""
+    """The plan's first ``seconds``: later segments dropped, the crossing one cut. A wait_until_settled
+    counts as its settling window (it may last longer, up to its timeout, which is shortened to what is
+    left): the run lasts at least ``seconds`` unless it ends early (a trip)."""
     from artmouth.regulate.targets import PiecewiseLinear
 
     if not seconds > 0:
@@ -57,9 +58,14 @@ def truncate_plan(plan, seconds: float):
         left = seconds - t
         if left <= 1e-12:
             break
-        if seg.duration_s <= left:
+        least = seg.duration_s if seg.target is not None else min(seg.settle.window_s, seg.duration_s)
+        if least <= left and (seg.target is not None or seg.duration_s <= left):
             out.append(seg)
-            t += seg.duration_s
+            t += least
+            continue
+        if seg.target is None and least <= left:
+            out.append(dataclasses.replace(seg, settle=seg.settle.model_copy(update={"timeout_s": left})))
+            t += least
             continue
         if seg.target is not None:
             times = [float(x) for x in seg.target.times_s if x < left]

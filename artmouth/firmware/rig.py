@@ -12,7 +12,9 @@ the firmware restarting, QEMU exiting) raise :class:`LinkLost` from :meth:`PilRi
 after QEMU is killed: the engine turns it into an aborted run, its clean-up then drives the
 host plant with the fail-safe command (what the firmware's link watchdog does on a board)
 and records the valve's measured state. The firmware's own link watchdog (no frame for
-``link_timeout_s``) reports the fault "link lost" like any trip. :meth:`PilRig.close_valve`
+``link_timeout_s``) reports the fault "link lost" like any trip; over semihosting the firmware's
+SysTick stands still while it waits for the host, so the host applies that rule itself (a gap
+longer than the link timeout between two frames: :class:`LinkLost`). :meth:`PilRig.close_valve`
 never raises: the clean-up must run whole.
 """
 
@@ -101,7 +103,8 @@ class PilRig:
         self._last_current_ma = self.params.fail_safe_current_ma
         self._meter_rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
         self.log: list[str] = []  #: what happened on the link, for the operator
-        self._out = np.zeros((K.N_OUT, 0))
+        self._last_frame_t = time.monotonic()
+        self._exchanges = 0
         self._safe_cmd = float(K._quantise(self._sim._q[K.Q_SAFE_CMD], self._sim._q[K.Q_DAC_LSB],
                                            self._sim._q[K.Q_DAC_RANGE]))
 
@@ -166,6 +169,8 @@ class PilRig:
         self._armed = True
         self._closed = self._close_pending = False
         self._fault, self._fault_code = None, 0
+        self._last_frame_t = time.monotonic()
+        self._exchanges = 0  # since these settings
 
     def stop(self) -> None:
         """Clean stop (STOP frame: fail-safe command, settings dropped) and QEMU ended."""
@@ -246,12 +251,19 @@ class PilRig:
             link = self.link
             enc, send, recv = W.encode_exchange, link.send if link else None, link.receive if link else None
             first_fault = -1
+            timeout = self.link_timeout_s
+            host_watchdog = timeout > 0 and self.transport_name == "semihosting"
             for k in range(n):
                 m = PK.sense(q, x, rng)
                 if self._dead is None:
                     if self._close_pending:
                         self._close_now()
+                    gap = time.monotonic() - self._last_frame_t
+                    rearm = timeout > 0 and gap > 0.5 * timeout and self._exchanges == 0
                     try:
+                        if rearm:  # start-up took long (subscribers, compilation) and no period has run yet
+                            self._log(f"{gap:.2f} s between the settings and the first period: settings sent again")
+                            self._send_settings()
                         t0 = time.perf_counter()
                         seq = send(W.EXCHANGE, enc(target[k], m, exc[k], x[K.X_CMD_CEIL]))
                         r = W.decode_exchange_reply(recv(W.EXCHANGE_REPLY, seq))
@@ -260,6 +272,17 @@ class PilRig:
                         reason = self._lose(f"{type(e).__name__}: {e} (period {self._index + k})")
                         raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
                                        f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state") from None
+                    now = time.monotonic()
+                    if host_watchdog and not rearm and now - self._last_frame_t > timeout:
+                        # over semihosting the firmware's SysTick stands still while it waits for the host, so
+                        # its link watchdog cannot see a stalled host: the host applies the same rule
+                        reason = self._lose(f"{now - self._last_frame_t:.2f} s without a frame > link timeout "
+                                            f"{timeout:g} s (host-side link watchdog, semihosting) "
+                                            f"(period {self._index + k})")
+                        raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
+                                       f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state")
+                    self._last_frame_t = now
+                    self._exchanges += 1
                     st = link.stats
                     st.round_trips += 1
                     st.round_trip_s += dt
@@ -308,6 +331,7 @@ class PilRig:
         try:
             self.link.close_valve()
             self._closed = True
+            self._last_frame_t = time.monotonic()
         except (ArtmouthError, OSError, EOFError) as e:
             self._lose(f"no answer to CLOSE: {e}")
 

@@ -1,0 +1,102 @@
+"""Link faults between the host and the emulated firmware, for tests and demonstrations.
+
+:class:`FaultyTransport` wraps a byte transport (:mod:`artmouth.firmware.qemu`) and, at the
+host's ``at_frame``-th frame (0-based, every frame counts: HELLO, SETTINGS, ... EXCHANGE):
+
+- ``corrupt``: flips one byte of that host frame (the firmware's CRC check fails: ERROR CRC);
+- ``corrupt_reply``: flips one byte of the next bytes the firmware sends (the host's CRC check fails);
+- ``drop``: does not send that frame (no reply comes: the host's reply timeout);
+- ``stall``: the host stops for ``stall_s`` before sending it (the firmware's link watchdog, on a
+  transport where its SysTick runs while it waits: UART0);
+- ``reset``: resets the emulated board first (QEMU's ``system_reset`` over QMP, the reset button):
+  the firmware reboots, sends its banner and forgets its settings.
+
+Pass it as ``PilRig(wrap_transport=lambda t: FaultyTransport(t, "drop", at_frame=1000))``; for
+``reset`` give the rig ``qemu_args=qmp_args(path)`` and the transport ``qmp=path``.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import time
+
+KINDS = ("corrupt", "corrupt_reply", "drop", "stall", "reset")
+
+
+def qmp_args(path: str) -> tuple[str, ...]:
+    """QEMU arguments for a QMP control socket at ``path``."""
+    return ("-qmp", f"unix:{path},server=on,wait=off")
+
+
+def qmp_command(path: str, command: str, timeout_s: float = 5.0) -> dict:
+    """Run one QMP command (after the capabilities handshake); returns its answer."""
+    with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
+        s.settimeout(timeout_s)
+        s.connect(path)
+        f = s.makefile("rwb")
+        json.loads(f.readline())  # greeting
+        for cmd in ("qmp_capabilities", command):
+            f.write(json.dumps({"execute": cmd}).encode() + b"\r\n")
+            f.flush()
+            while True:
+                msg = json.loads(f.readline())
+                if "return" in msg or "error" in msg:
+                    break
+        return msg
+
+
+def _flip(data: bytes, at: int) -> bytes:
+    b = bytearray(data)
+    at = min(max(at, 0), len(b) - 1)
+    while at < len(b) and b[at] == 0:  # never touch a delimiter
+        at += 1
+    if at >= len(b):
+        return bytes(b)
+    b[at] ^= 0x02 if b[at] == 0x01 else 0x01  # never make a new 0x00
+    return bytes(b)
+
+
+class FaultyTransport:
+    """A transport that injects one link fault (see the module's docstring)."""
+
+    def __init__(self, transport, kind: str, at_frame: int, *, stall_s: float = 1.0, qmp: str | None = None):
+        if kind not in KINDS:
+            raise ValueError(f"link fault kind {kind!r}: one of {', '.join(KINDS)}")
+        if kind == "reset" and not qmp:
+            raise ValueError("a reset needs the QMP socket path (qmp=...)")
+        self.t, self.kind, self.at_frame, self.stall_s, self.qmp = transport, kind, at_frame, stall_s, qmp
+        self.frames = 0
+        self.injected_at: float | None = None  #: time.monotonic() of the injection
+        self._corrupt_next_read = False
+
+    def write(self, data: bytes) -> None:
+        k = self.frames
+        self.frames += 1
+        if k == self.at_frame and self.injected_at is None:
+            self.injected_at = time.monotonic()
+            if self.kind == "corrupt":
+                data = _flip(data, len(data) // 2)
+            elif self.kind == "drop":
+                return
+            elif self.kind == "stall":
+                time.sleep(self.stall_s)
+            elif self.kind == "reset":
+                qmp_command(self.qmp, "system_reset")
+                time.sleep(0.2)  # the firmware reboots (and sends its banner) before this frame
+            elif self.kind == "corrupt_reply":
+                self._corrupt_next_read = True
+        self.t.write(data)
+
+    def read(self, timeout_s: float) -> bytes:
+        data = self.t.read(timeout_s)
+        if self._corrupt_next_read and len(data) > 4:
+            self._corrupt_next_read = False
+            data = _flip(data, len(data) // 2)
+        return data
+
+    def close(self) -> None:
+        self.t.close()
+
+    def __getattr__(self, name):  # the wrapped transport's process, stderr, ...
+        return getattr(self.t, name)
