@@ -102,7 +102,7 @@ def _output_context() -> tuple[bool, tuple]:
 
 
 def _save(fig, out):
-    from artmouth.design import figures
+    from artmouth.design import paper_figures as figures
     from artmouth.outputs import atomic_output
 
     force, inputs = _output_context()
@@ -208,7 +208,7 @@ def bode_command(points, controller, rig_file, out, as_json):
                            f"  PM {_fmt(m['phase_margin_deg'], '.1f')} deg  bandwidth {_fmt(m['bandwidth_hz'], '.1f')} Hz"
                            f"  {'stable' if m['closed_loop_stable'] else 'UNSTABLE'}")
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         fig = figures.fig11_loop_bode(rig, pts, ctrl) if ctrl is not None else figures.fig10_plant_bode(rig, pts)
         _save(fig, out)
@@ -256,7 +256,7 @@ def nichols_command(points, controller, rig_file, simulate, out, as_json):
             for note in a.notes:
                 click.echo(f"      note: {note}")
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         _save(figures.nichols_figure(analyses), out)
 
@@ -290,7 +290,7 @@ def step_command(points, controller, rig_file, simulate, out, as_json):
                 line += f"   | simulated rise {sims[k].rise_time_s * 1e3:.3g} ms"
             click.echo(line)
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         gs = getattr(ctrl, "gain_schedule", "fixed")
         fig = (figures.fig12_steps if gs == "fixed" else figures.fig13_steps)(preds, sims)
@@ -394,7 +394,7 @@ def experiment_command(kind, out, profile, rig_file, seed):
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
     from artmouth.experiments import identification as ex
-    from artmouth.design import figures
+    from artmouth.design import paper_figures as figures
     from artmouth.regulate import tuning
     from artmouth.regulate.settings import controller_preset
 
@@ -446,7 +446,7 @@ def identify_kv_command(run, as_json, out):
     _print_estimates(f"kv from {fit.p1_rel_bar.size} supply pressures "
                      f"({fit.p1_rel_bar.min():.2f}-{fit.p1_rel_bar.max():.2f} bar):", fit.to_dict(), ["kv"], as_json)
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         _save(figures.fig4_kv(fit), out)
 
@@ -469,7 +469,7 @@ def identify_valve_command(runs, as_json, out):
             for k in ("onset_ma", "hysteresis_ma", "ksv"):
                 click.echo(f"  {k:<14} {d[k]['value']:.6g} ± {d[k]['stderr']:.2g} {d[k]['unit']}")
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         _save(figures.fig5_valve(fits), out)
 
@@ -486,7 +486,7 @@ def identify_armature_command(run, as_json, out):
     _print_estimates("armature (chirp, output-error fit with the play):", fit.to_dict(),
                      ["frequency_hz", "damping", "play_ma", "onset_ma", "span_ma"], as_json)
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         _save(figures.armature_figure(fit), out)
 
@@ -504,7 +504,7 @@ def identify_process_command(run, as_json, out):
                      "ri = c Pm0^n, tau = nu ri^m", fit.to_dict(), ["exponent", "coefficient", "alpha", "nu", "tau_ri_exponent"],
                      as_json)
     if out:
-        from artmouth.design import figures
+        from artmouth.design import paper_figures as figures
 
         name = Path(out)
         _save(figures.fig7_process_gain(fit), name)

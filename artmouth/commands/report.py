@@ -54,7 +54,7 @@ def compare_command(runs, output, pdf_path, json_path, allow_mixed, title, force
 
     from artmouth.report.compare import compare
     from artmouth.report.html import write_html
-    from artmouth.report.runs import load_runs, precheck
+    from artmouth.report.loaded_run import load_runs, precheck
 
     from artmouth.errors import InputFileError
 
@@ -111,7 +111,7 @@ def _figure_command(kind: str):
         from artmouth.outputs import atomic_output
 
         from artmouth.report.figures import figure_format, save_figure, single_figure
-        from artmouth.report.runs import load_run
+        from artmouth.report.loaded_run import load_run
 
         figure_format(output)
         _check_outputs(output, inputs=(run,), force=force)

@@ -21,7 +21,7 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError
 
-from .runs import RunAnalysis
+from .loaded_run import RunAnalysis
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from artmouth.acoustics.plotting import (PUBLICATION_PX, plot_pressure, plot_spe
                                          plot_transition_diagram, transition_caption)
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
-from .runs import RunAnalysis
+from .loaded_run import RunAnalysis
 
 #: Figure file formats by suffix.
 FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}

@@ -665,7 +665,7 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, for
 
     protocols: the section V runs by key (chamfered, straight, Eb), protocol names or
     files; default :data:`RUNS` (the shipped 120 s ramps)."""
-    from .runs import load_run
+    from .loaded_run import load_run
 
     t_start = time.perf_counter()
     out = Path(out_dir)

@@ -121,7 +121,7 @@ def test_same_stem_labels_made_unique(synthetic_pair, tmp_path):
 
 
 def test_precheck_before_any_analysis(synthetic_pair, synthetic_eb, silent_run, monkeypatch):
-    from artmouth.report import runs as runs_mod
+    from artmouth.report import loaded_run as runs_mod
 
     def no_analysis(*a, **k):
         raise AssertionError("precheck must not analyse")
