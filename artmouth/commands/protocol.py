@@ -51,7 +51,9 @@ def _human_size(n: int) -> str:
 @click.option("--dry-run", is_flag=True, help="Validate and describe the run without running it.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 @click.option("--force", is_flag=True, help="Replace existing output files (-o, --json-summary).")
-def run(file, output, seed, json_summary, dry_run, quiet, force):
+@click.option("--target", default="sim", show_default=True,
+              help="Rig: sim (simulated), pil (the firmware in QEMU against the simulated plant; pil:uart over UART0).")
+def run(file, output, seed, json_summary, dry_run, quiet, force, target):
     """Run a protocol on the simulated rig, logging everything to MCAP.
 
     FILE is a path, or the name of a shipped protocol (see `artmouth protocol list`).
@@ -84,7 +86,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force):
         return
     bar = None if quiet else ProgressBar(loaded.name)
     try:
-        result = run_protocol(loaded, output=output, seed=seed, force=force, on_progress=bar,
+        result = run_protocol(loaded, output=output, seed=seed, force=force, target=target, on_progress=bar,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True))
     finally:
         if bar is not None:
