@@ -55,6 +55,20 @@ class Estimate:
         return f"{self.value:.6g} ± {self.stderr:.2g} {self.unit}".rstrip()
 
 
+class _EstimatesTable:
+    """Mixin of the fits: their :class:`Estimate` fields as a table (python-control's ``*_response`` pattern)."""
+
+    def to_pandas(self):
+        """One row per fitted quantity: value, standard error, unit."""
+        import dataclasses
+
+        import pandas as pd
+
+        rows = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                if isinstance(getattr(self, f.name), Estimate)}
+        return pd.DataFrame([{"quantity": k, **e.to_dict()} for k, e in rows.items()]).set_index("quantity")
+
+
 def _need(arrays: dict, names, what: str) -> None:
     missing = [n for n in names if n not in arrays or arrays[n] is None]
     if missing:
@@ -83,7 +97,7 @@ def _lstsq_cov(m: np.ndarray, y: np.ndarray):
 
 # ------------------------------------------------------------------ kv (fig. 4)
 @dataclass(frozen=True)
-class KvFit:
+class KvFit(_EstimatesTable):
     kv: Estimate  #: m^3/h (datasheet convention, modelling notes)
     p1_rel_bar: np.ndarray
     flow_m3s: np.ndarray
@@ -127,7 +141,7 @@ def fit_kv(p1_rel_bar, flow_m3s, p2_rel_pa=None, temperature_k: float = 293.15, 
 
 # ------------------------------------------------------------------ valve characteristic (fig. 5)
 @dataclass(frozen=True)
-class ValveFit:
+class ValveFit(_EstimatesTable):
     p1_rel_bar: float
     onset_ma: Estimate  #: current at which the valve starts to open (centre of the play)
     hysteresis_ma: Estimate  #: width of the play
@@ -184,7 +198,7 @@ def fit_valve_characteristic(current_ma, flow_m3s, gain_ma_per_v: float = 20.0, 
 
 # ------------------------------------------------------------------ armature (eq. 5)
 @dataclass(frozen=True)
-class ArmatureFit:
+class ArmatureFit(_EstimatesTable):
     frequency_hz: Estimate
     damping: Estimate
     play_ma: Estimate
@@ -272,7 +286,7 @@ def detect_steps(command_v, min_jump_v: float = 0.02) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class StepFit:
+class StepFit(_EstimatesTable):
     pm0_pa: float  #: pressure before the step
     pm1_pa: float  #: pressure after the step
     dq_m3s: float  #: flow step
@@ -390,7 +404,7 @@ def fit_process_steps(t_s, pm_pa, flow_m3s, command_v, min_jump_v: float = 0.02,
 
 
 @dataclass(frozen=True)
-class ProcessFit:
+class ProcessFit(_EstimatesTable):
     exponent: Estimate  #: n of ri = c Pm0^n (0.5 expected, eq. 17)
     coefficient: Estimate  #: c (Pa^(1-n) s/m^3)
     alpha: Estimate  #: 2 / c when n is fixed at 0.5: the load's alpha (m^3/s/Pa^0.5)

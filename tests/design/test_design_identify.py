@@ -117,3 +117,11 @@ def test_protocol_profile_round_trip():
     assert u[0] == pytest.approx(sm.opening_command_v(RIG) - 0.2)
     with pytest.raises(ParameterError):
         ex.evaluate_command([{"type": "wiggle", "duration_s": 1.0}], t)
+
+
+def test_fits_are_tables():
+    """Every fit gives its estimates as a DataFrame (value, stderr, unit)."""
+    fit = ex.identify_armature(ex.armature_experiment().run(seed=1))
+    df = fit.to_pandas()
+    assert set(df.index) >= {"frequency_hz", "damping"} and list(df.columns) == ["value", "stderr", "unit"]
+    assert df.loc["frequency_hz", "value"] == pytest.approx(240.0, rel=1e-3)
