@@ -247,3 +247,95 @@ def test_ctrl_c_mid_run_ends_fail_safe(pil_tools):
     _ended_safe_interrupted = [e for e in keep.events if e["kind"] == "fail_safe"][0]
     assert _ended_safe_interrupted["closed"]
     assert np.all(keep.blocks[-1].control["command_v"][-100:] == rig.params.fail_safe_command_v)
+
+
+# ---------------------------------------------------------------- bad firmware, bad settings
+class _Rewrite:
+    """A transport that rewrites whole frames: ``tx(type, seq, payload)`` / ``rx(...)`` return new payloads."""
+
+    def __init__(self, t, tx=None, rx=None):
+        from artmouth.firmware import wire as W
+
+        self.t, self.tx, self.rx, self.W = t, tx, rx, W
+        self.reader = W.FrameReader()
+
+    def write(self, data):
+        if self.tx is not None:
+            ftype, seq, payload = self.W.decode_frame(data)
+            data = self.W.encode_frame(ftype, seq, self.tx(ftype, payload))
+        self.t.write(data)
+
+    def read(self, timeout_s):
+        data = self.t.read(timeout_s)
+        if self.rx is None or not data:
+            return data
+        out = b""
+        for block in self.reader.feed(data):
+            ftype, seq, payload = self.W.decode_frame(block)
+            out += self.W.encode_frame(ftype, seq, self.rx(ftype, payload))
+        return out
+
+    def close(self):
+        self.t.close()
+
+
+def _connect_and_arm(wrap):
+    from artmouth.firmware.rig import PilRig
+    from artmouth.plant.parameters import RigParameters
+    from artmouth.regulate import controller_preset
+
+    rig = PilRig(RigParameters(), seed=0, wrap_transport=wrap, reply_timeout_s=3.0)
+    try:
+        rig.configure(controller_preset("adaptive"))
+        rig.warm_up()
+    finally:
+        qemu = rig._qemu
+        rig.stop()
+    return rig, qemu
+
+
+def test_a_settings_hash_mismatch_is_refused(pil_tools):
+    """A settings frame altered on the way (its CRC-16 recomputed, so only the hash can tell): the firmware
+    echoes the hash of what it received, the host refuses to run."""
+    from artmouth.firmware import wire as W
+    from artmouth.firmware.rig import FirmwareMismatch
+
+    def tx(ftype, payload):
+        if ftype != W.SETTINGS:
+            return payload
+        b = bytearray(payload)
+        b[4] ^= 0x01  # the lowest bit of the first law parameter
+        return bytes(b)
+
+    with pytest.raises(FirmwareMismatch, match="settings hash"):
+        _connect_and_arm(lambda t: _Rewrite(t, tx=tx))
+
+
+def test_a_protocol_version_mismatch_is_refused(pil_tools):
+    from artmouth.firmware import wire as W
+    from artmouth.firmware.rig import FirmwareMismatch
+
+    def rx(ftype, payload):
+        if ftype != W.BANNER:
+            return payload
+        return (2).to_bytes(2, "little") + payload[2:]
+
+    with pytest.raises(FirmwareMismatch, match="protocol 2"):
+        _connect_and_arm(lambda t: _Rewrite(t, rx=rx))
+
+
+def test_a_stale_firmware_is_refused(pil_tools, monkeypatch):
+    from artmouth.firmware import build as fwbuild
+    from artmouth.firmware.rig import FirmwareMismatch
+
+    real = fwbuild.build
+    monkeypatch.setattr(fwbuild, "build_id", lambda fw_dir=None: "0123456789abcdef")
+    monkeypatch.setattr(fwbuild, "build", lambda target, fw_dir=None: real(target, fw_dir))
+    with pytest.raises(FirmwareMismatch, match="rebuild"):
+        _connect_and_arm(None)
+
+
+def test_firmware_build_command(pil_tools):
+    r = CliRunner().invoke(main, ["firmware", "build", "--board", "pil"])
+    assert r.exit_code == 0, r.output
+    assert "pil-sh:" in r.output and "artmouth-pil.elf" in r.output
