@@ -113,15 +113,11 @@ def load_recording(path: str | Path, *, acoustic_channel: int = 0, mouth_channel
                    f1_hz: float | None = None, W_m: float | None = None,
                    rho_kg_m3: float | None = None, fingering: str | None = None,
                    mode_frequencies_hz: tuple[float, ...] | None = None) -> Recording:
-    """Read a WAV, CSV or (via :mod:`.mcap_input`) MCAP recording into a Recording.
-    For MCAP, instrument data come from the run's metadata unless given here."""
+    """Read a WAV or CSV recording into a Recording (an MCAP run: :func:`artmouth.io.acoustic_input.load_any`)."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".mcap":
-        from .mcap_input import load_mcap
-
-        return load_mcap(p, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho_kg_m3, fingering=fingering,
-                         mode_frequencies_hz=mode_frequencies_hz)
+        raise InputFileError(f"{p}: an MCAP run is read by artmouth.io.acoustic_input.load_any (artmouth analyze does)")
     if suffix == ".wav":
         rate, data = read_wav(p)
         names = [f"channel {i}" for i in range(data.shape[1])]

@@ -23,7 +23,7 @@ around a change. With ``keep_result=False`` nothing grows
 with the length of the stream (the live use during a run).
 
 Pure computation: arrays in, values out (no file, engine or I/O import here; the
-file readers are :func:`iter_wav_blocks` and :func:`.mcap_input.stream_mcap`).
+file readers are :func:`iter_wav_blocks` and :func:`artmouth.io.acoustic_input.stream_mcap`).
 """
 
 from __future__ import annotations
@@ -343,13 +343,17 @@ def _finite(name: str, x: np.ndarray, offset: int, source: str) -> None:
 
 
 class StreamAnalyzer:
-    """Streaming analysis (see the module docstring). Rates in Hz, f1 in Hz, W in m."""
+    """Streaming analysis (see the module docstring). Rates in Hz, f1 in Hz, W in m.
+
+    ``initial_regime``: the regime before the first sample (0: the instrument starts
+    silent; a stream resumed after a gap passes the last regime it knew)."""
 
     def __init__(self, acoustic_rate_hz: float, mouth_rate_hz: float, f1_hz: float, W_m: float,
                  rho_kg_m3: float | None = None, mode_frequencies_hz=None,
                  settings: AnalysisSettings | None = None, *, keep_result: bool = True,
                  keep_spectrogram_frames: int = 3000, keep_pressure_points: int = 20_000,
-                 live: bool = True, source: str = "<stream>", meta: dict | None = None):
+                 live: bool = True, initial_regime: int = 0, source: str = "<stream>",
+                 meta: dict | None = None):
         self.s = s = settings or AnalysisSettings()
         fs = _positive("acoustic_rate_hz", acoustic_rate_hz, "Hz")
         self.fs_pm = _positive("mouth_rate_hz", mouth_rate_hz, "Hz")
@@ -421,7 +425,7 @@ class StreamAnalyzer:
         self._k_ac = 0
         self._k_pm = 0
         self._theta_hist: deque = deque(maxlen=2 * self.smooth_n)
-        self._run_regime, self._run_len, self._stable = 0, 0, 0
+        self._run_regime, self._run_len, self._stable = 0, 0, int(initial_regime)
         self._run_confirmed, self._run_start = False, (0.0, 0.0, 0.0, 0)
         self._new_frames: list[LiveFrame] = []
         self.transitions: list[LiveTransition] = []
@@ -434,9 +438,10 @@ class StreamAnalyzer:
         x = np.asarray(x, dtype=np.float64)
         _finite("acoustic pressure", x, self.n_ac, self.source)
         self.n_ac += len(x)
-        _, a = self.amp_stft.feed(x)
-        if self.keep_result and len(a):
-            self.amp_rows.append(a)
+        if self.keep_result:  # the one-period amplitudes serve the offline result only
+            _, a = self.amp_stft.feed(x)
+            if len(a):
+                self.amp_rows.append(a)
         t, A = self.det_stft.feed(x)
         if len(t):
             feats = frame_features(A, self.det_sft.delta_f, self.enbw, self.modes, self.s)
@@ -468,7 +473,7 @@ class StreamAnalyzer:
             self.has_target = target is not None
         self.n_pm += len(pm)
         self.pm_nonzero = self.pm_nonzero or bool(np.any(pm))
-        a = self.amp_means.feed(pm)
+        a = self.amp_means.feed(pm) if self.keep_result else None
         d = self.det_means.feed(pm)
         if self.keep_result:
             self.amp_pm_rows.append(a)
@@ -487,25 +492,42 @@ class StreamAnalyzer:
         return np.sqrt(2.0 * np.maximum(pm_pa, 0.0) / self.rho) / (self.f1 * self.W)
 
     def _live_acoustic(self, feats: FrameFeatures) -> None:
+        """Causal labels of the new frames: the dominant mode above the SNR, confirmed
+        when the window of ``steady_s`` ending at the frame is steady (the offline
+        test also accepts windows that end later)."""
         s = self.s
-        snr = 10 ** (s.snr_db / 20)
-        for i in range(len(feats.floor_pa)):
-            amp = feats.amp[i]
-            self._live_amp.append(np.log(np.maximum(amp, 1e-20)))
-            hist = np.array(self._live_amp)
-            steady = _steady(hist, self.m_steady, s.steady_max)[-1] if len(hist) >= 4 else \
-                np.zeros(len(amp), bool)
-            above = amp >= feats.floor_pa[i] * snr
-            tonal = above & steady
-            label, confirmed, level = 0, True, 0.0
-            for mask, conf in ((tonal, True), (above, False)):
-                if mask.any():
-                    amp_t = np.where(mask, amp, 0.0)
-                    strong = amp_t >= amp_t.max() * 10 ** (-s.dominance_db / 20)
-                    dom = int(np.argmax(strong & mask))
-                    label, confirmed, level = dom + 1, conf, float(amp[dom])
-                    break
-            self._pending_regime.append((self._k_ac, label, confirmed, level))
+        n = len(feats.floor_pa)
+        la = np.log(np.maximum(feats.amp, 1e-20))
+        hist = np.concatenate([np.array(self._live_amp).reshape(-1, la.shape[1]), la])
+        self._live_amp.extend(la[-self.m_steady:])
+        m = self.m_steady
+        steady = np.zeros(la.shape, bool)
+        if len(hist) >= m:
+            w = np.lib.stride_tricks.sliding_window_view(hist, m, axis=0)  # (windows, K, m)
+            w = w[-n:] if len(w) >= n else w
+            x = np.arange(m) - 0.5 * (m - 1)
+            y = w - w.mean(axis=2, keepdims=True)
+            slope = (y * x).sum(axis=2, keepdims=True) / np.sum(x * x)
+            res = ((y - slope * x) ** 2).mean(axis=2)
+            steady[n - len(w):] = res < s.steady_max ** 2
+        above = feats.amp >= feats.floor_pa[:, None] * 10 ** (s.snr_db / 20)
+        rel = 10 ** (-s.dominance_db / 20)
+        for mask, confirmed in ((above & steady, True), (above, False)):
+            amp_t = np.where(mask, feats.amp, 0.0)
+            strong = mask & (amp_t >= amp_t.max(axis=1, keepdims=True) * rel)
+            dom = np.argmax(strong, axis=1)
+            if confirmed:
+                label_c, has_c, dom_c = dom + 1, mask.any(axis=1), dom
+            else:
+                label_u, has_u, dom_u = dom + 1, mask.any(axis=1), dom
+        for i in range(n):
+            if has_c[i]:
+                label, conf, level = int(label_c[i]), True, float(feats.amp[i, dom_c[i]])
+            elif has_u[i]:
+                label, conf, level = int(label_u[i]), False, float(feats.amp[i, dom_u[i]])
+            else:
+                label, conf, level = 0, True, 0.0
+            self._pending_regime.append((self._k_ac, label, conf, level))
             self._k_ac += 1
         self._match()
 
@@ -675,10 +697,8 @@ def analyze_file(path: str | Path, settings: AnalysisSettings | None = None, *,
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".mcap":
-        from .mcap_input import stream_mcap
-
-        return stream_mcap(p, settings, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho_kg_m3,
-                           fingering=fingering, mode_frequencies_hz=mode_frequencies_hz)
+        raise InputFileError(f"{p}: an MCAP run is analysed by artmouth.io.acoustic_input.analyze_any "
+                             "(artmouth analyze does)")
     if suffix != ".wav":
         from .analysis import analyze
 

@@ -104,7 +104,7 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
     whistle tones and non-periodic fraction (paper section V)."""
     try:
         from artmouth.acoustics.settings import AnalysisSettings
-        from artmouth.acoustics.stream import analyze_file
+        from artmouth.io.acoustic_input import analyze_any
         from artmouth.outputs import atomic_output, check_output
 
         to_stdout = json_out is not None and str(json_out) == "-"
@@ -112,7 +112,7 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
             check_output(json_out, inputs=(recording,), force=force, what="--json")
         settings = AnalysisSettings(window_periods=window_periods)
         # streamed: a .wav or .mcap is read block by block (bounded memory, same result)
-        result = analyze_file(recording, settings, acoustic_channel=acoustic_channel,
+        result = analyze_any(recording, settings, acoustic_channel=acoustic_channel,
                               mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
                               mouth_scale=mouth_scale, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho,
                               fingering=fingering, mode_frequencies_hz=_modes(modes_text))

@@ -171,7 +171,7 @@ def regulation_quality(recording: Recording, result: AnalysisResult,
 def load_run(path: str | Path, settings: AnalysisSettings | None = None,
              label: str | None = None) -> RunAnalysis:
     """Open, check and analyse one MCAP run; errors name the run."""
-    from artmouth.acoustics.mcap_input import recording_from_run
+    from artmouth.io.acoustic_input import recording_from_run
 
     p = Path(path)
     run = _open(p)

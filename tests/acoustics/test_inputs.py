@@ -10,7 +10,7 @@ import pytest
 from scipy.io import wavfile
 
 from artmouth.acoustics import Recording
-from artmouth.acoustics.mcap_input import recording_from_run
+from artmouth.io.acoustic_input import recording_from_run
 from artmouth.acoustics.recordings import load_recording, note_frequency
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
@@ -157,10 +157,14 @@ def test_mcap_path_goes_through_open_run(tmp_path, monkeypatch):
         runs.append(FakeRun())
         return runs[-1]
 
-    monkeypatch.setitem(sys.modules, "artmouth.io", types.SimpleNamespace(open_run=open_run))
+    import artmouth.io
+
+    monkeypatch.setattr(artmouth.io, "open_run", open_run)
     p = tmp_path / "run.mcap"
     p.write_bytes(b"\x89MCAP0\r\n")
-    rec = load_recording(p, W_m=5e-3)
+    from artmouth.io.acoustic_input import load_any
+
+    rec = load_any(p, W_m=5e-3)
     assert rec.W_m == 5e-3 and rec.f1_hz == 392.0 and runs[0].closed
 
 

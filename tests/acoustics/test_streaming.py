@@ -114,8 +114,10 @@ def ramp_g4(tmp_path_factory):
 
 
 def test_real_ramp_g4_streamed_identical(ramp_g4, tmp_path):
-    whole = analyze(load_recording(ramp_g4))
-    streamed = analyze_file(ramp_g4)
+    from artmouth.io.acoustic_input import analyze_any, load_any
+
+    whole = analyze(load_any(ramp_g4))
+    streamed = analyze_any(ramp_g4)
     _assert_same(whole, streamed)
     h = {(x.from_regime, x.to_regime): x for x in streamed.hysteresis}
     assert h[(1, 2)].width > 0  # the chamfered recorder's hysteresis is there

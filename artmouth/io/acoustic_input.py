@@ -1,4 +1,8 @@
-"""Adapter from an artmouth MCAP run (:func:`artmouth.io.open_run`) to a Recording.
+"""Adapter from an artmouth MCAP run (:func:`artmouth.io.open_run`) to the acoustics: a Recording, or a stream.
+
+:func:`load_any` and :func:`analyze_any` take any recording file: an MCAP run here,
+a WAV or CSV through :mod:`artmouth.acoustics` (which reads no MCAP: the analysis
+imports no I/O layer).
 
 Uses ``run.acoustic()`` (``t_s``, ``p_acoustic_pa``), ``run.control()`` (``t_s``,
 ``pm_measured_pa``, ``target_pa``) and ``run.metadata["instrument"]`` (``f1_hz``,
@@ -14,7 +18,7 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError, InputFileError
 
-from .recording import RHO_DEFAULT, Recording
+from artmouth.acoustics.recording import RHO_DEFAULT, Recording
 
 
 def _rate(t: np.ndarray, what: str, source: str) -> float:
@@ -55,7 +59,7 @@ def recording_from_run(run, *, f1_hz: float | None = None, W_m: float | None = N
     if f1_hz is None:
         f1_hz = inst.get("f1_hz")
     if f1_hz is None and fingering:
-        from .recordings import note_frequency
+        from artmouth.acoustics.recordings import note_frequency
 
         f1_hz = note_frequency(fingering)
     if mode_frequencies_hz is None and inst.get("mode_frequencies_hz"):
@@ -138,8 +142,8 @@ def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fing
     successive windows of ``window_s``): the same result as
     ``analyze(recording_from_run(run))`` in bounded memory. Two passes over the file:
     the first finds each topic's start and sample rate, the second feeds the analyser."""
-    from .recordings import note_frequency
-    from .stream import StreamAnalyzer
+    from artmouth.acoustics.recordings import note_frequency
+    from artmouth.acoustics.stream import StreamAnalyzer
 
     meta = dict(getattr(run, "metadata", None) or {})
     inst = dict(meta.get("instrument") or {})
@@ -230,3 +234,25 @@ def _open(p: Path):
         raise
     except (OSError, ValueError) as e:
         raise InputFileError(f"cannot read MCAP run {p.name}: {e}") from None
+
+
+def load_any(path: str | Path, **kwargs) -> Recording:
+    """A Recording from an MCAP run, WAV or CSV (see :func:`artmouth.acoustics.recordings.load_recording`)."""
+    if Path(path).suffix.lower() == ".mcap":
+        return load_mcap(path, **{k: v for k, v in kwargs.items() if k in _MCAP_KEYS})
+    from artmouth.acoustics.recordings import load_recording
+
+    return load_recording(path, **kwargs)
+
+
+def analyze_any(path: str | Path, settings=None, **kwargs):
+    """Analyse an MCAP run, WAV or CSV, streamed block by block (see :func:`artmouth.acoustics.stream.analyze_file`)."""
+    if Path(path).suffix.lower() == ".mcap":
+        return stream_mcap(path, settings, **{k: v for k, v in kwargs.items() if k in _MCAP_KEYS})
+    from artmouth.acoustics.stream import analyze_file
+
+    return analyze_file(path, settings, **kwargs)
+
+
+#: what an MCAP run takes from the caller (the channels and scales are the run's own)
+_MCAP_KEYS = ("f1_hz", "W_m", "rho_kg_m3", "fingering", "mode_frequencies_hz")
