@@ -146,10 +146,30 @@ def whole_ramp() -> None:
           f"max |command - rig| = {diff.max():.3g} LSB, bit-identical: {same}")
 
 
+def pil_rig(protocol: str = "ramp_G4.yaml", seconds: float = 2.0) -> None:
+    """The PilRig through the engine (``artmouth firmware verify``): the firmware closes the loop on the
+    simulated plant (recorder sounding), compared with the simulated rig; instructions counted on the way."""
+    from artmouth.commands.firmware import verify
+
+    r = verify(protocol, seconds)
+    ins = r["firmware_instructions_per_step"]
+    print(f"\nPilRig, {protocol} first {seconds:g} s over semihosting: {r['samples']} periods in {r['wall_s']:.2f} s "
+          f"({r['periods_per_s']:.0f} periods/s, engine + plant + link), max |command diff| "
+          f"{r['max_command_diff_lsb']:g} LSB, mean error diff {r['mean_error_diff_pa']:g} Pa, "
+          f"bit-identical: {r['bit_identical']}")
+    if ins is not None:
+        print(f"  control step {ins:.0f} instructions = {r['percent_of_480mhz_period']:.2f} % of 19 200 cycles; "
+              f"whole period (link included) {r['firmware_instructions_per_period_total']:.0f} = "
+              f"{100 * r['firmware_instructions_per_period_total'] / CYCLES_480:.1f} %")
+    print(f"  link: worst round trip {1e3 * r['link']['worst_latency_s']:.2f} ms, "
+          f"mean {1e6 * r['link']['mean_latency_s']:.0f} us")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=5000)
     ap.add_argument("--no-speed", action="store_true", help="skip the lockstep speed runs")
+    ap.add_argument("--no-pil-rig", action="store_true", help="skip the PilRig verify run")
     ap.add_argument("--whole", action="store_true",
                     help="also the paper's whole 120 s up/down ramp (3 M periods) in lockstep over semihosting")
     args = ap.parse_args()
@@ -180,6 +200,8 @@ def main() -> None:
     law.run(t, m)
     print(f"\nhost library (x86-64): {1e9 * (time.perf_counter() - t0) / len(t):.0f} ns per law step")
 
+    if not args.no_pil_rig:
+        pil_rig()
     if args.no_speed:
         return
     me = os.sched_getaffinity(0)
