@@ -8,6 +8,6 @@ hysteresis, whistle tones); :mod:`.plotting` draws them; :mod:`.cli` is the
 
 from .analysis import AnalysisResult, analyze
 from .recording import Recording
-from .settings import AnalysisSettings
+from .analysis_settings import AnalysisSettings
 
 __all__ = ["AnalysisResult", "AnalysisSettings", "Recording", "analyze"]

@@ -17,7 +17,7 @@ from .jet import JetFrames, jet_frames
 from .recording import Recording
 from .regimes import (BROADBAND, KIND_NAMES, NONPERIODIC, QUASI_PERIODIC, SILENT, FrameClasses,
                       classify_frames)
-from .settings import AnalysisSettings
+from .analysis_settings import AnalysisSettings
 from .spectrogram import Spectrogram, spectrogram
 from .stft import ModeAmplitudes, mode_amplitudes
 from .sweeps import Sweep, segment_sweeps, smooth

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .runs import runs
-from .settings import AnalysisSettings
+from .label_runs import runs
+from .analysis_settings import AnalysisSettings
 from .spectrogram import Spectrogram
 
 SILENT, PERIODIC, WHISTLE, QUASI_PERIODIC, BROADBAND = 0, 1, 2, 3, 4

@@ -41,7 +41,7 @@ from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 from .jet import JetFrames
 from .recording import RHO_DEFAULT, _positive
 from .regimes import FrameFeatures, _steady, classify_features, frame_features
-from .settings import AnalysisSettings
+from .analysis_settings import AnalysisSettings
 from .spectrogram import Spectrogram
 from .stft import _CHUNK_SAMPLES, ModeAmplitudes, interior_slices, make_stft, nearest_bins
 
@@ -647,11 +647,11 @@ def _jet(t, pm, f1, W, rho) -> JetFrames:
 # ---------------------------------------------------------------------- file readers
 def iter_wav_blocks(path: str | Path, block_frames: int = 1 << 18):
     """``(rate_hz, samples[n, channels])`` blocks of a WAV file, normalised as
-    :func:`.recordings.read_wav` does (integer full scale to [-1, 1), floats as they
+    :func:`.readers.read_wav` does (integer full scale to [-1, 1), floats as they
     are). 24-bit files, which cannot be mapped, are read whole."""
     from scipy.io import wavfile
 
-    from .recordings import read_wav
+    from .readers import read_wav
 
     p = Path(path)
     try:
@@ -690,9 +690,9 @@ def analyze_file(path: str | Path, settings: AnalysisSettings | None = None, *,
                  mouth_scale: float = 1.0, f1_hz: float | None = None, W_m: float | None = None,
                  rho_kg_m3: float | None = None, fingering: str | None = None,
                  mode_frequencies_hz: tuple[float, ...] | None = None):
-    """:func:`.recordings.load_recording` + :func:`.analysis.analyze`, streamed: a WAV
+    """:func:`.readers.load_recording` + :func:`.analysis.analyze`, streamed: a WAV
     or MCAP file is read block by block (a CSV is read whole); same result."""
-    from .recordings import _scale, load_recording, note_frequency
+    from .readers import _scale, load_recording, note_frequency
 
     p = Path(path)
     suffix = p.suffix.lower()

@@ -16,8 +16,8 @@ import numpy as np
 from .edges import refine_edge
 from .jet import JetFrames
 from .regimes import NONPERIODIC, PERIODIC, FrameClasses
-from .runs import runs
-from .settings import AnalysisSettings
+from .label_runs import runs
+from .analysis_settings import AnalysisSettings
 from .stft import ModeAmplitudes
 from .sweeps import Sweep
 

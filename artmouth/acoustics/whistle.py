@@ -15,8 +15,8 @@ import numpy as np
 from .edges import refine_edge
 from .jet import JetFrames
 from .regimes import PERIODIC, WHISTLE, FrameClasses
-from .runs import fill_short_runs, runs
-from .settings import AnalysisSettings
+from .label_runs import fill_short_runs, runs
+from .analysis_settings import AnalysisSettings
 from .stft import ModeAmplitudes
 from .sweeps import Sweep
 

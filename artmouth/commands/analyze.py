@@ -103,7 +103,7 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
     """Analyse RECORDING (.mcap run, .wav or .csv): regime transitions, hysteresis,
     whistle tones and non-periodic fraction (paper section V)."""
     try:
-        from artmouth.acoustics.settings import AnalysisSettings
+        from artmouth.acoustics.analysis_settings import AnalysisSettings
         from artmouth.io.acoustic_input import analyze_any
         from artmouth.outputs import atomic_output, check_output
 

@@ -59,7 +59,7 @@ def recording_from_run(run, *, f1_hz: float | None = None, W_m: float | None = N
     if f1_hz is None:
         f1_hz = inst.get("f1_hz")
     if f1_hz is None and fingering:
-        from artmouth.acoustics.recordings import note_frequency
+        from artmouth.acoustics.readers import note_frequency
 
         f1_hz = note_frequency(fingering)
     if mode_frequencies_hz is None and inst.get("mode_frequencies_hz"):
@@ -142,7 +142,7 @@ def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fing
     successive windows of ``window_s``): the same result as
     ``analyze(recording_from_run(run))`` in bounded memory. Two passes over the file:
     the first finds each topic's start and sample rate, the second feeds the analyser."""
-    from artmouth.acoustics.recordings import note_frequency
+    from artmouth.acoustics.readers import note_frequency
     from artmouth.acoustics.stream import StreamAnalyzer
 
     meta = dict(getattr(run, "metadata", None) or {})
@@ -237,10 +237,10 @@ def _open(p: Path):
 
 
 def load_any(path: str | Path, **kwargs) -> Recording:
-    """A Recording from an MCAP run, WAV or CSV (see :func:`artmouth.acoustics.recordings.load_recording`)."""
+    """A Recording from an MCAP run, WAV or CSV (see :func:`artmouth.acoustics.readers.load_recording`)."""
     if Path(path).suffix.lower() == ".mcap":
         return load_mcap(path, **{k: v for k, v in kwargs.items() if k in _MCAP_KEYS})
-    from artmouth.acoustics.recordings import load_recording
+    from artmouth.acoustics.readers import load_recording
 
     return load_recording(path, **kwargs)
 

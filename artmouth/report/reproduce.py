@@ -431,7 +431,7 @@ def _quasi_periodic_fraction(result) -> tuple[float, float, float]:
     """Quasi-periodic (combination-tone) frames: fraction of sounding frames, total time
     and longest contiguous stretch (s)."""
     from artmouth.acoustics.regimes import QUASI_PERIODIC, SILENT
-    from artmouth.acoustics.runs import runs as contiguous
+    from artmouth.acoustics.label_runs import runs as contiguous
 
     kind = result.frames.kind
     sounding = int(np.sum(kind != SILENT))

@@ -11,7 +11,7 @@ from scipy.io import wavfile
 
 from artmouth.acoustics import Recording
 from artmouth.io.acoustic_input import recording_from_run
-from artmouth.acoustics.recordings import load_recording, note_frequency
+from artmouth.acoustics.readers import load_recording, note_frequency
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
 FS = 8000

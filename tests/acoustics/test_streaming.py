@@ -12,7 +12,7 @@ from click.testing import CliRunner
 
 from artmouth.acoustics import analyze
 from artmouth.commands.analyze import analyze as analyze_cmd
-from artmouth.acoustics.recordings import load_recording
+from artmouth.acoustics.readers import load_recording
 from artmouth.acoustics.stft import amplitude_frames, make_stft
 from artmouth.acoustics.stream import OnlineFrameMeans, OnlineSTFT, StreamAnalyzer, analyze_file
 from artmouth.acoustics.jet import frame_means
