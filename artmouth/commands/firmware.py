@@ -135,15 +135,13 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
     fwbuild.require_tools(make_target)  # one error line naming what to install
     loaded = load_protocol(protocol)
     full = make_plan(loaded.protocol)
-    if loaded.protocol.start is not None and not hasattr(PilRig, "set_pressure"):
-        raise ArtmouthError("start.equilibrium_pa: a PIL run starts from rest")
     plan = truncate_plan(full, seconds)
     seed = loaded.protocol.seed if seed is None else seed
     notes = []
     stalls = [f for f in loaded.protocol.faults if f.type == "stall" and f.at_s < seconds]
     if stalls:
-        notes.append("the protocol stalls the host loop (fault 'stall'): over semihosting the firmware's link "
-                     "watchdog cannot see it (its SysTick does not run while it waits for the host)")
+        notes.append("the protocol stalls the host loop (fault 'stall'): the simulated rig has no link, the PIL "
+                     "rig's link watchdog ends its run when the stall is longer than the link timeout")
 
     sim = make_rig(plan, seed, "sim")
     a = _run(plan, sim, seed)
@@ -263,6 +261,8 @@ def verify_command(protocol, seconds, transport, no_count, as_json):
         lk = r["link"]
         click.echo(f"  link                 {lk.get('frames_sent', 0)} frames out, {lk.get('crc_errors', 0)} CRC "
                    f"errors, worst latency {1e3 * lk.get('worst_latency_s', 0.0):.2f} ms")
+        if r["pil"]["error"]:
+            click.echo(f"  pil run ended by: {r['pil']['error']}")
         for note in r["notes"]:
             click.echo(f"  note: {note}")
         click.echo("agree" if ok else "DIFFER")

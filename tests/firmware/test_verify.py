@@ -339,3 +339,16 @@ def test_firmware_build_command(pil_tools):
     r = CliRunner().invoke(main, ["firmware", "build", "--board", "pil"])
     assert r.exit_code == 0, r.output
     assert "pil-sh:" in r.output and "artmouth-pil.elf" in r.output
+
+
+def test_pil_rig_is_a_rig_and_needs_no_tools_to_exist():
+    """The class implements the interface; constructing it starts nothing (QEMU starts at connect/warm_up)."""
+    from artmouth.firmware.rig import PilRig
+    from artmouth.rig.interface import Rig
+
+    rig = PilRig()
+    assert isinstance(rig, Rig) and rig._qemu is None
+    assert rig.describe()["kind"] == "pil" and rig.safety_status() is None
+    rig.close_valve()  # no link yet: nothing to send, never raises
+    with pytest.raises(Exception, match="fault.type"):
+        rig.inject("no_such_fault")
