@@ -53,7 +53,12 @@ def _human_size(n: int) -> str:
 @click.option("--force", is_flag=True, help="Replace existing output files (-o, --json-summary).")
 @click.option("--target", default="sim", show_default=True,
               help="Rig: sim (simulated), pil (the firmware in QEMU against the simulated plant; pil:uart over UART0).")
-def run(file, output, seed, json_summary, dry_run, quiet, force, target):
+@click.option("--live", is_flag=True, help="Serve the run live to Foxglove over a WebSocket "
+              "(open layouts/artmouth.json in Foxglove).")
+@click.option("--port", type=int, default=8765, show_default=True, help="--live: WebSocket port.")
+@click.option("--host", default="127.0.0.1", show_default=True,
+              help="--live: address to bind (loopback by default; 0.0.0.0 serves every interface).")
+def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, host, target):
     """Run a protocol on the simulated rig, logging everything to MCAP.
 
     FILE is a path, or the name of a shipped protocol (see `artmouth protocol list`).
@@ -84,13 +89,22 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, target):
         if json_summary:
             _write_json(json_summary, d, force)
         return
+    server = None
+    if live:
+        from artmouth.engine.live import LiveServer
+
+        server = LiveServer(host=host, port=port)
+        click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket)", err=True)
     bar = None if quiet else ProgressBar(loaded.name)
     try:
         result = run_protocol(loaded, output=output, seed=seed, force=force, target=target, on_progress=bar,
-                              on_warning=lambda m: click.echo(f"warning: {m}", err=True))
+                              on_warning=lambda m: click.echo(f"warning: {m}", err=True),
+                              subscribers=(server,) if server is not None else ())
     finally:
         if bar is not None:
             bar.close()
+        if server is not None:
+            server.close()
     click.echo(f"{result.status}: {result.duration_s:g} s simulated in {result.wall_s:.2f} s"
                + (f" ({result.reason})" if result.reason else ""))
     if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing

@@ -57,7 +57,9 @@ class AnalysisSubscriber(Subscriber):
 
     def _restart(self, block: SignalBlock) -> None:
         self.analyzer = StreamAnalyzer(block.acoustic_rate_hz, block.control_rate_hz,
-                                       settings=self.settings, keep_result=False, **self.instrument)
+                                       settings=self.settings, keep_result=False,
+                                       initial_regime=self.last.regime if self.last else 0,
+                                       **self.instrument)
         # the two streams start together: at the later of the two first samples
         t_ct = block.start_index / block.control_rate_hz
         t_ac = block.acoustic_start_index / block.acoustic_rate_hz

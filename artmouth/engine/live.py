@@ -15,11 +15,15 @@ and the live analysis (:mod:`artmouth.engine.analysis_subscriber`):
   of run), the current regime (pipe mode, 0 = silent), theta and the frame's Pm;
 * ``/regime/transitions`` (``artmouth.RegimeTransition``, JSON): each regime change.
 
-Message log times are run times (ns since the run's start, offset by the wall clock
+A real rig runs in real time: 1000 telemetry and ~100 regime messages per second. A
+simulation runs faster; then the telemetry is averaged over several milliseconds and
+regime frames are skipped so that at most ``max_telemetry_hz`` and ``max_regime_hz``
+messages leave per wall-clock second (a screen shows no more), which keeps the live
+worker's share of the CPU small. Message log times are run times (ns since the run's start, offset by the wall clock
 at the start) so that a plot's time axis is the run's. Layout: ``layouts/artmouth.json``.
 
 What never happens: slowing the control loop or losing logged data. The engine thread
-only copies the block's arrays it needs and puts them on a bounded queue
+only puts the block on a bounded queue
 (``put_nowait``; when the queue is full the item is dropped and counted); a worker
 thread drains the queue, decimates, analyses and logs to the server, which keeps a
 bounded backlog per client and drops its oldest messages for a slow one. The MCAP
@@ -86,7 +90,8 @@ class LiveServer(Subscriber):
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *, queue_items: int = 256,
-                 backlog_messages: int = 4096, analysis: bool = True, name: str = "artmouth"):
+                 backlog_messages: int = 4096, analysis: bool = True, name: str = "artmouth",
+                 max_telemetry_hz: float = 1000.0, max_regime_hz: float = 100.0):
         fg = _foxglove()
         self._fg = fg
         self.host = host
@@ -102,6 +107,12 @@ class LiveServer(Subscriber):
         self.dropped = 0
         self.published = {"telemetry": 0, "events": 0, "regime": 0, "transitions": 0}
         self.analysis = AnalysisSubscriber(self._on_frame, self._on_transition) if analysis else None
+        self.max_telemetry_hz, self.max_regime_hz = max_telemetry_hz, max_regime_hz
+        # worker batches: up to 2 s of run, waiting at most 50 ms of wall time for 1 s of it
+        self.min_batch_s, self.max_batch_s, self.max_wait_s = 1.0, 2.0, 0.05
+        self._wall0: float | None = None
+        self._speed = 1.0  # run seconds per wall second (a simulation runs faster than real time)
+        self._frame_count = 0
         self._t0_ns = 0
         self._worker: threading.Thread | None = None
         self.error: str | None = None
@@ -147,11 +158,9 @@ class LiveServer(Subscriber):
         self._put(("start", doc))
 
     def block(self, block: SignalBlock, segment: int | None) -> None:
-        control = {k: np.array(block.control[k], copy=True) for k in self._signals if k in block.control}
-        acoustic = {k: np.array(v, copy=True) for k, v in block.acoustic.items()}
-        self._put(("block", SignalBlock(block.start_index, block.control_rate_hz, control,
-                                        block.acoustic_start_index, block.acoustic_rate_hz, acoustic),
-                   segment))
+        # a block is a value (a rig hands out new arrays per block, no subscriber writes
+        # to them): passed on as it is, so the engine thread pays one put_nowait
+        self._put(("block", block, segment))
 
     def event(self, kind: str, t_s: float, fields: dict) -> None:
         self._put(("event", kind, t_s, dict(fields)))
@@ -177,16 +186,43 @@ class LiveServer(Subscriber):
         return self._t0_ns + int(round(t_s * 1e9))
 
     def _drain(self) -> None:
+        pending = None
         while True:
-            item = self.queue.get()
+            item = pending if pending is not None else self.queue.get()
+            pending = None
             if item is None:
                 return
             try:
                 kind = item[0]
                 if kind == "block":
-                    self._telemetry(item[1])
+                    # blocks waiting in the queue are joined: the work per call is what
+                    # costs, so a worker that fell behind catches up
+                    block, segment = item[1], item[2]
+                    parts = [block]
+                    # at least min_batch_s of run or max_wait_s of wall time per batch: the work
+                    # per call is what costs; a real-time run waits at most max_wait_s
+                    deadline = time.perf_counter() + self.max_wait_s
+                    n_min = self.min_batch_s * block.control_rate_hz
+                    n_max = self.max_batch_s * block.control_rate_hz
+                    total = block.n
+                    while block.n and total < n_max:
+                        wait = deadline - time.perf_counter() if total < n_min else 0.0
+                        try:
+                            nxt = self.queue.get(timeout=wait) if wait > 0 else self.queue.get_nowait()
+                        except queue.Empty:
+                            break
+                        if nxt is not None and nxt[0] == "block" and nxt[2] == segment and \
+                                nxt[1].start_index == parts[-1].start_index + parts[-1].n and \
+                                nxt[1].acoustic_rate_hz == block.acoustic_rate_hz:
+                            parts.append(nxt[1])
+                            total += nxt[1].n
+                        else:
+                            pending = nxt
+                            break
+                    block = _join(parts) if len(parts) > 1 else block
+                    self._telemetry(block)
                     if self.analysis is not None:
-                        self.analysis.block(item[1], item[2])
+                        self.analysis.block(block, segment)
                 elif kind == "event":
                     _, k, t_s, fields = item
                     msg = {"kind": k, "t_s": float(t_s), **fields}
@@ -201,13 +237,23 @@ class LiveServer(Subscriber):
                 self.error = f"{type(e).__name__}: {e}"
 
     def _telemetry(self, block: SignalBlock) -> None:
-        """Per-millisecond means of the block's control signals (the file's /telemetry)."""
+        """Per-millisecond means of the block's control signals (the file's /telemetry);
+        when the run goes faster than real time (a simulation), means over ``stride``
+        ms so that at most ``max_telemetry_hz`` messages go out per wall second."""
         n = block.n
         if not n:
             return
         rate = block.control_rate_hz
+        t_end = (block.start_index + n) / rate
+        now = time.perf_counter()
+        if self._wall0 is None:
+            self._wall0 = (now, block.start_index / rate)
+        elif now > self._wall0[0]:
+            self._speed = max(1.0, (t_end - self._wall0[1]) / (now - self._wall0[0]))
+        stride = max(1, int(np.ceil(self._speed * 1000.0 / self.max_telemetry_hz)))
         i = block.start_index + np.arange(n)
         ms = np.floor(i * 1000.0 / rate).astype(np.int64)
+        ms = ms[0] + ((ms - ms[0]) // stride) * stride  # bins of ``stride`` ms from the block's start
         starts = np.flatnonzero(np.r_[True, ms[1:] != ms[:-1]])
         counts = np.diff(np.r_[starts, n])
         values = {"t_s": ms[starts] / 1000.0}
@@ -223,6 +269,11 @@ class LiveServer(Subscriber):
         self.published["telemetry"] += len(values["t_s"])
 
     def _on_frame(self, f) -> None:
+        self._frame_count += 1
+        frames_hz = 1.0 / max(self.analysis.analyzer.hop_s, 1e-6) if self.analysis.analyzer else 100.0
+        every = max(1, int(np.ceil(self._speed * frames_hz / self.max_regime_hz)))
+        if self._frame_count % every:
+            return
         self._channels["regime"].log({"t_s": f.t_s, "regime": int(f.regime), "theta": float(f.theta),
                                       "pm_pa": float(f.pm_pa), "amplitude_pa": float(f.amplitude_pa)},
                                      log_time=self._log_time(f.t_s))
@@ -231,3 +282,12 @@ class LiveServer(Subscriber):
     def _on_transition(self, tr) -> None:
         self._channels["transitions"].log(tr.to_dict(), log_time=self._log_time(tr.t_s))
         self.published["transitions"] += 1
+
+
+def _join(parts: list[SignalBlock]) -> SignalBlock:
+    """Consecutive blocks as one."""
+    first = parts[0]
+    control = {k: np.concatenate([p.control[k] for p in parts]) for k in first.control}
+    acoustic = {k: np.concatenate([p.acoustic[k] for p in parts]) for k in first.acoustic}
+    return SignalBlock(first.start_index, first.control_rate_hz, control, first.acoustic_start_index,
+                       first.acoustic_rate_hz, acoustic)

@@ -110,7 +110,8 @@ def test_client_receives_pressure_regime_and_events_during_a_run(tmp_path):
     spec = S.MessageSpec.from_descriptor_set(__import__("base64").b64decode(ch["schema"]), "artmouth.Telemetry")
     codec = S.TelemetryCodec(spec)
     values = codec.decode_many([m for _, m, _ in tele])
-    assert len(values["t_s"]) > 1000  # ~1 kHz of run time
+    # 1 kHz of run time, averaged further when the simulation outruns real time
+    assert len(values["t_s"]) > 200 and values["t_s"][-1] > 10 and np.all(np.diff(values["t_s"]) >= 0)
     assert np.nanmax(values["pm_measured_pa"]) > 250 and np.nanmax(values["target_pa"]) > 300
     assert np.nanmedian(np.abs(values["error_pa"])) < 5
     # the live analysis: the recorder sounds, regime 1 then 2, with theta
@@ -141,3 +142,48 @@ def test_full_queue_drops_live_items_never_blocks():
         assert live.queue.qsize() == 2 and live.dropped == 48
     finally:
         live.close()
+
+
+def test_layout_plots_what_the_live_server_publishes():
+    """layouts/artmouth.json: every series and table names a served topic and a field of
+    its schema (pressure, error, regime, events)."""
+    from pathlib import Path
+
+    from artmouth.engine import live as L
+    from artmouth.io import schemas as S
+
+    layout = json.loads((Path(__file__).resolve().parents[2] / "layouts" / "artmouth.json").read_text())
+    refs = []
+
+    def walk(x):
+        if isinstance(x, dict):
+            for k, v in x.items():
+                if k in ("value", "topicPath") and isinstance(v, str) and v.startswith("/"):
+                    refs.append(v)
+                walk(v)
+        elif isinstance(x, list):
+            for v in x:
+                walk(v)
+
+    walk(layout)
+    fields = {"/telemetry": {f.name for f in S.telemetry_spec().fields},
+              "/regime": set(L.REGIME_SCHEMA["properties"]),
+              "/regime/transitions": set(L.TRANSITION_SCHEMA["properties"]), "/events": None}
+    assert {"/telemetry.target_pa", "/telemetry.pm_measured_pa", "/telemetry.error_pa", "/regime.regime",
+            "/events"} <= set(refs)
+    for r in refs:
+        topic, _, field = r.partition(".") if not r.startswith("/regime/") else (r, "", "")
+        assert topic in fields, r
+        if field:
+            assert field in fields[topic], r
+
+
+def test_protocol_run_live_option(tmp_path):
+    from click.testing import CliRunner
+
+    from artmouth.commands.protocol import protocol
+
+    res = CliRunner().invoke(protocol, ["run", str(short_protocol(tmp_path, ramp_s=3.5)), "-o",
+                                        str(tmp_path / "r.mcap"), "--live", "--port", "0", "--quiet"])
+    assert res.exit_code == 0, res.output
+    assert "live: ws://127.0.0.1:" in res.output and "complete" in res.output
