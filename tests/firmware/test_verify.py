@@ -115,13 +115,13 @@ def test_protocol_run_target_pil_writes_the_same_schema(pil_tools, tmp_path):
     assert np.array_equal(a["command_v"], b["command_v"])
 
 
-def test_missing_tools_is_one_error_line(monkeypatch):
+def test_missing_tools_is_one_error_line(monkeypatch, tmp_path):
     """No cross compiler or QEMU: one ``error:`` line naming what to install, exit 2 (no tools needed)."""
     from artmouth.firmware import build as fwbuild
 
     monkeypatch.setattr(fwbuild, "missing_tools", lambda target: ["arm-none-eabi-gcc", "qemu-system-arm"])
     for args in (["firmware", "verify", "ramp_G4.yaml", "--json"], ["firmware", "build"],
-                 ["protocol", "run", "hold_500Pa.yaml", "--target", "pil", "-o", "/nonexistent-dir/x.mcap"]):
+                 ["protocol", "run", "hold_500Pa.yaml", "--target", "pil", "-o", str(tmp_path / "x.mcap")]):
         r = CliRunner().invoke(main, args)
         assert r.exit_code == 2, (args, r.output)
         lines = [ln for ln in r.output.splitlines() if ln.strip()]
@@ -352,3 +352,31 @@ def test_pil_rig_is_a_rig_and_needs_no_tools_to_exist():
     rig.close_valve()  # no link yet: nothing to send, never raises
     with pytest.raises(Exception, match="fault.type"):
         rig.inject("no_such_fault")
+
+
+def test_a_link_loss_finishes_the_run_file(pil_tools, tmp_path, monkeypatch):
+    """``run_protocol(target="pil")`` with a reply dropped mid-run: LinkLost (exit code 3) reaches the caller
+    after the engine finished the MCAP file (status aborted, the reason, the valve measured closed)."""
+    from artmouth.firmware import rig as fwrig
+    from artmouth.firmware.linkfaults import FaultyTransport
+    from artmouth.io import open_run
+    from artmouth.protocol.loader import load_protocol
+    from artmouth.runner import run_protocol
+
+    def make(plan, seed, target="pil", instrument=None):
+        rig = fwrig.PilRig(plan.rig, seed=seed, instrument=instrument, reply_timeout_s=2.0,
+                           wrap_transport=lambda t: FaultyTransport(t, "drop", at_frame=5 + 3000))
+        rig.connect()
+        return rig
+
+    monkeypatch.setattr(fwrig, "make_pil_rig", make)
+    out = tmp_path / "lost.mcap"
+    with pytest.raises(fwrig.LinkLost) as e:
+        run_protocol(load_protocol(str(PROTOCOLS / "link_hold.yaml")), output=out, target="pil")
+    assert e.value.exit_code == 3 and "no frame from the firmware" in str(e.value)
+    run = open_run(out)
+    assert run.run_end["status"] == "aborted" and "no frame from the firmware" in run.run_end["reason"]
+    ev = run.events()
+    fs = ev[ev["kind"] == "fail_safe"].to_dict("records")[0]
+    assert fs["closed"] and fs["link"]["timeouts"] == 1 and fs["link"]["link_lost"]
+    assert run.metadata["rig"]["kind"] == "pil"
