@@ -117,7 +117,7 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     STOP.guard()  # first: a signal is a flag from here on; the valve is closed at every end
     from artmouth.engine import HalfStats, run
     from artmouth.errors import ParameterError
-    from artmouth.experiments.build import protocol_for
+    from artmouth.experiments.plans import protocol_for
     from artmouth.protocol.plan import make_plan
     from artmouth.rig.factory import make_rig
     from artmouth.protocol.schema import MAX_DURATION_S

@@ -29,7 +29,7 @@ try:  # before: a loop of its own
     wall = run_regulation(rig, tg.up_down_ramp(0.0, 300.0, 60.0, 60.0)).wall_s  # the loop
 except ImportError:  # after: a plan through the engine
     from artmouth.engine import HalfStats, run
-    from artmouth.experiments.build import protocol_for
+    from artmouth.experiments.plans import protocol_for
     from artmouth.plant.parameters import RigParameters
     from artmouth.protocol.plan import make_plan
     from artmouth.rig import SimulatedRig

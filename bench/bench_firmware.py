@@ -35,7 +35,7 @@ from artmouth.firmware.qemu import QemuSemihosting, QemuUart
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 
 CYCLES_480 = 480e6 / 25e3  # 19 200 cycles per control period
 

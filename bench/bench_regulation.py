@@ -27,7 +27,7 @@ import numpy as np
 
 from artmouth.experiments import regulation as ex
 from artmouth.engine import HalfStats, run
-from artmouth.experiments.build import protocol_for
+from artmouth.experiments.plans import protocol_for
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
@@ -171,7 +171,7 @@ def coupled(quick: bool) -> None:
 def _rss_child(duration: float) -> int:
     code = ("import resource, json; from artmouth.rig import SimulatedRig, RigParameters; "
             "from artmouth.regulate import controller_preset; from artmouth.regulate import targets as tg; "
-            "from artmouth.engine import HalfStats, run; from artmouth.experiments.build import protocol_for; "
+            "from artmouth.engine import HalfStats, run; from artmouth.experiments.plans import protocol_for; "
             "from artmouth.protocol.plan import make_plan; "
             "plan = make_plan(protocol_for(RigParameters(), controller_preset('adaptive-dither'), "
             f"tg.constant(300.0, {duration}))); run(plan, SimulatedRig(seed=1), [HalfStats()]); "

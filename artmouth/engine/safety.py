@@ -1,6 +1,6 @@
 """The engine's side of run safety: fault schedules, regulation-lost monitor, watchdog.
 
-The rig's own safety layer (:mod:`artmouth.kernels.rig`) trips within one control
+The rig's own safety layer (:mod:`artmouth.kernels.loop`) trips within one control
 period on a bad reading or an overpressure. The engine adds what needs the run's
 context: the schedule of injected faults, a monitor that ends the run when the
 regulation is lost (a stuck valve, a supply too low, a leak too large), and a

@@ -92,7 +92,7 @@ class Experiment:
 
     def run(self, params: RigParameters | None = None, seed: int = 0) -> "ExperimentRun":
         """Play the experiment through the engine on a simulated rig (``params`` plus this experiment's changes)."""
-        from artmouth.experiments.build import protocol_for
+        from artmouth.experiments.plans import protocol_for
         from artmouth.protocol.plan import make_plan
         from artmouth.runner import run_plan
 

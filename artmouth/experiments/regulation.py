@@ -1,6 +1,6 @@
 """The paper's regulation experiments (section IV) as plans run by the engine.
 
-Each function builds a protocol (:func:`artmouth.experiments.build.protocol_for`),
+Each function builds a protocol (:func:`artmouth.experiments.plans.protocol_for`),
 runs it through :func:`artmouth.runner.run_plan` (the engine, on a fresh simulated
 rig) and returns numbers; benches, tests and the paper reproduction share them.
 """
@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from artmouth.errors import ArtmouthError
-from artmouth.experiments.build import protocol_for
+from artmouth.experiments.plans import protocol_for
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings

@@ -1,6 +1,6 @@
 """The one compiled island: every numba kernel of artmouth, and nothing else.
 
-- :mod:`.rig`: the closed loop (controller + simulated plant), one call per block;
+- :mod:`.loop`: the closed loop (controller + simulated plant), one call per block;
 - :mod:`.law`: the controller's step; :mod:`.recorder`: the recorder's jet-drive model;
 - :mod:`.valve`, :mod:`.armature`, :mod:`.targets`, :mod:`.random`: what they call.
 Arrays shared with Python have named slots declared once (:mod:`.layout`).

@@ -1,6 +1,6 @@
 """The simulated plant alone, stepped in two halves per control period, for processor-in-the-loop runs.
 
-:func:`artmouth.kernels.rig.run_block` advances controller and plant together. When the
+:func:`artmouth.kernels.loop.run_block` advances controller and plant together. When the
 controller is the firmware (in QEMU, over a link), the host steps the plant around each
 exchange: :func:`sense` is step 1 of that kernel (the sensor reading of the period, noise,
 ADC and injected sensor faults), :func:`actuate` is steps 3-4 on the firmware's DAC command
@@ -19,7 +19,7 @@ import numpy as np
 
 from artmouth.constants import PA_PER_BAR, PATM_PA
 from artmouth.kernels import random as _rng
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 from artmouth.kernels.recorder import recorder_step
 from artmouth.kernels.valve import valve_flow_m3s
 

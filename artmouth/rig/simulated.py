@@ -10,7 +10,7 @@ from artmouth import rng as _rng
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
 from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
 from artmouth.kernels.valve import valve_flow_m3s
@@ -31,7 +31,7 @@ assert set(_ROWS) == set(CONTROL_SIGNALS)
 
 
 def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
-    """Plant parameter array for :func:`artmouth.kernels.rig.run_block`."""
+    """Plant parameter array for :func:`artmouth.kernels.loop.run_block`."""
     lo, v, s, a, se = rig.loop, rig.valve, rig.supply, rig.amplifier, rig.sensor
     dt = 1.0 / lo.control_rate_hz
     h = dt / lo.plant_substeps
@@ -115,7 +115,7 @@ def initial_plant_state(rig: RigParameters) -> np.ndarray:
 
 
 class SimulatedRig:
-    """A physically faithful simulated rig (see :mod:`artmouth.kernels.rig`).
+    """A physically faithful simulated rig (see :mod:`artmouth.kernels.loop`).
 
     >>> rig = SimulatedRig(seed=1)
     >>> rig.configure(controller_preset("adaptive"))

@@ -47,7 +47,7 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
     inject: (period, kind, value) to start an injected fault during the run.
     """
     from artmouth.rig import SimulatedRig
-    from artmouth.kernels import rig as K
+    from artmouth.kernels import loop as K
 
     rig = SimulatedRig(rig_params, seed=seed)
     rig.configure(settings)
@@ -77,7 +77,7 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
 def safety_params_from_rig(q, link_timeout=0.0):
     """The firmware's safety parameters from the kernel's plant array."""
     from artmouth.firmware import wire
-    from artmouth.kernels import rig as K
+    from artmouth.kernels import loop as K
 
     return wire.pack_safety(
         enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from artmouth.regulate import law as L
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 
 from fw_helpers import FULL, LAW_CASES, bits, record, reference
 

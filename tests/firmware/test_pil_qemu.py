@@ -156,7 +156,7 @@ def test_pil_semihosting_a_whole_ramp(hostlib):
 
 # ---------------------------------------------------------------- closed loop on the simulated plant
 def _kernel():
-    from artmouth.kernels import rig as K
+    from artmouth.kernels import loop as K
 
     return K
 

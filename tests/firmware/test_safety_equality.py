@@ -12,7 +12,7 @@ import pytest
 from artmouth.firmware import wire
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 
 from fw_helpers import CLEAN, FULL, bits, record, safety_params_from_rig
 

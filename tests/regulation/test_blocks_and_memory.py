@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from artmouth.engine import HalfStats, run
-from artmouth.experiments.build import protocol_for
+from artmouth.experiments.plans import protocol_for
 from artmouth.experiments.regulation import run_experiment
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
