@@ -31,7 +31,7 @@ from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
 from artmouth.firmware.pil import FirmwareError, FirmwareLink
 from artmouth.kernels import pil_plant as PK
-from artmouth.kernels import rig as K
+from artmouth.kernels import loop as K
 from artmouth.plant.parameters import RigParameters
 from artmouth.rig.simulated import _ROWS, SimulatedRig
 from artmouth.signals import SignalBlock
@@ -77,7 +77,7 @@ class PilRig:
     kind = "pil"
 
     def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, *,
-                 transport: str = "semihosting", elf: str | Path | None = None, link_timeout_s: float = 1.0,
+                 transport: str = "semihosting", elf: str | Path | None = None, link_timeout_s: float = 2.0,
                  reply_timeout_s: float = 5.0, cpu: int | None = None, wrap_transport=None, qemu_args=()):
         if transport not in TRANSPORTS:
             raise ParameterError("transport", transport, "one of " + ", ".join(TRANSPORTS))

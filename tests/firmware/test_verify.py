@@ -135,7 +135,7 @@ def test_unknown_target_is_refused():
 
 
 # ---------------------------------------------------------------- link faults
-def _faulty_run(kind, transport, at, link_timeout_s=0.3, stall_s=1.5):
+def _faulty_run(kind, transport, at, link_timeout_s=None, stall_s=1.5):
     """The link_hold protocol's first 0.3 s on a PilRig whose link gets one fault at host frame ``at``."""
     from artmouth.commands.firmware import truncate_plan
     from artmouth.engine import Collector, run
@@ -146,6 +146,8 @@ def _faulty_run(kind, transport, at, link_timeout_s=0.3, stall_s=1.5):
     from artmouth.protocol.plan import make_plan
 
     plan = truncate_plan(make_plan(load_protocol(str(PROTOCOLS / "link_hold.yaml")).protocol), 0.3)
+    if link_timeout_s is None:  # short only where a stall is the fault: elsewhere a loaded machine must not trip it
+        link_timeout_s = 0.3 if kind == "stall" else 10.0
     d = tempfile.mkdtemp(prefix="artmouth-qmp-")
     qmp = os.path.join(d, "qmp")
     box = {}
