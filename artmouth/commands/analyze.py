@@ -104,8 +104,12 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
     whistle tones and non-periodic fraction (paper section V)."""
     try:
         from artmouth.acoustics.analysis_settings import AnalysisSettings
-        from artmouth.io.acoustic_input import analyze_any
         from artmouth.outputs import atomic_output, check_output
+
+        if Path(recording).suffix.lower() == ".mcap":
+            from artmouth.io.acoustic_input import analyze_any
+        else:  # a WAV or CSV needs no I/O layer (pandas, pyarrow: 60 MB of memory not loaded)
+            from artmouth.acoustics.stream import analyze_file as analyze_any
 
         to_stdout = json_out is not None and str(json_out) == "-"
         if json_out is not None and not to_stdout:

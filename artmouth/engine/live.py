@@ -19,12 +19,14 @@ A real rig runs in real time: 1000 telemetry and ~100 regime messages per second
 simulation runs faster; then the telemetry is averaged over several milliseconds and
 regime frames are skipped so that at most ``max_telemetry_hz`` and ``max_regime_hz``
 messages leave per wall-clock second (a screen shows no more), which keeps the live
-worker's share of the CPU small. Message log times are run times (ns since the run's start, offset by the wall clock
-at the start) so that a plot's time axis is the run's. Layout: ``layouts/artmouth.json``.
+worker's share of the CPU small. Message log times are run times (ns since the run's
+start, offset by the wall clock at the start) so that a plot's time axis is the run's.
+Layout: ``layouts/artmouth.json``.
 
 What never happens: slowing the control loop or losing logged data. The engine thread
-only puts the block on a bounded queue
-(``put_nowait``; when the queue is full the item is dropped and counted); a worker
+only puts the block on a bounded queue (``put_nowait``; when the queue is full the
+item is dropped and counted; the live analysis then restarts at the next block, keeping
+the regime it knew); a worker
 thread drains the queue, decimates, analyses and logs to the server, which keeps a
 bounded backlog per client and drops its oldest messages for a slow one. The MCAP
 file is written by its own subscriber, independently. Binding is loopback unless a
