@@ -25,6 +25,7 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.protocol.loader import LoadedProtocol
 from artmouth.protocol.plan import Plan, make_plan
 from artmouth.rig.factory import make_rig
+from artmouth.rng import check_seed
 from artmouth.signals import SignalBlock
 
 
@@ -119,9 +120,7 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
     block, the closing log's included; ``subscribers`` get every document.
     """
     plan = make_plan(loaded.protocol)
-    seed = loaded.protocol.seed if seed is None else seed
-    if seed < 0:
-        raise ParameterError("--seed", seed, ">= 0")
+    seed = check_seed("--seed", loaded.protocol.seed if seed is None else seed)
     path = output_path(plan, loaded.name, seed, output)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)

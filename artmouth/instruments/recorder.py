@@ -189,11 +189,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from artmouth import rng as _rng
 from artmouth.constants import air_density
 from artmouth.errors import InputFileError, ParameterError
+from artmouth.yamlio import load_yaml
 
 from artmouth.kernels import recorder as K
 from artmouth.kernels.recorder import drive, recorder_step
@@ -255,15 +255,8 @@ class Geometry:
 
 
 def _load_yaml(path: Path) -> dict:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            data = yaml.safe_load(fh)
-    except OSError as exc:
-        raise InputFileError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        line = getattr(getattr(exc, "problem_mark", None), "line", None)
-        where = f" line {line + 1}" if line is not None else ""
-        raise InputFileError(f"{path}:{where} invalid YAML") from None
+    """A fingering or geometry file, read like every YAML of artmouth (duplicate keys, aliases refused)."""
+    data = load_yaml(path)
     if not isinstance(data, dict):
         raise InputFileError(f"{path}: top level must be a mapping, got {type(data).__name__}")
     return data
