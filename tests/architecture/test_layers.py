@@ -104,3 +104,9 @@ def test_compiled_code_lives_in_one_package():
     users = sorted({str(p.relative_to(ROOT.parent)).split("/")[1] for p in ROOT.rglob("*.py")
                     if "@nb.njit" in p.read_text() or "@numba." in p.read_text() or "@njit" in p.read_text()})
     assert users == ["kernels"], users
+
+
+def test_every_module_says_its_role():
+    missing = [str(p.relative_to(ROOT.parent)) for p in sorted(ROOT.rglob("*.py"))
+               if not ast.get_docstring(ast.parse(p.read_text()))]
+    assert not missing, missing
