@@ -34,78 +34,81 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
+from artmouth.kernels.layout import declare
 from artmouth.kernels.random import next_u64
 
 # ---- params layout ---------------------------------------------------------
-P_FS = 0            # acoustic sample rate (Hz)
-P_DT = 1            # 1/fs (s)
-P_RHO = 2           # air density (kg/m^3)
-P_W = 3             # flue exit to labium distance W (m)
-P_H = 4             # flue exit height h (m)
-P_BJ = 5            # jet half-width b of the tanh profile (m)
-P_SEFF = 6          # effective flue area Cd*h*bw (m^2)
-P_INV_SM = 7        # 1/(window area W*bw) (1/m^2)
-P_KAPPA = 8         # convection velocity ratio cp/Uj
-P_G0 = 9            # low-Strouhal amplification exp(alpha_i W)
-P_WG_COEF = 10      # growth low-pass corner wg = P_WG_COEF*Uj (rad/m) = St_g/b
-P_QG = 11           # quality factor of the growth low-pass
-P_Y0 = 12           # labium offset y0 (m)
-P_SRC = 13          # rho*delta_d*bw*b/Sm (kg/m^3 * m) ; dp_src = P_SRC*Uj*dtanh/dt
-P_SIGN = 14         # sign of the jet-drive loop (+1/-1), see recorder.py
-P_LOSS = 15         # rho/(2 alpha_v^2 Sm^2): dp_l = -P_LOSS*Q|Q|
-P_NOISE = 16        # c_n*rho/2 : dp_n = P_NOISE*Uj^2*n
-P_NOISE_A = 17      # one-pole low-pass coefficient of the noise (0..1)
-P_NOISE_G = 18      # gain normalising the low-passed noise to unit variance
-P_INERT = 19        # dt/(rho*lc) (0: quasi-static Bernoulli)
-P_UJ_MIN = 20       # jet velocity below which the delay is clamped (m/s)
-P_ZC = 21           # characteristic impedance rho*c/S of the bore (Pa s/m^3)
-P_NMODES = 22       # number of resonator modes
-P_WA_COEF = 23      # dispersion all-pass corner wa = P_WA_COEF*Uj (rad/m) = St_a/b (0: off)
-P_QA = 24           # quality factor of the dispersion biquad
-P_RZ = 25           # zero/pole corner ratio of the dispersion biquad (1: all-pass)
-P_WL_COEF = 26      # low-Strouhal high-pass corner wl = P_WL_COEF*Uj (rad/m) = St_l/b (0: off)
-P_INV_BJ = 30       # 1/b (1/m)
-P_AIW = 31          # spatial growth alpha_i*W at the reference jet velocity
-P_GEXP = 32         # exponent q of alpha_i(Uj) = alpha_i,ref*(Uj/U_ref)**q (0: constant growth)
-P_GUREF = 33        # reference jet velocity U_ref of the growth law (m/s)
-P_BSUM = 34         # sum of the modal direct feed-throughs b0_n
-P_MODE0 = 36        # first per-mode record
+N_SCALAR_PARAMS = declare(globals(), "P_", [
+    ('FS', 'acoustic sample rate (Hz)'),
+    ('DT', '1/fs (s)'),
+    ('RHO', 'air density (kg/m^3)'),
+    ('W', 'flue exit to labium distance W (m)'),
+    ('H', 'flue exit height h (m)'),
+    ('BJ', 'jet half-width b of the tanh profile (m)'),
+    ('SEFF', 'effective flue area Cd*h*bw (m^2)'),
+    ('INV_SM', '1/(window area W*bw) (1/m^2)'),
+    ('KAPPA', 'convection velocity ratio cp/Uj'),
+    ('G0', 'low-Strouhal amplification exp(alpha_i W)'),
+    ('WG_COEF', 'growth low-pass corner wg = P_WG_COEF*Uj (rad/m) = St_g/b'),
+    ('QG', 'quality factor of the growth low-pass'),
+    ('Y0', 'labium offset y0 (m)'),
+    ('SRC', 'rho*delta_d*bw*b/Sm (kg/m^3 * m) ; dp_src = P_SRC*Uj*dtanh/dt'),
+    ('SIGN', 'sign of the jet-drive loop (+1/-1), see recorder.py'),
+    ('LOSS', 'rho/(2 alpha_v^2 Sm^2): dp_l = -P_LOSS*Q|Q|'),
+    ('NOISE', 'c_n*rho/2 : dp_n = P_NOISE*Uj^2*n'),
+    ('NOISE_A', 'one-pole low-pass coefficient of the noise (0..1)'),
+    ('NOISE_G', 'gain normalising the low-passed noise to unit variance'),
+    ('INERT', 'dt/(rho*lc) (0: quasi-static Bernoulli)'),
+    ('UJ_MIN', 'jet velocity below which the delay is clamped (m/s)'),
+    ('ZC', 'characteristic impedance rho*c/S of the bore (Pa s/m^3)'),
+    ('NMODES', 'number of resonator modes'),
+    ('WA_COEF', 'dispersion all-pass corner wa = P_WA_COEF*Uj (rad/m) = St_a/b (0: off)'),
+    ('QA', 'quality factor of the dispersion biquad'),
+    ('RZ', 'zero/pole corner ratio of the dispersion biquad (1: all-pass)'),
+    ('WL_COEF', 'low-Strouhal high-pass corner wl = P_WL_COEF*Uj (rad/m) = St_l/b (0: off)'),
+    ('INV_BJ', '1/b (1/m)'),
+    ('AIW', 'spatial growth alpha_i*W at the reference jet velocity'),
+    ('GEXP', 'exponent q of alpha_i(Uj) = alpha_i,ref*(Uj/U_ref)**q (0: constant growth)'),
+    ('GUREF', 'reference jet velocity U_ref of the growth law (m/s)'),
+    ('BSUM', 'sum of the modal direct feed-throughs b0_n'),
+])
+P_MODE0 = N_SCALAR_PARAMS  # first per-mode record
 MODE_STRIDE = 4     # per mode: b0, a1, a2, microphone gain (Pa per m^3/s of flow step)
 
 MAX_MODES = 16
 N_PARAMS = P_MODE0 + MODE_STRIDE * MAX_MODES
 
 # ---- state layout ----------------------------------------------------------
-S_UJ = 0            # jet velocity (m/s)
-S_WIDX = 1          # ring-buffer write index
-S_TANH = 2          # previous tanh((eta - y0)/b)
-S_JF1 = 3           # jet filter DF2T state 1
-S_JF2 = 4           # jet filter DF2T state 2
-S_NOISE = 5         # low-passed noise state
-S_SPARE = 6         # (unused; kept for the layout)
-S_HAS_SPARE = 7     # (unused; kept for the layout)
-S_QPREV = 8         # acoustic flow of the previous sample (m^3/s)
-S_DP = 9            # total window pressure difference of the previous sample (Pa)
-S_ETA = 10          # jet deflection at the labium of the previous sample (m)
-S_JF3 = 11          # all-pass DF2T state 1
-S_JF4 = 12          # all-pass DF2T state 2
-S_HPX = 13          # high-pass previous input
-S_HPY = 14          # high-pass previous output
-S_UJC = 15          # jet velocity of the cached coefficients (m/s); -1: none
-S_C_LB0 = 16        # cached coefficients: growth low-pass b0, a1, a2
-S_C_LA1 = 17
-S_C_LA2 = 18
-S_C_HB = 19         # high-pass gain and pole
-S_C_HA = 20
-S_C_N0 = 21         # dispersion biquad numerator n0, n1, n2 and denominator a1, a2
-S_C_N1 = 22
-S_C_N2 = 23
-S_C_DA1 = 24
-S_C_DA2 = 25
-S_C_DELAY = 26      # convective delay (samples, relative to the newest entry)
-S_C_EGAIN = 27      # jet gain G0*h/Uj of the cached coefficients (s)
-S_HSUM = 28         # sum of the modal states s1_n (next sample's free response)
-S_MODE0 = 30        # per mode: s1, s2, y_prev
+N_SCALAR_STATE = declare(globals(), "S_", [
+    ('UJ', 'jet velocity (m/s)'),
+    ('WIDX', 'ring-buffer write index'),
+    ('TANH', 'previous tanh((eta - y0)/b)'),
+    ('JF1', 'jet filter DF2T state 1'),
+    ('JF2', 'jet filter DF2T state 2'),
+    ('NOISE', 'low-passed noise state'),
+    ('QPREV', 'acoustic flow of the previous sample (m^3/s)'),
+    ('DP', 'total window pressure difference of the previous sample (Pa)'),
+    ('ETA', 'jet deflection at the labium of the previous sample (m)'),
+    ('JF3', 'all-pass DF2T state 1'),
+    ('JF4', 'all-pass DF2T state 2'),
+    ('HPX', 'high-pass previous input'),
+    ('HPY', 'high-pass previous output'),
+    ('UJC', 'jet velocity of the cached coefficients (m/s); -1: none'),
+    ('C_LB0', 'cached coefficients: growth low-pass b0, a1, a2'),
+    ('C_LA1', ''),
+    ('C_LA2', ''),
+    ('C_HB', 'high-pass gain and pole'),
+    ('C_HA', ''),
+    ('C_N0', 'dispersion biquad numerator n0, n1, n2 and denominator a1, a2'),
+    ('C_N1', ''),
+    ('C_N2', ''),
+    ('C_DA1', ''),
+    ('C_DA2', ''),
+    ('C_DELAY', 'convective delay (samples, relative to the newest entry)'),
+    ('C_EGAIN', 'jet gain G0*h/Uj of the cached coefficients (s)'),
+    ('HSUM', "sum of the modal states s1_n (next sample's free response)"),
+])
+S_MODE0 = N_SCALAR_STATE  # per mode: s1, s2, y_prev
 UJ_REL_TOL = 1e-4   # relative change of Uj that triggers a coefficient update
 SMODE_STRIDE = 3
 NBUF = 8192         # ring buffer length (power of two)
