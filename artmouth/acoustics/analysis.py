@@ -66,6 +66,18 @@ class AnalysisResult:
         return {name: float(np.sum(self.frames.kind == code) / n)
                 for code, name in KIND_NAMES.items()}
 
+    def to_pandas(self):
+        """One row per detected regime change: direction, modes, theta and pressure with their uncertainties."""
+        import pandas as pd
+
+        return pd.DataFrame([tr.to_dict() for tr in self.transitions])
+
+    def plot(self, ax=None, modes: tuple[int, ...] = (1, 2)):
+        """The transition diagram (figs. 18-19): mode amplitudes against theta, one panel per direction."""
+        from .plotting import transition_diagram
+
+        return transition_diagram(self, ax, modes)
+
     def to_dict(self) -> dict:
         """JSON-ready summary (no per-frame arrays; NaN becomes None)."""
         k = self.frames.kind

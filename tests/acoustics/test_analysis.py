@@ -119,3 +119,14 @@ def test_window_is_configurable(synth):
     r4 = analyze(rec, AnalysisSettings(window_periods=4.0, window="hann"))
     assert r4.amplitudes.window_s == pytest.approx(4 * r1.amplitudes.window_s, rel=0.02)
     assert len(r4.amplitudes.t_s) == pytest.approx(len(r1.amplitudes.t_s), rel=0.01)
+
+
+def test_analysis_result_is_a_value(synth):
+    """The result gives its regime changes as a table and draws its transition diagram."""
+    truth = synth.Truth(onset_up=4.8, up_12=10.6, down_21=8.6, offset_down=4.3)
+    r = analyze(synth.ramp(truth, duration_s=16, n_cycles=1, noise_pa=1.0, seed=3))
+    df = r.to_pandas()
+    up = df[(df["direction"] == "up") & (df["from_regime"] == 1) & (df["to_regime"] == 2)]
+    assert len(up) == 1 and abs(float(up["theta"].iloc[0]) - 10.6) < TOL
+    axes = r.plot()
+    assert len(axes) == 2 and axes[0].lines
