@@ -153,10 +153,9 @@ def step_figure(predictions: Sequence[StepPrediction], simulated: Sequence | Non
         line, = ax.plot(p.t_s[1:] * 1e3, p.response[1:], label=f"{p.pm0_pa:g} Pa: rise {p.rise_time_s * 1e3:.2f} ms "
                                                         f"(model)")
         if simulated is not None and k < len(simulated) and simulated[k] is not None:
-            s = simulated[k]
-            m = (s.t_s <= p.t_s[-1]) & (s.t_s > 0)
-            ax.plot(s.t_s[m] * 1e3, s.response[m], "--", color=line.get_color(), lw=0.9,
-                    label=f"{p.pm0_pa:g} Pa: rise {s.rise_time_s * 1e3:.2f} ms (simulated rig)")
+            s = simulated[k]  # a StepResponse: it draws itself
+            s.plot(ax, label=f"{p.pm0_pa:g} Pa: rise {s.rise_time_s * 1e3:.2f} ms (simulated rig)", ls="--",
+                   color=line.get_color(), lw=0.9)
     ax.axhline(1.0, color="0.6", lw=0.6)
     ax.set_xlabel("Time (ms)")
     ax.set_ylabel("Amplitude")

@@ -303,12 +303,10 @@ def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
     axes = fig.subplots(1, 2, sharey=True)
     for ax, (name, title) in zip(axes, (("fixed", "fig. 12: fixed PI"), ("adaptive", "fig. 13: adaptive ki"))):
         for s, colour in zip(res[name], ("tab:blue", "tab:green")):
-            ax.plot(s.t_s * 1e3, s.response, color=colour, label=f"Pm0 = {s.pm0_pa:g} Pa "
-                    f"(rise {s.rise_time_s * 1e3:.2f} ms)")
+            s.plot(ax, color=colour)  # the step response draws itself (one plotting path)
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel("time after the step (ms)")
         ax.legend(fontsize=8)
-    axes[0].set_ylabel("(Pm - Pm0) / step")
+    axes[1].set_ylabel("")
     figures.append(_save(fig, fig_dir / "fig12_13_step_responses.png"))
 
     def row(key, section, claim, paper, pair, tolerance, ok):
