@@ -46,16 +46,7 @@ def _bode_axes(ax):
 def fig4_kv(fit: idf.KvFit, datasheet_kv: float = DATASHEET_KV, temperature_k: float = 293.15, ax=None):
     """Fig. 4: full-opening flow vs supply pressure; measured (+), datasheet kv (dot-dashed), identified (dotted)."""
     fig, ax = _ax(ax)
-    p = np.linspace(0.0, max(1.5, float(fit.p1_rel_bar.max())), 200)[1:]
-    ax.plot(fit.p1_rel_bar, fit.flow_m3s * LPM_PER_M3S, "+", color="k", label="measured")
-    ax.plot(p, idf.flow_law(datasheet_kv, p, 0.0, temperature_k) * LPM_PER_M3S, "-.", label=f"datasheet kv = {datasheet_kv:g}")
-    ax.plot(p, idf.flow_law(fit.kv.value, p, 0.0, temperature_k) * LPM_PER_M3S, ":", lw=2,
-            label=f"identified kv = {fit.kv.value:.4f} ± {fit.kv.stderr:.1g}")
-    ax.set_xlabel("Air supply pressure P1 − Patm (bar)")
-    ax.set_ylabel("Volume flow Qi (L/min)")
-    ax.set_xlim(0, p[-1])
-    ax.set_ylim(bottom=0)
-    ax.legend()
+    fit.plot(ax, datasheet_kv=datasheet_kv, temperature_k=temperature_k)  # the fit draws itself
     ax.set_title("Fig. 4: flow at maximal opening")
     return fig
 

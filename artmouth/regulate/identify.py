@@ -55,6 +55,14 @@ class Estimate:
         return f"{self.value:.6g} ± {self.stderr:.2g} {self.unit}".rstrip()
 
 
+def _new_axes(ax, size=(6.0, 4.2)):
+    if ax is None:
+        from matplotlib.figure import Figure
+
+        ax = Figure(figsize=size, layout="constrained").subplots()
+    return ax
+
+
 class _EstimatesTable:
     """Mixin of the fits: their :class:`Estimate` fields as a table (python-control's ``*_response`` pattern)."""
 
@@ -106,6 +114,25 @@ class KvFit(_EstimatesTable):
 
     def to_dict(self) -> dict:
         return {"kv": self.kv.to_dict(), "points": int(self.p1_rel_bar.size), "residual_rms_m3s": self.residual_rms_m3s}
+
+    def plot(self, ax=None, datasheet_kv: float | None = None, temperature_k: float = 293.15):
+        """Fig. 4: full-opening flow vs supply pressure: measured (+), datasheet kv (dot-dashed), fitted (dotted)."""
+        from artmouth.constants import LPM_PER_M3S
+
+        ax = _new_axes(ax)
+        p = np.linspace(0.0, max(1.5, float(self.p1_rel_bar.max())), 200)[1:]
+        ax.plot(self.p1_rel_bar, self.flow_m3s * LPM_PER_M3S, "+", color="k", label="measured")
+        if datasheet_kv is not None:
+            ax.plot(p, flow_law(datasheet_kv, p, 0.0, temperature_k) * LPM_PER_M3S, "-.",
+                    label=f"datasheet kv = {datasheet_kv:g}")
+        ax.plot(p, flow_law(self.kv.value, p, 0.0, temperature_k) * LPM_PER_M3S, ":", lw=2,
+                label=f"identified kv = {self.kv.value:.4f} ± {self.kv.stderr:.1g}")
+        ax.set_xlabel("Air supply pressure P1 − Patm (bar)")
+        ax.set_ylabel("Volume flow Qi (L/min)")
+        ax.set_xlim(0, p[-1])
+        ax.set_ylim(bottom=0)
+        ax.legend()
+        return ax
 
 
 def flow_law(kv: float, p1_rel_bar: np.ndarray, p2_rel_pa: np.ndarray | float = 0.0,
