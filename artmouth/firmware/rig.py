@@ -126,7 +126,9 @@ class PilRig:
             try:
                 self.banner = self.link.hello()
             except FirmwareError as exc:
-                raise FirmwareMismatch(f"the firmware in {elf} does not match this host: {exc}") from None
+                if exc.code == W.E_VERSION or "speaks protocol" in str(exc) or "parameters, the host" in str(exc):
+                    raise FirmwareMismatch(f"the firmware in {elf} does not match this host: {exc}") from None
+                raise FirmwareError(f"the firmware in {elf} did not answer the handshake: {exc}", exc.code) from None
             if self._elf is None:
                 expected = fwbuild.build_id()
                 if self.banner.build_id != expected:
@@ -167,7 +169,7 @@ class PilRig:
                 raise FirmwareMismatch(str(exc)) from None
             raise
         self._armed = True
-        self._closed = self._close_pending = False
+        self._closed = False
         self._fault, self._fault_code = None, 0
         self._last_frame_t = time.monotonic()
         self._exchanges = 0  # since these settings
@@ -207,6 +209,7 @@ class PilRig:
         with self._lock:
             self._sim.configure(controller)
             self._armed = False
+            self._close_pending = False
             if self.link is not None and self._dead is None and self._index > 0:
                 self._send_settings()
 
@@ -263,7 +266,11 @@ class PilRig:
                     try:
                         if rearm:  # start-up took long (subscribers, compilation) and no period has run yet
                             self._log(f"{gap:.2f} s between the settings and the first period: settings sent again")
+                            was_closed = self._closed
                             self._send_settings()
+                            if was_closed:  # new settings re-arm: a close asked for meanwhile stays
+                                self.link.close_valve()
+                                self._closed = True
                         t0 = time.perf_counter()
                         seq = send(W.EXCHANGE, enc(target[k], m, exc[k], x[K.X_CMD_CEIL]))
                         r = W.decode_exchange_reply(recv(W.EXCHANGE_REPLY, seq))

@@ -382,3 +382,35 @@ def test_a_link_loss_finishes_the_run_file(pil_tools, tmp_path, monkeypatch):
     fs = ev[ev["kind"] == "fail_safe"].to_dict("records")[0]
     assert fs["closed"] and fs["link"]["timeouts"] == 1 and fs["link"]["link_lost"]
     assert run.metadata["rig"]["kind"] == "pil"
+
+
+def test_a_slow_start_re_arms_and_keeps_a_close(pil_tools):
+    """A long pause between the settings and the first period (compilation, subscribers) re-sends the
+    settings instead of tripping the link watchdog; the run is still the simulated rig's, bit for bit;
+    a close asked for before the first period stays latched through that re-arm."""
+    import time
+
+    from artmouth.firmware.rig import PilRig
+    from artmouth.regulate import controller_preset
+    from artmouth.rig import SimulatedRig
+
+    target = np.full(2000, 400.0)
+    sim = SimulatedRig(seed=2)
+    sim.configure(controller_preset("adaptive"))
+    ref = sim.run_block(target).control["command_v"]
+    for close in (False, True):
+        rig = PilRig(seed=2, link_timeout_s=0.2)
+        try:
+            rig.configure(controller_preset("adaptive"))
+            rig.warm_up()
+            if close:
+                rig.close_valve()
+            time.sleep(0.3)
+            out = rig.run_block(target).control["command_v"]
+        finally:
+            rig.stop()
+        assert any("settings sent again" in line for line in rig.log), rig.log
+        if close:
+            assert np.all(out[1:] == rig.params.fail_safe_command_v)
+        else:
+            assert np.array_equal(out, ref)
