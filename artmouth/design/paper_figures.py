@@ -55,14 +55,7 @@ def fig5_valve(fits: Sequence[idf.ValveFit], ax=None, max_points: int = 4000):
     """Fig. 5: flow vs coil current for each supply pressure (rising and falling branches)."""
     fig, ax = _ax(ax)
     for f in sorted(fits, key=lambda f: f.p1_rel_bar):
-        step = max(1, f.current_ma.size // max_points)
-        line, = ax.plot(f.current_ma[::step], f.flow_m3s[::step] * LPM_PER_M3S, lw=0.8,
-                        label=f"P1 − Patm = {f.p1_rel_bar:g} bar: onset {f.onset_ma.value:.1f} mA, "
-                              f"w {f.hysteresis_ma.value:.2f} mA")
-        i = np.linspace(f.onset_falling_ma, f.current_ma.max(), 2)
-        ax.plot(i, f.slope_m3s_per_ma.value * (i - f.onset_falling_ma) * LPM_PER_M3S, ":", color=line.get_color(), lw=0.8)
-    ax.set_xlabel("Driving current i (mA)")
-    ax.set_ylabel("Volume flow Qi (L/min)")
+        f.plot(ax, max_points=max_points)  # each fit draws itself
     ax.set_ylim(bottom=0)
     ax.legend(fontsize=7)
     ax.set_title("Fig. 5: static valve characteristic with hysteresis")
@@ -72,18 +65,7 @@ def fig5_valve(fits: Sequence[idf.ValveFit], ax=None, max_points: int = 4000):
 def fig7_process_gain(fit: idf.ProcessFit, ax=None):
     """Fig. 7: amplitude of each pressure step (same flow step) vs Pm0 (+) and the square-root law (dotted)."""
     fig, ax = _ax(ax)
-    dq = float(np.median([s.dq_m3s for s in fit.steps]))
-    pm = np.array([s.pm_mid_pa for s in fit.steps])
-    amp = np.array([s.ri.value for s in fit.steps]) * dq
-    ax.plot(pm * 1e-3, amp * 1e-3, "+", ms=9, color="k", label="steps (ri × median flow step)")
-    grid = np.linspace(0, pm.max() * 1.05, 200)
-    ax.plot(grid * 1e-3, fit.coefficient.value * grid ** fit.exponent.value * dq * 1e-3, ":", lw=2,
-            label=f"ri ∝ Pm0^n, n = {fit.exponent.value:.3f} ± {fit.exponent.stderr:.3f}")
-    ax.set_xlabel("Pressure Pm0 (kPa)")
-    ax.set_ylabel("Pressure step amplitude (kPa)")
-    ax.set_xlim(left=0)
-    ax.set_ylim(bottom=0)
-    ax.legend()
+    fit.plot(ax)  # the fit draws itself
     ax.set_title("Fig. 7: process gain vs operating point")
     return fig
 

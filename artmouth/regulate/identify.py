@@ -186,6 +186,22 @@ class ValveFit(_EstimatesTable):
                 "slope_m3s_per_ma": self.slope_m3s_per_ma.to_dict(),
                 "onset_rising_ma": self.onset_rising_ma, "onset_falling_ma": self.onset_falling_ma}
 
+    def plot(self, ax=None, max_points: int = 4000, **style):
+        """Fig. 5 (one supply): flow vs coil current, both branches, and the fitted linear characteristic."""
+        from artmouth.constants import LPM_PER_M3S
+
+        ax = _new_axes(ax)
+        step = max(1, self.current_ma.size // max_points)
+        line, = ax.plot(self.current_ma[::step], self.flow_m3s[::step] * LPM_PER_M3S, lw=0.8,
+                        label=f"P1 − Patm = {self.p1_rel_bar:g} bar: onset {self.onset_ma.value:.1f} mA, "
+                              f"w {self.hysteresis_ma.value:.2f} mA", **style)
+        i = np.linspace(self.onset_falling_ma, self.current_ma.max(), 2)
+        ax.plot(i, self.slope_m3s_per_ma.value * (i - self.onset_falling_ma) * LPM_PER_M3S, ":",
+                color=line.get_color(), lw=0.8)
+        ax.set_xlabel("Driving current i (mA)")
+        ax.set_ylabel("Volume flow Qi (L/min)")
+        return ax
+
 
 def fit_valve_characteristic(current_ma, flow_m3s, gain_ma_per_v: float = 20.0, p1_rel_bar: float = float("nan"),
                              band: tuple[float, float] = (0.15, 0.85), smooth: int = 251) -> ValveFit:
@@ -443,6 +459,23 @@ class ProcessFit(_EstimatesTable):
         return {"exponent": self.exponent.to_dict(), "coefficient": self.coefficient.to_dict(),
                 "alpha": self.alpha.to_dict(), "nu": self.nu.to_dict(), "tau_ri_exponent": self.tau_ri_exponent.to_dict(),
                 "steps": [s.to_dict() for s in self.steps]}
+
+    def plot(self, ax=None):
+        """Fig. 7: amplitude of each pressure step (same flow step) vs Pm0 (+) and the fitted power law (dotted)."""
+        ax = _new_axes(ax)
+        dq = float(np.median([s.dq_m3s for s in self.steps]))
+        pm = np.array([s.pm_mid_pa for s in self.steps])
+        amp = np.array([s.ri.value for s in self.steps]) * dq
+        ax.plot(pm * 1e-3, amp * 1e-3, "+", ms=9, color="k", label="steps (ri × median flow step)")
+        grid = np.linspace(0, pm.max() * 1.05, 200)
+        ax.plot(grid * 1e-3, self.coefficient.value * grid ** self.exponent.value * dq * 1e-3, ":", lw=2,
+                label=f"ri ∝ Pm0^n, n = {self.exponent.value:.3f} ± {self.exponent.stderr:.3f}")
+        ax.set_xlabel("Pressure Pm0 (kPa)")
+        ax.set_ylabel("Pressure step amplitude (kPa)")
+        ax.set_xlim(left=0)
+        ax.set_ylim(bottom=0)
+        ax.legend()
+        return ax
 
 
 def fit_process(steps: list[StepFit], min_pressure_pa: float = 1.0) -> ProcessFit:

@@ -125,3 +125,11 @@ def test_fits_are_tables():
     df = fit.to_pandas()
     assert set(df.index) >= {"frequency_hz", "damping"} and list(df.columns) == ["value", "stderr", "unit"]
     assert df.loc["frequency_hz", "value"] == pytest.approx(240.0, rel=1e-3)
+
+
+def test_fits_draw_themselves():
+    from matplotlib.figure import Figure
+
+    fit = ex.identify_process(ex.process_experiment().run(seed=1))
+    ax = Figure().subplots()
+    assert fit.plot(ax) is ax and len(ax.lines) == 2
