@@ -175,16 +175,9 @@ def nichols_figure(analyses: Sequence[dsc.LimitCycleAnalysis], ax=None, title: s
 
 
 def armature_figure(fit: idf.ArmatureFit, ax=None):
-    """Empirical current -> opening response of the chirp, and the identified armature A(s) (scaled)."""
+    """Empirical current -> opening response of the chirp, and the identified armature A(s) (the fit draws it)."""
     fig, axes = _bode_axes(ax)
-    w = 2 * math.pi * fit.frequency_hz.value
-    a = ct.tf([w * w / fit.span_ma.value], [1, 2 * fit.damping.value * w, w * w])
-    ct.bode_plot(a, 2 * math.pi * fit.frf_freq_hz, ax=axes, Hz=True, dB=True,
-                 label=f"A(s): {fit.frequency_hz.value:.1f} Hz, ξ = {fit.damping.value:.3f}",
-                 title="Armature: chirp response and identified model")
-    axes[0, 0].plot(fit.frf_freq_hz, 20 * np.log10(np.abs(fit.frf)), ".", ms=3, label="measured")
-    axes[1, 0].plot(fit.frf_freq_hz, np.degrees(np.unwrap(np.angle(fit.frf))), ".", ms=3)
-    axes[0, 0].legend(fontsize=8)
+    fit.plot(axes)
     return fig
 
 

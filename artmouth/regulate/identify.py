@@ -255,6 +255,27 @@ class ArmatureFit(_EstimatesTable):
         return {k: getattr(self, k).to_dict() for k in ("frequency_hz", "damping", "play_ma", "onset_ma", "span_ma")} | {
             "residual_rms": self.residual_rms}
 
+    def plot(self, axes=None):
+        """Bode pair: the chirp's empirical current -> opening response (dots) and the identified A(s) (line)."""
+        import math
+
+        import control as ct
+
+        if axes is None:
+            from matplotlib.figure import Figure
+
+            axes = Figure(figsize=(6.4, 5.6), layout="constrained").subplots(2, 1, sharex=True)
+        axes = np.asarray(axes).reshape(2, 1)
+        w = 2 * math.pi * self.frequency_hz.value
+        a = ct.tf([w * w / self.span_ma.value], [1, 2 * self.damping.value * w, w * w])
+        ct.bode_plot(a, 2 * math.pi * self.frf_freq_hz, ax=axes, Hz=True, dB=True,
+                     label=f"A(s): {self.frequency_hz.value:.1f} Hz, ξ = {self.damping.value:.3f}",
+                     title="Armature: chirp response and identified model")
+        axes[0, 0].plot(self.frf_freq_hz, 20 * np.log10(np.abs(self.frf)), ".", ms=3, label="measured")
+        axes[1, 0].plot(self.frf_freq_hz, np.degrees(np.unwrap(np.angle(self.frf))), ".", ms=3)
+        axes[0, 0].legend(fontsize=8)
+        return axes
+
 
 def empirical_frf(t_s, u, y, nperseg: int = 4096):
     """H1 estimate of the frequency response u -> y (Welch cross- and auto-spectra)."""
