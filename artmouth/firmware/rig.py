@@ -105,6 +105,7 @@ class PilRig:
         self.log: list[str] = []  #: what happened on the link, for the operator
         self._last_frame_t = time.monotonic()
         self._exchanges = 0
+        self._partial = None  # periods of a block the link failed in, logged with the next block
         self._safe_cmd = float(K._quantise(self._sim._q[K.Q_SAFE_CMD], self._sim._q[K.Q_DAC_LSB],
                                            self._sim._q[K.Q_DAC_RANGE]))
 
@@ -277,6 +278,7 @@ class PilRig:
                         dt = time.perf_counter() - t0
                     except (ArtmouthError, OSError, EOFError, ValueError) as e:
                         reason = self._lose(f"{type(e).__name__}: {e} (period {self._index + k})")
+                        self._stash(k, m, target[k], out, acoustic, a_idx)
                         raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
                                        f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state") from None
                     now = time.monotonic()
@@ -286,6 +288,7 @@ class PilRig:
                         reason = self._lose(f"{now - self._last_frame_t:.2f} s without a frame > link timeout "
                                             f"{timeout:g} s (host-side link watchdog, semihosting) "
                                             f"(period {self._index + k})")
+                        self._stash(k, m, target[k], out, acoustic, a_idx)
                         raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
                                        f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state")
                     self._last_frame_t = now
@@ -307,6 +310,11 @@ class PilRig:
                 out[K.OUT_KI, k] = ki
             if first_fault >= 0:
                 self._record_fault(self._index + first_fault)
+        if self._partial is not None:  # the periods run before the link failed: logged with this block
+            p_out, p_ac = self._partial
+            self._partial = None
+            out, acoustic = np.concatenate([p_out, out], axis=1), np.concatenate([p_ac, acoustic])
+            n = out.shape[1]
         block = SignalBlock(self._index, self.control_rate_hz, {name: out[row] for name, row in _ROWS.items()},
                             acoustic_start_index=self._index * m_ac, acoustic_rate_hz=self.control_rate_hz * m_ac,
                             acoustic={"p_acoustic_pa": acoustic} if m_ac else {})
@@ -320,6 +328,17 @@ class PilRig:
             self._last_command_v = out[K.OUT_COMMAND, n - 1]
             self._last_current_ma = out[K.OUT_CURRENT, n - 1]
         return block
+
+    def _stash(self, k: int, m: float, target_k: float, out, acoustic, a_idx: int) -> None:
+        """The link failed in period ``k`` of a block: the plant gets the fail-safe command from that period on,
+        and periods 0..k are kept for the next block (the engine's closing log), which starts where this one
+        did: the file keeps every period, none twice."""
+        sim = self._sim
+        a_idx = PK.actuate(sim._q, sim._x, sim._rng, self._safe_cmd, out, k, sim._ip, sim._ist, sim._irng,
+                           acoustic, a_idx)
+        out[K.OUT_TARGET, k], out[K.OUT_MEASURED, k] = target_k, m
+        out[K.OUT_KHAT, k] = out[K.OUT_KI, k] = np.nan
+        self._partial = (out[:, :k + 1].copy(), acoustic[:a_idx].copy())
 
     def _record_fault(self, period: int) -> None:
         code = self._fault_code

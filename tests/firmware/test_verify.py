@@ -199,6 +199,11 @@ def test_link_fault_is_detected_and_ends_fail_safe(pil_tools, kind, transport, n
     assert any("link lost" in line and needle in line for line in rig.log), rig.log  # logged
     _ended_safe(rig, keep)
     assert proc.poll() is not None and rig._qemu is None  # QEMU killed
+    t_s = np.concatenate([b.t_s for b in keep.blocks])  # every period logged once, none lost to the failure
+    assert np.array_equal(t_s, np.arange(t_s.size) / rig.control_rate_hz)
+    lost_at = int(str(raised).split("(period ")[1].split(")")[0])
+    cmd = np.concatenate([b.control["command_v"] for b in keep.blocks])
+    assert np.all(cmd[lost_at:] == rig.params.fail_safe_command_v)  # from the failing period on
     assert rig.link_statistics()["link_lost"]
     with pytest.raises(ProcessLookupError):
         os.killpg(proc.pid, 0)
