@@ -11,6 +11,7 @@ import sys
 import click
 
 from artmouth import __version__
+from artmouth.commands.oneline import CommandList
 from artmouth.errors import ArtmouthError
 
 
@@ -29,7 +30,7 @@ LAZY_COMMANDS = {
 }
 
 
-class ArtmouthGroup(click.Group):
+class ArtmouthGroup(CommandList, click.Group):
     """A click group that turns user errors into one line and exit code 2.
 
     Sub-commands of :data:`LAZY_COMMANDS` are imported on first use.

@@ -42,6 +42,8 @@ def _summary(d: dict) -> str:
     for w in d["whistle_tones"]:
         lines.append(f"  whistle tone mode {w['mode']} theta {w['theta_min']:.2f}..{w['theta_max']:.2f}"
                      f" {w['level_db_re_main']:.1f} dB re main")
+    lines.append("  (regimes: 0 silent, n oscillating on pipe mode n; theta = Uj / (f1 W), +- one standard "
+                 "uncertainty)")
     return "\n".join(lines)
 
 
@@ -85,6 +87,9 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
               help="Pa per unit (per full scale for integer WAV).")
 @click.option("--mouth-scale", type=float, default=1.0, show_default=True,
               help="Pa per unit (per full scale for integer WAV).")
+@click.option("--pm-from", "pm_from", type=click.Path(dir_okay=False, path_type=Path), default=None,
+              help="For a WAV/CSV of the acoustic pressure only (e.g. from `export --to wav`): the MCAP run "
+                   "that gives the mouth pressure, f1, W and rho.")
 @click.option("--f1", "f1_hz", type=float, help="First pipe-mode frequency (Hz).")
 @click.option("--fingering", help="Fingering note (e.g. G4) giving f1 when --f1 is absent.")
 @click.option("--W", "--w", "W_m", type=float, help="Flue exit to labium distance (m).")
@@ -98,7 +103,7 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
 @click.option("--figures", type=click.Path(file_okay=False, path_type=Path),
               help="Write the transition diagram, spectrogram and pressure figures here.")
 @click.option("--force", is_flag=True, help="Replace existing output files (--json, the figures).")
-def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_scale, f1_hz,
+def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_scale, pm_from, f1_hz,
             fingering, W_m, rho, modes_text, window_periods, json_out, figures, force):
     """Analyse RECORDING (.mcap run, .wav or .csv): regime transitions, hysteresis,
     whistle tones and non-periodic fraction (paper section V)."""
@@ -116,10 +121,20 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
             check_output(json_out, inputs=(recording,), force=force, what="--json")
         settings = AnalysisSettings(window_periods=window_periods)
         # streamed: a .wav or .mcap is read block by block (bounded memory, same result)
-        result = analyze_any(recording, settings, acoustic_channel=acoustic_channel,
-                              mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
-                              mouth_scale=mouth_scale, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho,
-                              fingering=fingering, mode_frequencies_hz=_modes(modes_text))
+        if pm_from is not None:
+            from artmouth.acoustics.analysis import analyze as analyze_recording
+            from artmouth.io.acoustic_input import recording_with_mouth_from_run
+
+            rec = recording_with_mouth_from_run(recording, pm_from, acoustic_channel=acoustic_channel,
+                                                acoustic_scale=acoustic_scale, f1_hz=f1_hz, W_m=W_m,
+                                                rho_kg_m3=rho, fingering=fingering,
+                                                mode_frequencies_hz=_modes(modes_text))
+            result = analyze_recording(rec, settings)
+        else:
+            result = analyze_any(recording, settings, acoustic_channel=acoustic_channel,
+                                 mouth_channel=mouth_channel, acoustic_scale=acoustic_scale,
+                                 mouth_scale=mouth_scale, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho,
+                                 fingering=fingering, mode_frequencies_hz=_modes(modes_text))
         d = result.to_dict()
         text = json.dumps(d, indent=2)
         if to_stdout:

@@ -355,7 +355,7 @@ def tune_command(reference_pa, gm_db, pm_deg, points, all_points, rig_file, as_j
 @click.option("--profile", is_flag=True, help="Print the experiment as a protocol file (protocol validate accepts it).")
 @_force_opt
 @_rig_opt
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def experiment_command(kind, out, profile, rig_file, seed):
     """Run an identification experiment on the simulated rig (and/or print it as a protocol)."""
     from artmouth.experiments import identification as ex
@@ -390,7 +390,7 @@ def experiment_command(kind, out, profile, rig_file, seed):
 @_force_opt
 @_checked_out
 @_rig_opt
-@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
     from artmouth.experiments import identification as ex

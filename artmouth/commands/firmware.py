@@ -16,6 +16,8 @@ import time
 from pathlib import Path
 
 import click
+
+from artmouth.commands.oneline import OneLineGroup
 import numpy as np
 
 from artmouth.errors import ArtmouthError
@@ -24,7 +26,7 @@ CYCLES_480 = 480e6 / 25e3  #: cycles of a 480 MHz M7 per 40 us control period
 BOARDS = {"pil": ("pil-sh", "pil"), "nucleo-h743": ("nucleo-h743",)}
 
 
-@click.group()
+@click.group(cls=OneLineGroup)
 def firmware() -> None:
     """The 25 kHz controller as Cortex-M7 firmware: build, verify in QEMU (processor-in-the-loop)."""
 

@@ -13,6 +13,35 @@ import click
 from artmouth.errors import ArtmouthError
 
 
+def short_help(cmd: click.Command, limit: int = 45) -> str:
+    """A command's one-line help: its first paragraph, cut at a word near ``limit`` characters.
+
+    click's own rule stops at the first period, which cuts "(fig. 20)" or "eq. 27" in half.
+    """
+    if cmd.short_help:
+        return cmd.short_help
+    first = " ".join((cmd.help or "").strip().split("\n\n")[0].split())
+    if len(first) <= limit:
+        return first.rstrip(".")
+    cut = first[: limit - 3].rsplit(" ", 1)[0]
+    return cut.rstrip(",;:(") + "..."
+
+
+class CommandList:
+    """Mixin for groups: the command list shows each command's first paragraph (see :func:`short_help`)."""
+
+    def format_commands(self, ctx, formatter):
+        rows = []
+        for name in self.list_commands(ctx):
+            cmd = self.get_command(ctx, name)
+            if cmd is None or cmd.hidden:
+                continue
+            rows.append((name, short_help(cmd, formatter.width - 6 - max(len(n) for n in self.list_commands(ctx)))))
+        if rows:
+            with formatter.section("Commands"):
+                formatter.write_dl(rows)
+
+
 def fail(message: str, code: int = 2):
     """Print ``error: message`` (on one line) to stderr and exit with ``code``."""
     line = " ".join(str(message).split()) or "failed"
@@ -42,7 +71,7 @@ class OneLineCommand(_OneLine, click.Command):
     """A command whose user errors are one ``error:`` line."""
 
 
-class OneLineGroup(_OneLine, click.Group):
+class OneLineGroup(CommandList, _OneLine, click.Group):
     """A group with the same contract; its sub-commands are :class:`OneLineCommand`."""
 
     command_class = OneLineCommand

@@ -7,8 +7,10 @@ import sys
 
 import click
 
+from artmouth.commands.oneline import OneLineGroup
 
-@click.group()
+
+@click.group(cls=OneLineGroup)
 def protocol() -> None:
     """Experiment protocols (YAML): list, validate, run."""
 
@@ -29,8 +31,12 @@ def validate(file: str) -> None:
     from artmouth.protocol.loader import load_protocol
     from artmouth.protocol.plan import make_plan
 
+    from artmouth.protocol.plan import plan_warnings
+
     loaded = load_protocol(file)
     plan = make_plan(loaded.protocol)
+    for w in plan_warnings(plan):
+        click.echo(f"warning: {w}", err=True)
     click.echo(f"{loaded.path}: valid ({len(plan.segments)} segments, up to {plan.duration_s:g} s)")
 
 
@@ -72,8 +78,12 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     from artmouth.runner import dry_run as describe, run_protocol
     from artmouth.protocol.loader import load_protocol
 
+    from artmouth.protocol.plan import make_plan, plan_warnings
+
     loaded = load_protocol(file)
     _check_outputs(loaded, output, json_summary, force)
+    for w in plan_warnings(make_plan(loaded.protocol)):
+        click.echo(f"warning: {w}", err=True)
     if dry_run:
         d = describe(loaded)
         click.echo(f"{d['file']}: {d['description'] or d['protocol']}")

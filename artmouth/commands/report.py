@@ -103,6 +103,8 @@ def _summary(cmp) -> str:
                          f"{d.uncertainty:.3f} ({d.sigma:.1f} u)")
     for w in cmp.warnings:
         lines.append(f"warning: {w}")
+    lines.append("(regimes: 0 silent, n oscillating on pipe mode n; * marks each run's main regime change; "
+                 "(x u) is the difference in units of its combined standard uncertainty)")
     return "\n".join(lines)
 
 
@@ -123,8 +125,8 @@ def _figure_command(kind: str):
     return command
 
 
-_TRANSITION_HELP = "Transition diagram (figs. 18-19) of RUN (.mcap) to FIG (.png, .pdf or .svg)."
-_SPECTROGRAM_HELP = "Spectrogram of the acoustic pressure (fig. 20) of RUN (.mcap) to FIG (.png, .pdf or .svg)."
+_TRANSITION_HELP = "Transition diagram (figs. 18-19) of RUN (.mcap), written to the -o file (.png, .pdf or .svg)."
+_SPECTROGRAM_HELP = "Spectrogram of the acoustic pressure (fig. 20) of RUN (.mcap), written to the -o file (.png, .pdf or .svg)."
 for _kind, _help in (("transition", _TRANSITION_HELP), ("spectrogram", _SPECTROGRAM_HELP)):
     report.command(_kind, help=_help)(
         click.argument("run", type=_RUN)(

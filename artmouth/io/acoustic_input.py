@@ -256,3 +256,34 @@ def analyze_any(path: str | Path, settings=None, **kwargs):
 
 #: what an MCAP run takes from the caller (the channels and scales are the run's own)
 _MCAP_KEYS = ("f1_hz", "W_m", "rho_kg_m3", "fingering", "mode_frequencies_hz")
+
+
+def recording_with_mouth_from_run(path: str | Path, run_path: str | Path, *, acoustic_channel: int = 0,
+                                  acoustic_scale: float = 1.0, **overrides) -> Recording:
+    """The acoustic pressure of a WAV or CSV (``artmouth export --to wav`` writes one, or a separate
+    recorder) with the mouth pressure, f1, W and rho of the MCAP run it was recorded with.
+
+    Both start at the run's t = 0; an integer WAV is normalised to full scale, so give
+    ``acoustic_scale`` (Pa at full scale: ``export`` prints it), or export ``--wav-format float32``.
+    """
+    import dataclasses
+
+    from artmouth.acoustics.readers import _scale, read_csv, read_wav
+
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"recording not found: {p}")
+    if p.suffix.lower() == ".wav":
+        rate, data = read_wav(p)
+    elif p.suffix.lower() in (".csv", ".txt"):
+        rate, data, _ = read_csv(p)
+    else:
+        raise InputFileError(f"{p}: --pm-from takes a WAV or CSV recording, got {p.suffix or 'no suffix'}")
+    if not 0 <= acoustic_channel < data.shape[1]:
+        raise InputFileError(f"{p}: --acoustic-channel {acoustic_channel} does not exist "
+                             f"(the file has {data.shape[1]} channel(s))")
+    run = _open(Path(run_path))
+    base = recording_from_run(run, source=str(run_path), **overrides)
+    acoustic = data[:, acoustic_channel] * _scale(acoustic_scale, "--acoustic-scale")
+    return dataclasses.replace(base, acoustic_pa=np.ascontiguousarray(acoustic, dtype=np.float64),
+                               acoustic_rate_hz=float(rate), source=f"{p} (mouth pressure from {run_path})")

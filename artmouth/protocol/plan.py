@@ -205,6 +205,20 @@ def instrument_constants(protocol: Protocol, control_rate_hz: float) -> dict:
                                control_rate_hz=control_rate_hz)
 
 
+#: A trajectory whose highest pressure is below this (Pa) but above 0 was probably written in kPa.
+KPA_SUSPECT_PA = 5.0
+
+
+def plan_warnings(plan: Plan) -> list[str]:
+    """What is valid but probably not meant (one line each)."""
+    out = []
+    lo, hi = plan.pressure_range_pa
+    if not plan.controller.open_loop and 0.0 < hi < KPA_SUSPECT_PA:
+        out.append(f"the highest target pressure is {hi:g} Pa: pressures are in Pa (3 kPa is 3000), "
+                   "did you write kPa?")
+    return out
+
+
 def make_plan(protocol: Protocol) -> Plan:
     """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`.
 

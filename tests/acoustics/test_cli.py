@@ -7,6 +7,7 @@ import pytest
 from click.testing import CliRunner
 from scipy.io import wavfile
 
+from artmouth.cli import main
 from artmouth.commands.analyze import analyze
 
 
@@ -106,3 +107,26 @@ def test_bad_inputs_one_line(wav, tmp_path):
     mulaw.write_bytes(b"RIFF" + struct.pack("<I", len(body)) + body)
     _one_line_error(_run(mulaw, *base), "unsupported", "mulaw.wav")
     _one_line_error(_run(wav, *base, "--window-periods", "-1"), "window_periods", "-1")
+
+
+def test_analyze_the_wav_that_export_writes_with_the_runs_mouth_pressure(tmp_path):
+    """`export --to wav` holds the acoustic pressure only: --pm-from takes the mouth pressure from the run."""
+    from artmouth.io.acoustic_input import load_any, recording_with_mouth_from_run
+    from artmouth.protocol.loader import load_protocol_text
+    from artmouth.runner import run_protocol
+
+    text = ("version: 1\ninstrument: {model: recorder, fingering: G4, geometry: chamfered}\n"
+            "trajectory:\n  - {type: ramp, from_pa: 10, to_pa: 300, duration_s: 4.0}\n"
+            "safety: {max_pressure_pa: 1000, max_rate_pa_s: 1000}\n")
+    run = run_protocol(load_protocol_text(text, "short"), output=tmp_path / "r.mcap").output
+    wav = tmp_path / "r.wav"
+    r = CliRunner().invoke(main, ["export", str(run), "--to", "wav", "--wav-format", "float32", "-o", str(wav)])
+    assert r.exit_code == 0, r.output
+    rec = recording_with_mouth_from_run(wav, run)
+    ref = load_any(run)
+    assert rec.f1_hz == ref.f1_hz and rec.W_m == ref.W_m and rec.acoustic_rate_hz == pytest.approx(ref.acoustic_rate_hz)
+    np.testing.assert_allclose(rec.acoustic_pa[: ref.acoustic_pa.size], ref.acoustic_pa, rtol=0, atol=0)
+    r = CliRunner().invoke(main, ["analyze", str(wav), "--pm-from", str(run), "--json", "-"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.output)
+    assert any(t["direction"] == "up" and t["to_regime"] == 1 for t in d["transitions"])
