@@ -14,7 +14,6 @@ from artmouth import __version__
 from artmouth.commands.oneline import CommandList
 from artmouth.errors import ArtmouthError
 
-
 #: Sub-commands defined in other modules, imported only when used (fast start-up).
 LAZY_COMMANDS = {
     "protocol": "artmouth.commands.protocol:protocol",
@@ -128,11 +127,11 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     from artmouth.errors import ParameterError
     from artmouth.experiments.plans import protocol_for
     from artmouth.protocol.plan import make_plan
-    from artmouth.rig.factory import make_rig
     from artmouth.protocol.schema import MAX_DURATION_S
     from artmouth.regulate import controller_preset
     from artmouth.regulate import targets as tg
     from artmouth.rig import RigParameters, load_rig_parameters
+    from artmouth.rig.factory import make_rig
     from artmouth.rng import check_seed
 
     _finite_option("--target", target_pa, 0.0, math.inf, "Pa")

@@ -66,7 +66,7 @@ class Environment:
     u_pressure_pa: float = 100.0
     source: str = "protocol"
 
-    def validate(self, where: str = "environment") -> "Environment":
+    def validate(self, where: str = "environment") -> Environment:
         """Check the physical ranges; raise :class:`ParameterError` naming the field."""
         checks = (("temperature_c", *TEMPERATURE_RANGE_C, "degC"),
                   ("relative_humidity_percent", *HUMIDITY_RANGE_PERCENT, "%"),
@@ -100,7 +100,7 @@ class Environment:
         uncs = (self.u_temperature_c, self.u_relative_humidity_percent, self.u_pressure_pa)
         names = ("temperature", "relative_humidity", "pressure")
         terms = {}
-        for i, (name, step, u) in enumerate(zip(names, steps, uncs)):
+        for i, (name, step, u) in enumerate(zip(names, steps, uncs, strict=False)):
             lo, hi = list(args), list(args)
             lo[i] -= step
             hi[i] += step
@@ -115,7 +115,7 @@ class Environment:
         return {**asdict(self), "air_density_kg_m3": self.air_density_kg_m3}
 
     @classmethod
-    def from_dict(cls, d: dict, source: str | None = None) -> "Environment":
+    def from_dict(cls, d: dict, source: str | None = None) -> Environment:
         """From a protocol section or a run's metadata (extra keys such as the logged density ignored)."""
         keys = {f: d[f] for f in ("temperature_c", "relative_humidity_percent", "pressure_pa", "u_temperature_c",
                                   "u_relative_humidity_percent", "u_pressure_pa", "source") if f in d}

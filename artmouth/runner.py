@@ -58,7 +58,7 @@ class RunResult:
         x = np.arange(len(df))
         ax.bar(x - 0.2, df["mean_error_pa"], 0.4, label="mean error")
         ax.bar(x + 0.2, df["rms_error_pa"], 0.4, label="rms error")
-        ax.set_xticks(x, [f"{i}:{t}" for i, t in zip(df.index, df["type"])])
+        ax.set_xticks(x, [f"{i}:{t}" for i, t in zip(df.index, df["type"], strict=False)])
         ax.set_ylabel("measured - target (Pa)")
         ax.set_title(f"{self.output.name if self.output else 'in memory'}: {self.status}", fontsize=9)
         ax.legend(fontsize=8)
@@ -106,7 +106,7 @@ def run_metadata(loaded: LoadedProtocol, plan: Plan, rig, seed: int) -> dict:
         "software": {"artmouth": artmouth.__version__, "python": platform.python_version(),
                      "numpy": np.__version__, "scipy": scipy.__version__, "numba": numba.__version__},
         "seed": seed,
-        "start_time_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(),
+        "start_time_utc": _dt.datetime.now(_dt.UTC).isoformat(),
         "operator": plan.protocol.metadata,
     }
 

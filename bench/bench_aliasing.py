@@ -38,9 +38,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import artmouth.instruments as instruments  # noqa: E402
+from artmouth.defaults import DEFAULT_GEOMETRY  # noqa: E402
 from artmouth.instruments.aliasing import run_purity, segment_purity  # noqa: E402
 from artmouth.instruments.recorder import BAND_LIMITED, FORMER_SCHEME, RecorderModel  # noqa: E402
-from artmouth.defaults import DEFAULT_GEOMETRY  # noqa: E402
 
 SCHEMES = {"former": FORMER_SCHEME, "band-limited": BAND_LIMITED}
 
@@ -62,8 +62,8 @@ def run(protocol: str, out: Path, scheme: dict) -> tuple[Path, float]:
 
 
 def purity(path: Path):
-    from artmouth.io import open_run
     from artmouth.instruments.recorder import load_fingering
+    from artmouth.io import open_run
 
     r = open_run(path)
     try:
@@ -143,7 +143,7 @@ def steady_table(repeats=5):
             p, _ = m.drive(x)
             r = segment_purity(p[-int(0.4 * fs):], fs, pipe_modes=[(md.f, md.Q) for md in m.fingering.modes])
             cells.append(f"{max(r.worst_db, -150.0):9.1f}")
-        cost = statistics.median(a / b for a, b in zip(times[name], times[STEADY_SCHEMES[0][0]]))
+        cost = statistics.median(a / b for a, b in zip(times[name], times[STEADY_SCHEMES[0][0]], strict=False))
         print(f"{name:26s} " + " ".join(cells) + f"   x{cost:.2f}")
 
 

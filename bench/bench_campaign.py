@@ -94,7 +94,7 @@ def main() -> None:
     print(f"{args.points} points of {size}, median of {args.repeats}: 1 worker {med[1]:.1f} s, 2 workers {med[2]:.1f} s")
     print(f"ratio 2 workers / 1 worker: {med[2] / med[1]:.3f} (target <= 0.6); "
           f"without the cluster start: {med_nc[2] / med_nc[1]:.3f}")
-    pairs = [b["wall_s"] / a["wall_s"] for a, b in zip(results[1], results[2])]
+    pairs = [b["wall_s"] / a["wall_s"] for a, b in zip(results[1], results[2], strict=False)]
     print("ratio within each repeat (1 worker, then 2, back to back): "
           + ", ".join(f"{r:.3f}" for r in pairs) + f"; median {statistics.median(pairs):.3f}")
     print(f"overhead per point: {over[1]:.2f} s (1 worker), {over[2]:.2f} s (2 workers)")

@@ -32,10 +32,10 @@ from artmouth.firmware import wire as W
 from artmouth.firmware.hostlib import HostLaw
 from artmouth.firmware.pil import FirmwareLink, PilController
 from artmouth.firmware.qemu import QemuSemihosting, QemuUart
+from artmouth.kernels import loop as K
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.kernels import loop as K
 
 CYCLES_480 = 480e6 / 25e3  # 19 200 cycles per control period
 

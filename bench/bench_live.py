@@ -52,7 +52,7 @@ async def _client(url: str, counts: dict, stop: threading.Event) -> None:
         while not stop.is_set():
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 continue
             except Exception:
                 return

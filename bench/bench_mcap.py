@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import sys
 import tempfile
 import time
 from pathlib import Path
-
-import sys
 
 from artmouth.io import RunWriter, open_run
 

@@ -63,8 +63,8 @@ def _rss_mb() -> float:
 
 
 def hour(tmp: Path) -> None:
-    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol_text
+    from artmouth.runner import run_protocol
 
     text = textwrap.dedent("""\
         version: 1
@@ -96,8 +96,8 @@ def hour(tmp: Path) -> None:
 
 
 def hundred(tmp: Path) -> None:
-    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol_text
+    from artmouth.runner import run_protocol
 
     text = textwrap.dedent("""\
         version: 1

@@ -100,8 +100,8 @@ def bench_model(geo, repeats=3, fingering="G4", **scheme):
 def bench_coupled(geo, repeats=3, fingering="G4", **scheme):
     """120 s of the simulated rig regulating the theta ramp into the recorder."""
     try:
-        from artmouth.regulate.settings import controller_preset
         from artmouth.plant.parameters import RigParameters
+        from artmouth.regulate.settings import controller_preset
         from artmouth.rig.simulated import SimulatedRig
     except Exception as exc:
         return None, f"rig not available ({type(exc).__name__}: {exc})"

@@ -19,7 +19,6 @@ Prints, each against its target:
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import subprocess
 import sys
@@ -27,14 +26,14 @@ import time
 
 import numpy as np
 
-from artmouth.experiments import regulation as ex
 from artmouth.engine import HalfStats, run
+from artmouth.experiments import regulation as ex
 from artmouth.experiments.plans import protocol_for
+from artmouth.plant import static_model as sm
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.plant import static_model as sm
 
 FULL = RigParameters()
 CLEAN = FULL.with_overrides({"valve": {"friction": False}, "sensor": {"noise": False}})

@@ -33,16 +33,16 @@ def bench_reproduce(out: Path) -> None:
     print(text_table(res.rows))
     c = res.counts()
     print(f"  {c['pass']} pass, {c['fail']} fail, {c['pending']} pending")
-    print(f"  stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in res.timings.items()))
+    print("  stages: " + ", ".join(f"{k} {v:.1f} s" for k, v in res.timings.items()))
     print(f"  {'reproduce wall time':<40} {wall:8.1f} s   target <= 300 s   {'PASS' if wall <= 300 else 'FAIL'}")
 
 
 def bench_compare(out: Path) -> None:
-    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
     from artmouth.report import compare, load_runs
     from artmouth.report.html import write_html
     from artmouth.report.pdf import write_pdf
+    from artmouth.runner import run_protocol
 
     print("\nramp_G4.yaml (chamfered) vs ramp_G4_straight.yaml (straight), 120 s up/down ramps")
     paths = []
@@ -57,7 +57,7 @@ def bench_compare(out: Path) -> None:
     write_pdf(cmp, out / "compare.pdf")
     wall = time.perf_counter() - t0
     print(f"  {'geometry':<10} {'':<6} {'artmouth (theta)':>22} {'Pa':>16} {'paper':>7}")
-    for s, geom in zip(cmp.runs, ("chamfered", "straight")):
+    for s, geom in zip(cmp.runs, ("chamfered", "straight"), strict=False):
         rc = s.regime_change
         if rc is None:
             print(f"  {geom:<10} no regime change found")

@@ -16,9 +16,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from artmouth.runner import run_protocol
 from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol_text
+from artmouth.runner import run_protocol
 
 MAX_PA = 600.0
 HOLD = "- {type: ramp, from_pa: 0, to_pa: 400, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"

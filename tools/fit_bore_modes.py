@@ -56,7 +56,7 @@ def openwind_geometry(bore: dict, scale: float | None = None):
     k = float(scale if scale is not None else bore["bore"].get("axial_scale", 1.0))
     prof = [[float(x) * k, float(d)] for x, d in bore["bore"]["profile"]]
     prof.append([float(bore["bore"]["length_m"]) * k, float(bore["bore"]["end_diameter_m"])])
-    main = [[x0, x1, d0 / 2, d1 / 2, "linear"] for (x0, d0), (x1, d1) in zip(prof[:-1], prof[1:])]
+    main = [[x0, x1, d0 / 2, d1 / 2, "linear"] for (x0, d0), (x1, d1) in zip(prof[:-1], prof[1:], strict=False)]
     holes = [["label", "position", "radius", "length"]]
     for h in bore["holes"]:
         holes.append([h["label"], float(h["position_m"]) * k, float(h["diameter_m"]) / 2, float(h["chimney_m"])])
@@ -219,7 +219,7 @@ def main(argv=None):
                 "openwind_peaks": [{"f": round(f, 2), "abs_Y": float(f"{a:.4e}"), "Q": round(q, 1)}
                                    for f, a, q in pk],
                 "generated_by": "tools/fit_bore_modes.py",
-                "generated_utc": dt.datetime.now(dt.timezone.utc).strftime("%Y-%m-%dT%H:%MZ"),
+                "generated_utc": dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%MZ"),
             },
         }
         out = Path(args.out) / f"{note}_bore.yaml"

@@ -7,7 +7,7 @@ hysteresis, whistle tones); :mod:`.plotting` draws them; :mod:`.cli` is the
 """
 
 from .analysis import AnalysisResult, analyze
-from .recording import Recording
 from .analysis_settings import AnalysisSettings
+from .recording import Recording
 
 __all__ = ["AnalysisResult", "AnalysisSettings", "Recording", "analyze"]

@@ -13,16 +13,14 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError
 
+from .analysis_settings import AnalysisSettings
 from .jet import JetFrames, jet_frames
 from .recording import Recording
-from .regimes import (BROADBAND, KIND_NAMES, NONPERIODIC, QUASI_PERIODIC, SILENT, FrameClasses,
-                      classify_frames)
-from .analysis_settings import AnalysisSettings
+from .regimes import BROADBAND, KIND_NAMES, NONPERIODIC, QUASI_PERIODIC, SILENT, FrameClasses, classify_frames
 from .spectrogram import Spectrogram, spectrogram
 from .stft import ModeAmplitudes, mode_amplitudes
 from .sweeps import Sweep, segment_sweeps, smooth
-from .transitions import (Hysteresis, Transition, find_transitions, hysteresis,
-                          oscillation_thresholds)
+from .transitions import Hysteresis, Transition, find_transitions, hysteresis, oscillation_thresholds
 from .uncertainty import Budget, threshold_budgets
 from .whistle import WhistleTone, describe_islands, find_whistle_tones
 

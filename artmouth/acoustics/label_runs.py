@@ -22,7 +22,7 @@ def fill_short_runs(mask: np.ndarray, min_len: int, value: bool) -> np.ndarray:
     frames are flipped (e.g. close short gaps, or drop short bursts)."""
     out = np.asarray(mask, bool).copy()
     start, stop, val = runs(out)
-    for s, e, v in zip(start, stop, val):
+    for s, e, v in zip(start, stop, val, strict=False):
         if v == value and e - s < min_len:
             out[s:e] = not value
     return out

@@ -97,14 +97,14 @@ def plot_transition_diagram(result: AnalysisResult, ax=None, modes: tuple[int, .
     ax.set_xlim(lo_x, hi_x + 0.02 * (hi_x - lo_x))
     span = max(hi_x - lo_x, 1e-9)
     marks = _threshold_marks(result, direction)
-    for (value, text), row in zip(marks, _label_rows([m[0] for m in marks], span)):
+    for (value, text), row in zip(marks, _label_rows([m[0] for m in marks], span), strict=False):
         ax.axvline(value, color="0.15", lw=0.9, ls="--", zorder=3)
         ax.annotate(text, (value, 1.0), xycoords=("data", "axes fraction"),
                     xytext=(3, -4 - 12 * row), textcoords="offset points", va="top", ha="left",
                     fontsize=8, color="0.1", zorder=4,
                     bbox=dict(boxstyle="square,pad=0.1", fc="white", ec="none", alpha=0.8))
     whistles = [w for w in result.whistle_tones if w.direction == direction]
-    for (w, row) in zip(whistles, _label_rows([w.theta_min for w in whistles], span)):
+    for (w, row) in zip(whistles, _label_rows([w.theta_min for w in whistles], span), strict=False):
         ax.axvspan(w.theta_min, w.theta_max, color=_WHISTLE, alpha=0.7, lw=0, zorder=0)
         ax.annotate(f"whistle m{w.mode}\n{w.level_db_re_main:.0f} dB", (w.theta_min, 0.0),
                     xycoords=("data", "axes fraction"), xytext=(1, 3 + 22 * row),
@@ -124,7 +124,7 @@ def transition_diagram(result: AnalysisResult, axes=None, modes: tuple[int, ...]
     if axes is None:
         fig = Figure(figsize=(8.0, 7.0), layout="constrained")
         axes = list(fig.subplots(2, 1, sharex=True, sharey=True))
-    for d, ax in zip(("up", "down"), axes):
+    for d, ax in zip(("up", "down"), axes, strict=False):
         plot_transition_diagram(result, ax, modes, d)
     axes[0].set_xlabel("")
     return axes

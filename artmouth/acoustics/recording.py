@@ -109,7 +109,7 @@ class Recording:
                                  f"{self.acoustic_rate_hz / 2:g} Hz")
         if self.mode_frequencies_hz is not None:
             modes = tuple(_positive("mode frequency", f, "Hz") for f in self.mode_frequencies_hz)
-            if not modes or any(b <= a for a, b in zip(modes, modes[1:])):
+            if not modes or any(b <= a for a, b in zip(modes, modes[1:], strict=False)):
                 raise ParameterError("mode_frequencies_hz", self.mode_frequencies_hz,
                                      "a non-empty increasing list of frequencies (Hz)")
             s(self, "mode_frequencies_hz", modes)

@@ -14,8 +14,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .label_runs import runs
 from .analysis_settings import AnalysisSettings
+from .label_runs import runs
 from .spectrogram import Spectrogram
 
 SILENT, PERIODIC, WHISTLE, QUASI_PERIODIC, BROADBAND = 0, 1, 2, 3, 4
@@ -59,7 +59,7 @@ class FrameClasses:
         """Frames that are not silent."""
         return self.kind != SILENT
 
-    def with_kind(self, kind: np.ndarray) -> "FrameClasses":
+    def with_kind(self, kind: np.ndarray) -> FrameClasses:
         return replace(self, kind=np.asarray(kind, np.int8))
 
 
@@ -273,7 +273,7 @@ def classify_features(t_s: np.ndarray, feats: FrameFeatures, df: float, hop_s: f
     min_frames = max(1, int(round(s.min_nonperiodic_s / hop_s)))
     nonper = np.isin(kind, NONPERIODIC)
     start, stop, val = runs(nonper)
-    for a, b, v in zip(start, stop, val):
+    for a, b, v in zip(start, stop, val, strict=False):
         if v and b - a < min_frames:
             kind[a:b] = np.where(regime[a:b] > 0, PERIODIC, SILENT)
             fb[a:b] = np.nan

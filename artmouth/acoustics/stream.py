@@ -38,13 +38,12 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
+from .analysis_settings import AnalysisSettings
 from .jet import JetFrames
 from .recording import RHO_DEFAULT, _positive
-from .regimes import FrameFeatures, _steady, classify_features, frame_features
-from .analysis_settings import AnalysisSettings
+from .regimes import FrameFeatures, classify_features, frame_features
 from .spectrogram import Spectrogram
 from .stft import _CHUNK_SAMPLES, ModeAmplitudes, interior_slices, make_stft, nearest_bins
-
 
 _FEATURE_FIELDS = ("floor_pa", "amp", "freq", "power", "candidate", "line_row", "line_hz", "line_amp")
 
@@ -365,7 +364,7 @@ class StreamAnalyzer:
             raise ParameterError("f1", f1, f"below the Nyquist frequency {fs / 2:g} Hz")
         if mode_frequencies_hz is not None:
             modes_t = tuple(_positive("mode frequency", f, "Hz") for f in mode_frequencies_hz)
-            if not modes_t or any(b <= a for a, b in zip(modes_t, modes_t[1:])):
+            if not modes_t or any(b <= a for a, b in zip(modes_t, modes_t[1:], strict=False)):
                 raise ParameterError("mode_frequencies_hz", mode_frequencies_hz,
                                      "a non-empty increasing list of frequencies (Hz)")
             mode_frequencies_hz = modes_t

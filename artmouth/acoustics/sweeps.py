@@ -80,7 +80,7 @@ def segment_sweeps(t_s: np.ndarray, pm_pa: np.ndarray, hop_s: float, smooth_s: f
     if len(tp) < 2:
         return [Sweep("hold", 0, n, float(t_s[0]), float(t_s[-1]), float(pm[0]), float(pm[-1]))]
     out = []
-    for a, b in zip(tp[:-1], tp[1:]):
+    for a, b in zip(tp[:-1], tp[1:], strict=False):
         stop = b + 1 if b == n - 1 else b
         change = pm[b] - pm[a]
         direction = "up" if change > delta else "down" if change < -delta else "hold"

@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .analysis_settings import AnalysisSettings
 from .edges import refine_edge
 from .jet import JetFrames
-from .regimes import NONPERIODIC, PERIODIC, FrameClasses
 from .label_runs import runs
-from .analysis_settings import AnalysisSettings
+from .regimes import NONPERIODIC, PERIODIC, FrameClasses
 from .stft import ModeAmplitudes
 from .sweeps import Sweep
 
@@ -90,7 +90,7 @@ def find_transitions(frames: FrameClasses, jet: JetFrames, theta_smooth: np.ndar
         length = stop - start
         stable = (val > 0) & (length >= min_run) | (val == 0) & (length >= min_silent)
         idx = np.flatnonzero(stable)
-        for i, j in zip(idx[:-1], idx[1:]):
+        for i, j in zip(idx[:-1], idx[1:], strict=False):
             if val[i] == val[j]:
                 continue
             last_old, first_new = stop[i] - 1, start[j]

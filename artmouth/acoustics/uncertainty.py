@@ -141,7 +141,7 @@ class Inputs:
     sensor_offset_pa: float
 
     @classmethod
-    def of(cls, recording, settings) -> "Inputs":
+    def of(cls, recording, settings) -> Inputs:
         env_d = (getattr(recording, "meta", None) or {}).get("environment")
         env = Environment.from_dict(env_d) if isinstance(env_d, dict) else NOMINAL
         b = env.density_budget()

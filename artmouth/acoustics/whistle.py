@@ -16,11 +16,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .analysis_settings import AnalysisSettings
 from .edges import refine_edge
 from .jet import JetFrames
-from .regimes import PERIODIC, WHISTLE, FrameClasses
 from .label_runs import fill_short_runs, runs
-from .analysis_settings import AnalysisSettings
+from .regimes import PERIODIC, WHISTLE, FrameClasses
 from .stft import ModeAmplitudes
 from .sweeps import Sweep
 
@@ -63,7 +63,7 @@ def find_whistle_tones(frames: FrameClasses, jet: JetFrames, sweeps: list[Sweep]
         sl = slice(sw.start, sw.stop)
         sounding = fill_short_runs(frames.sounding[sl], gap, value=False)
         start, stop, val = runs(sounding)
-        blocks = [(a, b) for a, b, v in zip(start, stop, val) if v]
+        blocks = [(a, b) for a, b, v in zip(start, stop, val, strict=False) if v]
         if sw.direction == "down":
             blocks = blocks[::-1]
         for a, b in blocks:
@@ -85,7 +85,7 @@ def find_whistle_tones(frames: FrameClasses, jet: JetFrames, sweeps: list[Sweep]
 def _longest_run(mask: np.ndarray) -> int:
     """Length (frames) of the longest run of True in ``mask``."""
     start, stop, val = runs(mask)
-    return int(max((e - b for b, e, v in zip(start, stop, val) if v), default=0))
+    return int(max((e - b for b, e, v in zip(start, stop, val, strict=False) if v), default=0))
 
 
 def describe_islands(islands: list[tuple], frames: FrameClasses, jet: JetFrames,

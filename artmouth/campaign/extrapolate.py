@@ -119,7 +119,7 @@ def extrapolate_table(df, manifest: dict, exponent=None) -> list[RateFit]:
     keyed = done.groupby(groups, dropna=False) if groups else [((), done)]
     for key, sub in keyed:
         key = key if isinstance(key, tuple) else (key,)
-        label = ", ".join(f"{g}={v}" for g, v in zip(groups, key)) or "all points"
+        label = ", ".join(f"{g}={v}" for g, v in zip(groups, key, strict=False)) or "all points"
         for quantity, q in sub.groupby("quantity"):
             direction = "up" if quantity.startswith("theta_up") else "down"
             col = f"ramp_rate_{direction}_pa_s"
@@ -140,7 +140,7 @@ def measured_shift(df, fit: RateFit, group_by: list[str], span_pa: float | None)
         return None
     direction = "up" if fit.quantity.startswith("theta_up") else "down"
     sub = df[(df["quantity"] == fit.quantity) & (df["status"] == "done")]
-    for g, v in zip(group_by, [s.split("=", 1)[1] for s in fit.group.split(", ")] if group_by else []):
+    for g, v in zip(group_by, [s.split("=", 1)[1] for s in fit.group.split(", ")] if group_by else [], strict=False):
         sub = sub[sub[g].astype(str) == v]
     rate = sub[f"ramp_rate_{direction}_pa_s"].to_numpy(float)
     ref = sub[np.isclose(rate, span_pa / fit.reference_duration_s, rtol=1e-9)]

@@ -113,11 +113,11 @@ def expand(loaded_path: Path, campaign: Campaign, base: Protocol, base_data: dic
             except ArtmouthError as exc:
                 raise InputFileError(f"{source}: {exc}") from None
     points = []
-    for index, combo in enumerate(itertools.product(*[list(zip(*[v for _, v in entry])) for entry in columns])):
+    for index, combo in enumerate(itertools.product(*[list(zip(*[v for _, v in entry], strict=False)) for entry in columns])):
         values = {}
         data = base_data
-        for entry, picked in zip(columns, combo):
-            for (path, _), value in zip(entry, picked):
+        for entry, picked in zip(columns, combo, strict=False):
+            for (path, _), value in zip(entry, picked, strict=False):
                 values[path] = value
                 data = set_path(data, parsed[path], value)
         where = f"{source}: point {index} ({', '.join(f'{k}={v!r}' for k, v in values.items())})"

@@ -57,7 +57,7 @@ def quantity_figure(df, quantity: str, axes: list[str]) -> Figure:
     fig = Figure(figsize=(4.6 * len(axes), 3.4), layout="constrained")
     panels = fig.subplots(1, len(axes), squeeze=False)[0]
     unit = next((u for u in sub["unit"] if u), "")
-    for ax, axis in zip(panels, axes):
+    for ax, axis in zip(panels, axes, strict=False):
         others = [a for a in axes if a != axis]
         series = sub.groupby(others[0], dropna=False) if others else [(None, sub)]
         xs_all = sorted(sub[axis].unique(), key=str) if not _numeric(sub[axis].unique()) else None
@@ -125,7 +125,7 @@ def extrapolation_figure(df, fits: list[RateFit], group_by: list[str]) -> Figure
         ax = panels[pairs.index(pair)]
         direction = "up" if f.quantity.startswith("theta_up") else "down"
         sub = df[(df["quantity"] == f.quantity) & (df["status"] == "done")]
-        for g, v in zip(group_by, [s.split("=", 1)[1] for s in f.group.split(", ")] if group_by else []):
+        for g, v in zip(group_by, [s.split("=", 1)[1] for s in f.group.split(", ")] if group_by else [], strict=False):
             sub = sub[sub[g].astype(str) == v]
         color = colors.setdefault(f.group, f"C{len(colors)}")
         r = sub[f"ramp_rate_{direction}_pa_s"].to_numpy(float)
@@ -191,7 +191,7 @@ def build_html(df, manifest: dict, fits: list[RateFit], dpi: int = 100) -> str:
     failed = df[df["status"] == "failed"].drop_duplicates("point")
     missing = df[df["status"] == "missing"].drop_duplicates("point")
     n_points = df["point"].nunique()
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     title = f"campaign {manifest['name']}"
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_e(title)}</title>"
              f"<style>{CSS}</style></head><body>", f"<h1>{_e(title)}</h1>",

@@ -12,7 +12,7 @@ axis whose members advance together). Unknown keys are errors except in ``metada
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
@@ -103,7 +103,7 @@ def _axis_kind(v: Any) -> str:
     return "zip" if isinstance(v, dict) and "zip" in v else "axis"
 
 
-AxisEntry = Annotated[Union[Annotated[Axis, Tag("axis")], Annotated[Zip, Tag("zip")]], Discriminator(_axis_kind)]
+AxisEntry = Annotated[Annotated[Axis, Tag("axis")] | Annotated[Zip, Tag("zip")], Discriminator(_axis_kind)]
 
 
 class Extrapolation(_Strict):
@@ -115,7 +115,7 @@ class Extrapolation(_Strict):
     """
 
     segment: Annotated[int, Field(ge=0)]  #: index of the ramp or up_down_ramp in the trajectory
-    exponent: Union[Annotated[float, Field(gt=0.0, le=3.0)], Literal["free"]] = 1.0
+    exponent: Annotated[float, Field(gt=0.0, le=3.0)] | Literal["free"] = 1.0
     group_by: list[str] = Field(default_factory=list)
     reference_duration_s: Annotated[float, Field(gt=0.0)] | None = None  #: report the bias of a ramp this long (s)
 

@@ -6,13 +6,11 @@ Every user error prints one line ``error: ...`` on stderr and exits with code 2.
 from __future__ import annotations
 
 import json
-
 from pathlib import Path
 
 import click
 
 from artmouth.commands.oneline import OneLineCommand, fail
-
 from artmouth.errors import ArtmouthError, InputFileError
 
 
@@ -58,9 +56,8 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
     import shutil
     import tempfile
 
-    from artmouth.outputs import check_output, commit
-
     from artmouth.acoustics.plotting import save_figures
+    from artmouth.outputs import check_output, commit
 
     try:
         figures.mkdir(parents=True, exist_ok=True)
@@ -75,7 +72,7 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
         targets = [figures / p.name for p in made]
         for t in targets:
             check_output(t, inputs=inputs, force=force, what="--figures")
-        for p, t in zip(made, targets):
+        for p, t in zip(made, targets, strict=False):
             commit(p, t, force=force, label=f"--figures {str(t)!r}")
         return targets
     finally:

@@ -16,7 +16,6 @@ from pathlib import Path
 import click
 
 from artmouth.commands.oneline import OneLineGroup
-
 from artmouth.errors import ArtmouthError, ParameterError
 
 FIGURES = ("4", "5", "7", "8", "10", "11", "12", "13")
@@ -405,7 +404,7 @@ def experiment_command(kind, out, profile, rig_file, seed):
     force, inputs = _output_context()
     for path in paths:  # all of them before the first experiment runs
         check_output(path, inputs=inputs, force=force)
-    for e, path in zip(exps, paths):
+    for e, path in zip(exps, paths, strict=False):
         _save_run(e.run(rig, seed=seed), path)
         click.echo(f"{e.name}: {e.duration_s:g} s written to {path}")
 
@@ -419,8 +418,8 @@ def experiment_command(kind, out, profile, rig_file, seed):
 @click.option("--seed", type=int, default=0, show_default=True, help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
-    from artmouth.experiments import identification as ex
     from artmouth.design import paper_figures as figures
+    from artmouth.experiments import identification as ex
     from artmouth.regulate import tuning
     from artmouth.regulate.settings import controller_preset
 
@@ -489,7 +488,7 @@ def identify_valve_command(runs, as_json, out):
     if as_json:
         click.echo(json.dumps({"supplies": [f.to_dict() for f in fits]}))
     else:
-        for r, f in zip(runs, fits):
+        for r, f in zip(runs, fits, strict=False):
             d = f.to_dict()
             click.echo(f"{Path(r).name}: P1 = {f.p1_rel_bar:g} bar")
             for k in ("onset_ma", "hysteresis_ma", "ksv"):

@@ -12,8 +12,6 @@ import json
 import click
 
 from artmouth.commands.oneline import OneLineCommand
-
-
 from artmouth.io.export import FORMATS, WAV_FORMATS, export
 from artmouth.io.reader import open_run
 from artmouth.io.recover import recover
@@ -63,7 +61,7 @@ def inspect_command(run: str, as_json: bool):
         rows.append((c["topic"], c["schema"], str(c["messages"]), rate))
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     for row in rows:
-        click.echo("  " + "  ".join(v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(row, widths))).rstrip())
+        click.echo("  " + "  ".join(v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(row, widths, strict=False))).rstrip())
     if d["attachments"]:
         click.echo("attachments  " + ", ".join(d["attachments"]))
     click.echo("metadata")

@@ -16,10 +16,9 @@ import time
 from pathlib import Path
 
 import click
-
-from artmouth.commands.oneline import OneLineGroup
 import numpy as np
 
+from artmouth.commands.oneline import OneLineGroup
 from artmouth.errors import ArtmouthError
 
 CYCLES_480 = 480e6 / 25e3  #: cycles of a 480 MHz M7 per 40 us control period
@@ -71,7 +70,7 @@ def truncate_plan(plan, seconds: float):
             continue
         if seg.target is not None:
             times = [float(x) for x in seg.target.times_s if x < left]
-            ps = [float(p) for x, p in zip(seg.target.times_s, seg.target.pressures_pa) if x < left]
+            ps = [float(p) for x, p in zip(seg.target.times_s, seg.target.pressures_pa, strict=False) if x < left]
             end = float(seg.target.at(np.array([left]))[0])
             out.append(dataclasses.replace(seg, target=PiecewiseLinear(tuple(times + [left]), tuple(ps + [end]))))
         else:

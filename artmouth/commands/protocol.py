@@ -29,9 +29,7 @@ def list_protocols() -> None:
 def validate(file: str) -> None:
     """Check a protocol file without running it."""
     from artmouth.protocol.loader import load_protocol
-    from artmouth.protocol.plan import make_plan
-
-    from artmouth.protocol.plan import plan_warnings
+    from artmouth.protocol.plan import make_plan, plan_warnings
 
     loaded = load_protocol(file)
     plan = make_plan(loaded.protocol)
@@ -83,10 +81,10 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
 
     STOP.guard()  # first: a signal from here on is a flag, never an exception mid-clean-up
     from artmouth.engine.progress import ProgressBar
-    from artmouth.runner import dry_run as describe, run_protocol, with_options
     from artmouth.protocol.loader import load_protocol
-
     from artmouth.protocol.plan import make_plan, plan_warnings
+    from artmouth.runner import dry_run as describe
+    from artmouth.runner import run_protocol, with_options
 
     loaded = with_options(load_protocol(file), plant_variation=plant_variation, calibration=calibration)
     _check_outputs(loaded, output, json_summary, force)

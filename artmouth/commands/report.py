@@ -13,8 +13,6 @@ import click
 
 from artmouth.commands.oneline import OneLineCommand, OneLineGroup
 
-
-
 _RUN = click.Path(dir_okay=False, path_type=Path)
 
 
@@ -52,11 +50,10 @@ def compare_command(runs, output, pdf_path, json_path, allow_mixed, title, force
     spectrograms, regulation quality and metadata."""
     import json
 
+    from artmouth.errors import InputFileError
     from artmouth.report.compare import compare
     from artmouth.report.html import write_html
     from artmouth.report.loaded_run import load_runs, precheck
-
-    from artmouth.errors import InputFileError
 
     if output.suffix.lower() not in (".html", ".htm"):
         raise InputFileError(f"{output}: the report must be an .html file (use --pdf for a PDF)")
@@ -119,7 +116,6 @@ def _summary(cmp) -> str:
 def _figure_command(kind: str):
     def command(run, output, force):
         from artmouth.outputs import atomic_output
-
         from artmouth.report.figures import figure_format, save_figure, single_figure
         from artmouth.report.loaded_run import load_run
 
@@ -161,9 +157,8 @@ def reproduce(out_dir, keep_runs, strict, as_json, force):
     import json
 
     from artmouth.outputs import check_directory_output
-
-    from artmouth.report.reproduce import reproduce as run_all
     from artmouth.report.reproduce import parameter_line, summary_line, text_table
+    from artmouth.report.reproduce import reproduce as run_all
 
     check_directory_output(out_dir, force=force)
     res = run_all(out_dir, keep_runs=keep_runs, force=force, log=lambda m: click.echo(m, err=True))

@@ -19,12 +19,11 @@ import control as ct  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from artmouth.constants import LPM_PER_M3S  # noqa: E402
+from artmouth.plant.parameters import RigParameters  # noqa: E402
 from artmouth.regulate import describing as dsc  # noqa: E402
 from artmouth.regulate import identify as idf  # noqa: E402
 from artmouth.regulate import linear as lin  # noqa: E402
 from artmouth.regulate.tuning import StepPrediction  # noqa: E402
-from artmouth.plant.parameters import RigParameters  # noqa: E402
 
 DATASHEET_KV = 0.04  #: the manufacturer's kv (m^3/h), paper III.A.2
 

@@ -164,7 +164,7 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
 
     def model_thresholds(x) -> dict:
         checkpoint()
-        values = {name: float(v) for name, v in zip(free, x)}
+        values = {name: float(v) for name, v in zip(free, x, strict=False)}
         model = RecorderModel(fg, geo, acoustic_rate_hz=fs, seed=seed, pm_max_pa=max(1.2 * float(pm.max()), 10.0),
                               air_density_kg_m3=recording.rho_kg_m3, **base, **values)
         span["theta"] = max(span["theta"], float(model.theta(np.array([float(pm.max())]))[0]))
@@ -176,7 +176,7 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
 
     def cost(x) -> float:
         x = np.clip(x, [bounds[k][0] for k in free], [bounds[k][1] for k in free])
-        entry = {"values": dict(zip(free, map(float, x)))}
+        entry = {"values": dict(zip(free, map(float, x), strict=False))}
         try:
             got = model_thresholds(x)
             c = threshold_cost(got, targets, tolerance, span["theta"])
@@ -186,12 +186,12 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
             c = len(TARGETS) * (REFUSED_SPANS * max(span["theta"], 1.0) / tolerance) ** 2
             outcome, entry["refused"] = f"refused by the model ({e})", str(e)
         history.append({**entry, "achieved": got, "cost": float(c)})
-        log(f"  {len(history):3d}: " + ", ".join(f"{k} {v:.5g}" for k, v in zip(free, x))
+        log(f"  {len(history):3d}: " + ", ".join(f"{k} {v:.5g}" for k, v in zip(free, x, strict=False))
             + f" -> {outcome} (cost {c:.3g})")
         return c
 
     x0 = np.array([min(max(start[k], bounds[k][0]), bounds[k][1]) for k in free])
-    for k, x in zip(free, x0):
+    for k, x in zip(free, x0, strict=False):
         if x != start[k]:
             log(f"  {k}: the file's {start[k]:g} is outside its physical range {bounds[k][0]:g}-{bounds[k][1]:g}; "
                 f"starting from {x:g}")

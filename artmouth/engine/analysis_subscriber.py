@@ -16,7 +16,7 @@ blocks (a block the live view dropped) restarts the analyser at the next block.
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 

@@ -42,9 +42,9 @@ import time
 
 import numpy as np
 
-from artmouth.errors import ArtmouthError
 from artmouth.engine.analysis_subscriber import AnalysisSubscriber
 from artmouth.engine.core import Start, Stop, Subscriber
+from artmouth.errors import ArtmouthError
 from artmouth.signals import SignalBlock
 
 REGIME_TOPIC = "/regime"

@@ -74,7 +74,7 @@ def calibrate(runs: Sequence[ex.ExperimentRun], names: Sequence[str] | None = No
     """Fit every identification run and derive the controller's numbers; one run of each kind."""
     names = list(names) if names is not None else [f"run {k}" for k in range(len(runs))]
     by_kind: dict[str, tuple[str, ex.ExperimentRun]] = {}
-    for name, run in zip(names, runs):
+    for name, run in zip(names, runs, strict=False):
         kind = experiment_of(run, name)
         if kind in by_kind:
             raise ParameterError("runs", f"{by_kind[kind][0]} and {name}", f"one {kind} identification run")
@@ -110,7 +110,7 @@ def calibrate(runs: Sequence[ex.ExperimentRun], names: Sequence[str] | None = No
         "artmouth_calibration": CALIBRATION_VERSION,
         "description": "rig calibration from identification runs (artmouth identify all)",
         "source": {"runs": {k: by_kind[k][0] for k in KINDS},
-                   "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")},
+                   "created_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")},
         "controller": {
             "opening_command_v": _e(v0, v0_se, "V"),
             "k_at_1pa_kpa_per_v": _e(k1, k1 * k1_rel, "kPa/V/Pa^n"),

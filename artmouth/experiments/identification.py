@@ -28,19 +28,18 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.plant import static_model as sm
+from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import parse_protocol
 from artmouth.protocol.schema import Protocol
 from artmouth.regulate import identify as idf
-from artmouth.regulate.profiles import evaluate_command, segment_duration as _segment_duration
-from artmouth.regulate import targets as tg
+from artmouth.regulate.profiles import evaluate_command
+from artmouth.regulate.profiles import segment_duration as _segment_duration
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.plant import static_model as sm
-from artmouth.plant.parameters import RigParameters
 
 FLOW_NOISE_M3S = 0.1 / 60_000.0  #: flow-meter noise, rms per sample (0.1 L/min)
 OPENING_NOISE = 0.002  #: armature-position sensor noise, rms per sample (fraction of the stroke)
@@ -90,7 +89,7 @@ class Experiment:
     def rig_parameters(self, params: RigParameters | None = None) -> RigParameters:
         return (params or RigParameters()).with_overrides(self.rig_overrides)
 
-    def run(self, params: RigParameters | None = None, seed: int = 0) -> "ExperimentRun":
+    def run(self, params: RigParameters | None = None, seed: int = 0) -> ExperimentRun:
         """Play the experiment through the engine on a simulated rig (``params`` plus this experiment's changes)."""
         from artmouth.experiments.plans import protocol_for
         from artmouth.protocol.plan import make_plan

@@ -12,18 +12,18 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import parse_protocol
 from artmouth.protocol.schema import Protocol
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.regulate.targets import PiecewiseLinear
-from artmouth.plant.parameters import RigParameters
 
 
 def trajectory(target: PiecewiseLinear) -> list[dict]:
     """Protocol segments (holds and ramps) of a piecewise-linear target; a jump starts the next segment."""
     segs = []
-    knots = list(zip(target.times_s, target.pressures_pa))
-    for (t0, p0), (t1, p1) in zip(knots, knots[1:]):
+    knots = list(zip(target.times_s, target.pressures_pa, strict=False))
+    for (t0, p0), (t1, p1) in zip(knots, knots[1:], strict=False):
         if t1 - t0 <= 0.0:
             continue
         if p0 == p1:

@@ -15,11 +15,11 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError
 from artmouth.experiments.plans import protocol_for
+from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.regulate.step_metrics import StepMetrics, step_metrics
-from artmouth.plant.parameters import RigParameters
 
 RATE_HZ = 25_000.0
 

@@ -9,7 +9,7 @@ firmware's protocol engine. No build dependency beyond gcc and make.
 from __future__ import annotations
 
 import ctypes as C
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -22,7 +22,7 @@ _U = np.ctypeslib.ndpointer(dtype=np.uint32, flags="C_CONTIGUOUS")
 _B = C.c_char_p
 
 
-@lru_cache(maxsize=None)
+@cache
 def load(path: str | None = None) -> C.CDLL:
     """Build (if needed) and load the host library."""
     lib_path = Path(path) if path else _build.build("host-lib")
@@ -182,7 +182,7 @@ class HostApp:
         v = np.zeros(8, dtype=np.uint32)
         self.lib.am_host_app_stream_info(v)
         keys = ("state", "decimation", "head", "underruns", "starved", "tm_dropped", "fault", "closed")
-        return {k: int(x) for k, x in zip(keys, v)}
+        return {k: int(x) for k, x in zip(keys, v, strict=False)}
 
 
 def c_frame_encode(ftype: int, seq: int, payload: bytes) -> bytes:

@@ -18,7 +18,6 @@ import numpy as np
 from artmouth.errors import ArtmouthError
 from artmouth.firmware import wire as W
 
-
 #: frames in flight at most (the PIL firmware's 1 kB receive ring holds 24 exchange frames)
 MAX_WINDOW = 16
 

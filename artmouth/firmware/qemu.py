@@ -28,7 +28,7 @@ from artmouth.errors import ArtmouthError
 from artmouth.firmware import build as _build
 
 MACHINE = "mps2-an500"
-_LIVE: "weakref.WeakSet[_QemuBase]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[_QemuBase] = weakref.WeakSet()
 
 
 def _pdeathsig() -> None:  # in the child, before exec

@@ -30,8 +30,8 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
 from artmouth.firmware.pil import FirmwareError, FirmwareLink
-from artmouth.kernels import pil_plant as PK
 from artmouth.kernels import loop as K
+from artmouth.kernels import pil_plant as PK
 from artmouth.plant.parameters import RigParameters
 from artmouth.rig.simulated import _ROWS, SimulatedRig
 from artmouth.signals import SignalBlock

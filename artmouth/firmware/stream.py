@@ -35,7 +35,7 @@ class StreamError(ArtmouthError):
 class StreamLink(FirmwareLink):
     """A FirmwareLink that hands stream frames to ``self.stream`` (a :class:`TargetStream`)."""
 
-    stream: "TargetStream | None" = None
+    stream: TargetStream | None = None
     corrupt_frames = 0  #: frames from the board that failed COBS or their CRC (counted, not raised)
     last_rx = 0.0  #: time.monotonic() of the last frame decoded
 

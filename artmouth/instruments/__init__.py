@@ -6,9 +6,19 @@ standalone on a prescribed mouth pressure. See :mod:`.recorder` for equations.
 """
 
 from artmouth.kernels.recorder import drive, recorder_step
+
 from .recorder import (
-    CONTROL_RATE_HZ, DEFAULT_ACOUSTIC_RATE_HZ, MIN_ACOUSTIC_RATE_HZ, Fingering, Geometry, Mode,
-    RecorderModel, load_fingering, load_geometry, parse_fingering, parse_geometry,
+    CONTROL_RATE_HZ,
+    DEFAULT_ACOUSTIC_RATE_HZ,
+    MIN_ACOUSTIC_RATE_HZ,
+    Fingering,
+    Geometry,
+    Mode,
+    RecorderModel,
+    load_fingering,
+    load_geometry,
+    parse_fingering,
+    parse_geometry,
 )
 
 __all__ = [

@@ -234,10 +234,10 @@ from artmouth import rng as _rng
 from artmouth.constants import air_density, air_viscosity
 from artmouth.defaults import DEFAULT_FINGERING, DEFAULT_GEOMETRY
 from artmouth.errors import InputFileError, ParameterError
-from artmouth.yamlio import load_yaml
-
 from artmouth.kernels import recorder as K
 from artmouth.kernels.recorder import drive, recorder_step
+from artmouth.yamlio import load_yaml
+
 from .datafiles import find
 
 SPEED_OF_SOUND = 343.2  #: m/s at 20 degC
@@ -352,7 +352,7 @@ XI_LEAK_HZ = 5.0  #: corner of the leak of Fletcher's acoustic-displacement inte
 JET_DRIVE_FIELDS = ("kappa", "alpha_i_h", "y0_over_h", "half_width_over_h", "receptivity")
 
 
-def jet_length_m(geo: "Geometry") -> float:
+def jet_length_m(geo: Geometry) -> float:
     """Free length of the jet, from its separation point to the labium (m).
 
     A flue exit with chamfers is an expansion the channel's laminar boundary layers cannot follow

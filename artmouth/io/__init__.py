@@ -8,9 +8,10 @@ and :mod:`artmouth.io.writer`.
 """
 
 from artmouth.errors import OutputFileError
+
+from .export import export
 from .reader import Run, open_run
 from .recover import recover
 from .writer import RunWriter
-from .export import export
 
 __all__ = ["RunWriter", "open_run", "Run", "recover", "export", "OutputFileError"]

@@ -16,9 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from artmouth.errors import ArtmouthError, InputFileError
-
 from artmouth.acoustics.recording import Recording, run_air
+from artmouth.errors import ArtmouthError, InputFileError
 
 
 def _rate(t: np.ndarray, what: str, source: str) -> float:
@@ -106,7 +105,7 @@ class _MedianStep:
         d = np.diff(np.concatenate(([self.last], t)) if self.last is not None else t)
         self.last = float(t[-1])
         vals, counts = np.unique(d, return_counts=True)
-        for v, c in zip(vals.tolist(), counts.tolist()):
+        for v, c in zip(vals.tolist(), counts.tolist(), strict=False):
             self.counts[v] = self.counts.get(v, 0) + c
 
     def rate(self, what: str, source: str) -> float:

@@ -344,7 +344,7 @@ class Run:
                 parts.append(codec.decode_fixed(raw))
             else:
                 mv = memoryview(data)
-                datas = [mv[o + 31 : o + 9 + int(n)] for o, n in zip(offs.tolist(), lengths.tolist())]
+                datas = [mv[o + 31 : o + 9 + int(n)] for o, n in zip(offs.tolist(), lengths.tolist(), strict=False)]
                 parts.append(codec.decode_many(datas))
         if parts:
             vals = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}

@@ -72,7 +72,6 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS, SignalBlock
 
 from . import schemas as S
-from ._mcapw import McapFileWriter
 from ._common import (
     FORMAT_NAME,
     RECORDING_RECORD,
@@ -86,6 +85,7 @@ from ._common import (
     one_line,
     to_jsonable,
 )
+from ._mcapw import McapFileWriter
 
 _BLOCK, _EVENT, _FLUSH, _FINISH = range(4)
 CHUNK_SIZE = 1024 * 1024
@@ -269,7 +269,7 @@ class RunWriter:
                         "format": FORMAT_NAME,
                         "schema_version": S.SCHEMA_VERSION,
                         "start_ns": self.start_ns,
-                        "start_time_utc": _dt.datetime.fromtimestamp(self.start_ns / 1e9, _dt.timezone.utc).isoformat(),
+                        "start_time_utc": _dt.datetime.fromtimestamp(self.start_ns / 1e9, _dt.UTC).isoformat(),
                         "artmouth_version": artmouth.__version__,
                         "control_signals": {k: CONTROL_SIGNALS[k] for k in self._control_signals},
                         "acoustic_signals": {k: ACOUSTIC_SIGNALS[k] for k in self._acoustic_signals},
@@ -530,7 +530,7 @@ class RunWriter:
             self._register("control", rate)
         n = data.shape[1]
         log = clock.ns(start, rate)
-        arrays = dict(zip(self._control_signals, data))
+        arrays = dict(zip(self._control_signals, data, strict=False))
         w.add_message(self._channels["control"], log, self._control_codec.encode(start, rate, arrays), seq)
         c = self._counts
         c["blocks"] += 1
@@ -544,7 +544,7 @@ class RunWriter:
             if "acoustic" not in self._channels:
                 self._register("acoustic", arate)
             alog = clock.ns(astart, arate)
-            body = self._acoustic_codec.encode(astart, arate, dict(zip(self._acoustic_signals, adata)))
+            body = self._acoustic_codec.encode(astart, arate, dict(zip(self._acoustic_signals, adata, strict=False)))
             w.add_message(self._channels["acoustic"], alog, body, seq)
             c["acoustic_samples"] += adata.shape[1]
             self._max_block_s = max(self._max_block_s, adata.shape[1] / arate)
@@ -555,7 +555,7 @@ class RunWriter:
         self._dirty = True
 
     def _write_telemetry(self, ms: np.ndarray, means: np.ndarray):
-        values = dict(zip(self._control_signals, means))
+        values = dict(zip(self._control_signals, means, strict=False))
         values["t_s"] = ms / 1000.0
         values["error_pa"] = values["target_pa"] - values["pm_measured_pa"]
         logs = np.uint64(self.start_ns) + ms.astype(np.uint64) * np.uint64(1_000_000)

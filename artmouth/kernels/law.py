@@ -9,10 +9,10 @@ import math
 
 import numba as nb
 
-from artmouth.kernels.layout import declare
+from artmouth.kernels.layout import slot_count
 
 #: the controller's parameter array (float64), packed by artmouth.regulate.law.pack_controller
-N_PARAMS = declare(globals(), "P_", [
+N_PARAMS = slot_count("P_", [
     ('OPEN_LOOP', '1: no feedback, command = feed-forward + excitation'),
     ('KP', 'proportional gain (V/kPa)'),
     ('KI0', 'integral gain at the reference point (V/(kPa s))'),
@@ -47,9 +47,44 @@ N_PARAMS = declare(globals(), "P_", [
     ('RATE', '1 / dt'),
     ('I_START', 'integral term at start (V)'),
 ])
+# <slots P_> generated from the declaration above by python -m artmouth.kernels.layout
+P_OPEN_LOOP = 0
+P_KP = 1
+P_KI0 = 2
+P_UMIN = 3
+P_UMAX = 4
+P_SCHEDULE = 5
+P_GAMMA = 6
+P_V0 = 7
+P_KLP_TAU = 8
+P_KREF = 9
+P_KFLOOR = 10
+P_BETA = 11
+P_TAU_PER_K = 12
+P_KI_MAX = 13
+P_DITHER_SHAPE = 14
+P_DITHER_AMP = 15
+P_DITHER_FREQ = 16
+P_COULOMB = 17
+P_COULOMB_THRESH = 18
+P_FF_STATIC = 19
+P_FF_DERIV = 20
+P_FF_TAU = 21
+P_DT = 22
+P_NOTCH_ON = 23
+P_NB0 = 24
+P_NB1 = 25
+P_NB2 = 26
+P_NA1 = 27
+P_NA2 = 28
+P_FF_A = 29
+P_KLP_A = 30
+P_RATE = 31
+P_I_START = 32
+# </slots P_>
 
 #: the controller's state array (float64)
-N_STATE = declare(globals(), "S_", [
+N_STATE = slot_count("S_", [
     ('INTEGRAL', 'integral term (V)'),
     ('K_RAW', 'gradient estimate of K (kPa/V)'),
     ('K_HAT', 'low-passed estimate used by the schedule (kPa/V)'),
@@ -62,6 +97,19 @@ N_STATE = declare(globals(), "S_", [
     ('NOTCH2', 'notch memory'),
     ('K_HOLD', 'sign of the first error while K_hat is held >= K0 after a step from rest, 0 once released'),
 ])
+# <slots S_> generated from the declaration above by python -m artmouth.kernels.layout
+S_INTEGRAL = 0
+S_K_RAW = 1
+S_K_HAT = 2
+S_PREV_TARGET = 3
+S_DERIV = 4
+S_PHASE = 5
+S_KI = 6
+S_U_PI = 7
+S_NOTCH1 = 8
+S_NOTCH2 = 9
+S_K_HOLD = 10
+# </slots S_>
 
 SCHEDULE_FIXED, SCHEDULE_ADAPTIVE, SCHEDULE_POLE = 0, 1, 2
 

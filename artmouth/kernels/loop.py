@@ -43,12 +43,12 @@ import numpy as np
 from artmouth.constants import PA_PER_BAR, PATM_PA
 from artmouth.kernels import random as _rng
 from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
-from artmouth.kernels.layout import declare
+from artmouth.kernels.layout import slot_count
 from artmouth.kernels.recorder import recorder_step
 from artmouth.kernels.valve import valve_flow_m3s
 
 #: the plant's parameter array (float64), packed by artmouth.rig.simulated.pack_plant
-N_PLANT_PARAMS = declare(globals(), "Q_", [
+N_PLANT_PARAMS = slot_count("Q_", [
     ('DT', 'control period (s)'),
     ('NSUB', 'plant sub-steps per control period'),
     ('DAC_LSB', 'DAC step (V)'),
@@ -113,6 +113,71 @@ N_PLANT_PARAMS = declare(globals(), "Q_", [
     ('SENS_GAIN', "the pressure sensor's gain: reads SENS_GAIN * Pm + SENS_OFFSET (1: calibrated)"),
     ('SENS_OFFSET', "the pressure sensor's zero offset (Pa)"),
 ])
+# <slots Q_> generated from the declaration above by python -m artmouth.kernels.layout
+Q_DT = 0
+Q_NSUB = 1
+Q_DAC_LSB = 2
+Q_DAC_RANGE = 3
+Q_AMP_GAIN = 4
+Q_AMP_OFFSET = 5
+Q_IMIN = 6
+Q_IMAX = 7
+Q_PHI00 = 8
+Q_PHI01 = 9
+Q_PHI10 = 10
+Q_PHI11 = 11
+Q_GAM0 = 12
+Q_GAM1 = 13
+Q_I_FULL = 14
+Q_I_OPEN_REF = 15
+Q_I_OPEN_SLOPE = 16
+Q_HYST_REF = 17
+Q_HYST_SLOPE = 18
+Q_P1_REF = 19
+Q_FRICTION = 20
+Q_KV = 21
+Q_TEMP = 22
+Q_RHO = 23
+Q_P1 = 24
+Q_FLUCT_AMP = 25
+Q_FLUCT_PERIOD = 26
+Q_DRIFT_RMS = 27
+Q_DRIFT_A = 28
+Q_INV_NU = 29
+Q_ALPHA = 30
+Q_SENS_LSB = 31
+Q_SENS_FS = 32
+Q_WHITE = 33
+Q_TURB = 34
+Q_TURB_QREF = 35
+Q_TURB_A = 36
+Q_NOISE = 37
+Q_SUPER_PER_PA = 38
+Q_INST_ON = 39
+Q_INST_EVERY = 40
+Q_ALPHA_INST = 41
+Q_SAFE_ON = 42
+Q_SAFE_PMAX = 43
+Q_SAFE_RATE = 44
+Q_SAFE_A_P = 45
+Q_SAFE_A_R = 46
+Q_STUCK_N = 47
+Q_STUCK_V = 48
+Q_SENS_FAULT = 49
+Q_NOISE_GAIN = 50
+Q_VALVE_STUCK = 51
+Q_SAFE_LEAD = 52
+Q_SUPPLY_A = 53
+Q_SAFE_A_RS = 54
+Q_RATE_HZ = 55
+Q_SAFE_CMD = 56
+Q_CEIL_FLOW = 57
+Q_CTRL_UMAX = 58
+Q_STICTION = 59
+Q_STICTION_SPOT = 60
+Q_SENS_GAIN = 61
+Q_SENS_OFFSET = 62
+# </slots Q_>
 
 # fault codes (state X_FAULT)
 FAULT_NONE, FAULT_OVERPRESSURE, FAULT_RATE, FAULT_NAN, FAULT_STUCK, FAULT_SATURATION = range(6)
@@ -120,7 +185,7 @@ FAULT_NAMES = ("none", "overpressure", "pressure rate", "sensor reading not a nu
                "sensor reading stuck", "sensor at full scale")
 
 #: the plant's state array (float64), kept by the rig between blocks
-N_PLANT_STATE = declare(globals(), "X_", [
+N_PLANT_STATE = slot_count("X_", [
     ('Y', 'armature position, as an equivalent current (mA)'),
     ('YDOT', 'its rate (mA/s)'),
     ('Z', 'output of the friction play (mA)'),
@@ -147,6 +212,33 @@ N_PLANT_STATE = declare(globals(), "X_", [
     ('CMD_CEIL', 'flow-limit interlock at the present supply pressure: highest command (V)'),
     ('CAUGHT', 'friction play: 1 while its output is caught at the sticky spot (stiction), else 0'),
 ])
+# <slots X_> generated from the declaration above by python -m artmouth.kernels.layout
+X_Y = 0
+X_YDOT = 1
+X_Z = 2
+X_PM = 3
+X_DRIFT = 4
+X_TURB = 5
+X_INDEX = 6
+X_QI = 7
+X_OPENING = 8
+X_INST_EXTRA = 9
+X_FAULT = 10
+X_FAULT_INDEX = 11
+X_FAULT_VALUE = 12
+X_PF = 13
+X_RATE = 14
+X_STUCK_COUNT = 15
+X_STUCK_LAST = 16
+X_STUCK_CMD = 17
+X_HELD = 18
+X_LAST_CMD = 19
+X_P1 = 20
+X_RATE_SLOW = 21
+X_SAFE = 22
+X_CMD_CEIL = 23
+X_CAUGHT = 24
+# </slots X_>
 
 # rows of the output array
 OUT_TARGET, OUT_MEASURED, OUT_TRUE, OUT_COMMAND, OUT_CURRENT, OUT_OPENING, OUT_FLOW, OUT_KHAT, OUT_KI, OUT_SUPPLY = \

@@ -18,8 +18,8 @@ import numba as nb
 import numpy as np
 
 from artmouth.constants import PA_PER_BAR, PATM_PA
-from artmouth.kernels import random as _rng
 from artmouth.kernels import loop as K
+from artmouth.kernels import random as _rng
 from artmouth.kernels.recorder import recorder_step
 from artmouth.kernels.valve import valve_flow_m3s
 

@@ -40,11 +40,11 @@ from __future__ import annotations
 import numba as nb
 import numpy as np
 
-from artmouth.kernels.layout import declare
+from artmouth.kernels.layout import slot_count
 from artmouth.kernels.random import next_u64
 
 # ---- params layout ---------------------------------------------------------
-N_SCALAR_PARAMS = declare(globals(), "P_", [
+N_SCALAR_PARAMS = slot_count("P_", [
     ('FS', 'acoustic sample rate (Hz)'),
     ('DT', '1/fs (s)'),
     ('RHO', 'air density (kg/m^3)'),
@@ -89,6 +89,51 @@ N_SCALAR_PARAMS = declare(globals(), "P_", [
     ('XI_A', 'leak of the acoustic-displacement integrator xi (one-pole coefficient, corner XI_LEAK_HZ)'),
     ('DIRECT', "Fletcher: 1/C = 1/cosh(alpha_i W), the jet's direct following of the acoustic displacement"),
 ])
+# <slots P_> generated from the declaration above by python -m artmouth.kernels.layout
+P_FS = 0
+P_DT = 1
+P_RHO = 2
+P_W = 3
+P_H = 4
+P_BJ = 5
+P_SEFF = 6
+P_INV_SM = 7
+P_KAPPA = 8
+P_G0 = 9
+P_WG_COEF = 10
+P_QG = 11
+P_Y0 = 12
+P_SRC = 13
+P_SIGN = 14
+P_LOSS = 15
+P_NOISE = 16
+P_NOISE_A = 17
+P_NOISE_G = 18
+P_INERT = 19
+P_UJ_MIN = 20
+P_ZC = 21
+P_NMODES = 22
+P_WA_COEF = 23
+P_QA = 24
+P_RZ = 25
+P_WL_COEF = 26
+P_INV_BJ = 27
+P_AIW = 28
+P_GEXP = 29
+P_GUREF = 30
+P_BSUM = 31
+P_OS = 32
+P_NTAPS = 33
+P_BLSRC = 34
+P_WW_RV = 35
+P_WW_LPA = 36
+P_WW_BACK = 37
+P_JFIR_N = 38
+P_JFIR_C = 39
+P_RECEPT = 40
+P_XI_A = 41
+P_DIRECT = 42
+# </slots P_>
 P_MODE0 = N_SCALAR_PARAMS  # first per-mode record
 MODE_STRIDE = 4     # per mode: b0, a1, a2, microphone gain (Pa per m^3/s of flow step)
 
@@ -100,7 +145,7 @@ P_JFIR0 = P_TAPS0 + MAX_TAPS  # per tap: s_k (convective delay in b/Uj), w_k (we
 N_PARAMS = P_JFIR0 + 2 * MAX_JFIR
 
 # ---- state layout ----------------------------------------------------------
-N_SCALAR_STATE = declare(globals(), "S_", [
+N_SCALAR_STATE = slot_count("S_", [
     ('UJ', 'jet velocity (m/s)'),
     ('WIDX', 'ring-buffer write index'),
     ('TANH', 'previous tanh((eta - y0)/b)'),
@@ -141,6 +186,47 @@ N_SCALAR_STATE = declare(globals(), "S_", [
     ('G', 'G(z) = z tanh z - log cosh z at the previous z (the antiderivative of the source centroid)'),
     ('JT_OK', '1 when the jet taps\' offsets and weights (S_JT) are those of the cached Uj'),
 ])
+# <slots S_> generated from the declaration above by python -m artmouth.kernels.layout
+S_UJ = 0
+S_WIDX = 1
+S_TANH = 2
+S_JF1 = 3
+S_JF2 = 4
+S_NOISE = 5
+S_QPREV = 6
+S_DP = 7
+S_ETA = 8
+S_JF3 = 9
+S_JF4 = 10
+S_HPX = 11
+S_HPY = 12
+S_UJC = 13
+S_C_LB0 = 14
+S_C_LA1 = 15
+S_C_LA2 = 16
+S_C_HB = 17
+S_C_HA = 18
+S_C_N0 = 19
+S_C_N1 = 20
+S_C_N2 = 21
+S_C_DA1 = 22
+S_C_DA2 = 23
+S_C_DELAY = 24
+S_C_EGAIN = 25
+S_HSUM = 26
+S_DIDX = 27
+S_DPN = 28
+S_Z = 29
+S_ACCI = 30
+S_ACC = 31
+S_ACC_1 = 32
+S_ACC_2 = 33
+S_ACC_3 = 34
+S_UJLP = 35
+S_XI = 36
+S_G = 37
+S_JT_OK = 38
+# </slots S_>
 S_MODE0 = N_SCALAR_STATE  # per mode: s1, s2, y_prev
 UJ_REL_TOL = 1e-4   # relative change of Uj that triggers a coefficient update
 SMODE_STRIDE = 3

@@ -289,7 +289,7 @@ class RigParameters:
                               self.supply.temperature_k, self.rho)
 
     # ------------------------------------------------------------- overrides
-    def with_overrides(self, overrides: dict[str, Any] | None) -> "RigParameters":
+    def with_overrides(self, overrides: dict[str, Any] | None) -> RigParameters:
         """Return a copy with nested overrides, e.g. ``{"valve": {"friction": False}}``."""
         if not overrides:
             return self
@@ -318,7 +318,7 @@ class RigParameters:
         return dataclasses.asdict(self)
 
     # ------------------------------------------------------------ validation
-    def validate(self) -> "RigParameters":
+    def validate(self) -> RigParameters:
         """Check every value and their consistency; raise :class:`ParameterError`."""
         s, d, a, v, c, l, se, lo, sa = (self.supply, self.dac, self.amplifier, self.valve,
                                          self.cavity, self.load, self.sensor, self.loop, self.safety)

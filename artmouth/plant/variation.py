@@ -116,7 +116,7 @@ def draw_plant(nominal: RigParameters, seed: int, where: str = "--plant-variatio
     overrides: dict[str, dict] = {}
     values = {}
     d = nominal.to_dict()
-    for tol, ui in zip(TOLERANCES, u):
+    for tol, ui in zip(TOLERANCES, u, strict=False):
         x0 = float(d[tol.section][tol.name])
         x = tol.apply(x0, float(ui))
         overrides.setdefault(tol.section, {})[tol.name] = x

@@ -15,12 +15,12 @@ from typing import Any
 
 from artmouth.defaults import DEFAULT_GEOMETRY
 from artmouth.environment import NOMINAL, Environment
-from artmouth.errors import InputFileError, ParameterError
+from artmouth.errors import ParameterError
 from artmouth.paths import data_dir
+from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.protocol.schema import MAX_DURATION_S, Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
-from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.signals import CONTROL_SIGNALS
 
 #: zstd-compressed size of a run's MCAP relative to its raw records, measured: ramp_G4 (120 s, acoustic

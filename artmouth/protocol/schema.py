@@ -19,7 +19,7 @@ one control period (40 us at 25 kHz; checked when planning, see
 from __future__ import annotations
 
 import string
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -124,7 +124,7 @@ class WaitUntilSettled(_Strict):
         return self
 
 
-Segment = Annotated[Union[Hold, Ramp, UpDownRamp, Steps, WaitUntilSettled], Field(discriminator="type")]
+Segment = Annotated[Hold | Ramp | UpDownRamp | Steps | WaitUntilSettled, Field(discriminator="type")]
 
 
 Volts = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
@@ -154,7 +154,7 @@ class CommandChirp(_Strict):
     duration_s: Duration
 
 
-CommandSegment = Annotated[Union[CommandHold, CommandRamp, CommandChirp], Field(discriminator="type")]
+CommandSegment = Annotated[CommandHold | CommandRamp | CommandChirp, Field(discriminator="type")]
 
 
 class RecordingSection(_Strict):

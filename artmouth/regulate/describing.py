@@ -37,9 +37,9 @@ import numpy as np
 import scipy.optimize
 
 from artmouth.errors import ParameterError
+from artmouth.plant.parameters import RigParameters
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import ControllerSettings
-from artmouth.plant.parameters import RigParameters
 
 
 # ------------------------------------------------------------------ nonlinearities

@@ -141,7 +141,7 @@ def flow_law(kv: float, p1_rel_bar: np.ndarray, p2_rel_pa: np.ndarray | float = 
     p1 = np.asarray(p1_rel_bar, dtype=float) * PA_PER_BAR + PATM_PA
     p2 = np.broadcast_to(np.asarray(p2_rel_pa, dtype=float), p1.shape) + PATM_PA
     rho = air_density(temperature_k, PATM_PA)
-    return np.array([valve_flow_m3s(kv, opening, a, b, temperature_k, rho) for a, b in zip(p1.ravel(), p2.ravel())])
+    return np.array([valve_flow_m3s(kv, opening, a, b, temperature_k, rho) for a, b in zip(p1.ravel(), p2.ravel(), strict=False)])
 
 
 def fit_kv(p1_rel_bar, flow_m3s, p2_rel_pa=None, temperature_k: float = 293.15, opening=None) -> KvFit:

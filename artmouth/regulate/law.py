@@ -36,14 +36,12 @@ where the dither sits.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from artmouth.regulate.settings import DITHER_SHAPES, SCHEDULES, ControllerSettings
-
-from artmouth.kernels.law import *  # noqa: F401,F403  (the slots P_*, S_*, SCHEDULE_* and the step)
+from artmouth.kernels import law as K
+from artmouth.kernels.law import *  # noqa: F403  (re-exported: the slots P_*, S_*, SCHEDULE_* and the step)
 from artmouth.kernels.law import _scheduled_ki
+from artmouth.regulate.settings import DITHER_SHAPES, SCHEDULES, ControllerSettings
 
 
 def pack_controller(settings: ControllerSettings, dt_s: float, v0: float | None = None, k_ref: float | None = None,
@@ -64,41 +62,41 @@ def pack_controller(settings: ControllerSettings, dt_s: float, v0: float | None 
         raise ValueError(f"pack_controller needs resolved settings (resolve_settings): {', '.join(missing)} unset")
     if v0 is None:
         v0 = s.estimator_offset_v
-    p = np.zeros(N_PARAMS)
-    p[P_OPEN_LOOP] = 1.0 if s.open_loop else 0.0
-    p[P_KP] = s.kp_v_per_kpa
-    p[P_KI0] = s.ki_v_per_kpa_s
-    p[P_UMIN] = s.command_min_v if u_min is None else u_min
-    p[P_UMAX] = s.command_max_v if u_max is None else u_max
-    p[P_SCHEDULE] = SCHEDULES.index(s.gain_schedule)
-    p[P_GAMMA] = s.estimator_gamma
-    p[P_V0] = v0 if s.estimator_offset_v is None else s.estimator_offset_v
-    p[P_KLP_TAU] = s.estimator_lowpass_s
-    p[P_KREF] = k_ref if s.k_ref_kpa_per_v is None else s.k_ref_kpa_per_v
-    p[P_KFLOOR] = k_floor if s.k_floor_kpa_per_v is None else s.k_floor_kpa_per_v
-    p[P_BETA] = s.beta
-    p[P_TAU_PER_K] = tau_per_k if s.tau_per_k_s is None else s.tau_per_k_s
-    p[P_KI_MAX] = s.ki_max_v_per_kpa_s
-    p[P_DITHER_SHAPE] = DITHER_SHAPES.index(s.dither_shape)
-    p[P_DITHER_AMP] = s.dither_amplitude_v if s.dither_shape != "none" else 0.0
-    p[P_DITHER_FREQ] = s.dither_frequency_hz
-    p[P_COULOMB] = s.coulomb_offset_v
-    p[P_COULOMB_THRESH] = s.coulomb_rate_threshold_pa_s * 1e-3
-    p[P_FF_STATIC] = s.feedforward_static_v
-    p[P_FF_DERIV] = s.feedforward_derivative_v_per_kpa_s
-    p[P_FF_TAU] = s.feedforward_filter_s
-    p[P_I_START] = v0 if s.integrator_start_v is None else s.integrator_start_v
-    p[P_DT] = dt_s
-    p[P_RATE] = 1.0 / dt_s
-    p[P_FF_A] = dt_s / (s.feedforward_filter_s + dt_s)
-    p[P_KLP_A] = dt_s / (s.estimator_lowpass_s + dt_s) if s.estimator_lowpass_s > 0 else 0.0
+    p = np.zeros(K.N_PARAMS)
+    p[K.P_OPEN_LOOP] = 1.0 if s.open_loop else 0.0
+    p[K.P_KP] = s.kp_v_per_kpa
+    p[K.P_KI0] = s.ki_v_per_kpa_s
+    p[K.P_UMIN] = s.command_min_v if u_min is None else u_min
+    p[K.P_UMAX] = s.command_max_v if u_max is None else u_max
+    p[K.P_SCHEDULE] = SCHEDULES.index(s.gain_schedule)
+    p[K.P_GAMMA] = s.estimator_gamma
+    p[K.P_V0] = v0 if s.estimator_offset_v is None else s.estimator_offset_v
+    p[K.P_KLP_TAU] = s.estimator_lowpass_s
+    p[K.P_KREF] = k_ref if s.k_ref_kpa_per_v is None else s.k_ref_kpa_per_v
+    p[K.P_KFLOOR] = k_floor if s.k_floor_kpa_per_v is None else s.k_floor_kpa_per_v
+    p[K.P_BETA] = s.beta
+    p[K.P_TAU_PER_K] = tau_per_k if s.tau_per_k_s is None else s.tau_per_k_s
+    p[K.P_KI_MAX] = s.ki_max_v_per_kpa_s
+    p[K.P_DITHER_SHAPE] = DITHER_SHAPES.index(s.dither_shape)
+    p[K.P_DITHER_AMP] = s.dither_amplitude_v if s.dither_shape != "none" else 0.0
+    p[K.P_DITHER_FREQ] = s.dither_frequency_hz
+    p[K.P_COULOMB] = s.coulomb_offset_v
+    p[K.P_COULOMB_THRESH] = s.coulomb_rate_threshold_pa_s * 1e-3
+    p[K.P_FF_STATIC] = s.feedforward_static_v
+    p[K.P_FF_DERIV] = s.feedforward_derivative_v_per_kpa_s
+    p[K.P_FF_TAU] = s.feedforward_filter_s
+    p[K.P_I_START] = v0 if s.integrator_start_v is None else s.integrator_start_v
+    p[K.P_DT] = dt_s
+    p[K.P_RATE] = 1.0 / dt_s
+    p[K.P_FF_A] = dt_s / (s.feedforward_filter_s + dt_s)
+    p[K.P_KLP_A] = dt_s / (s.estimator_lowpass_s + dt_s) if s.estimator_lowpass_s > 0 else 0.0
     if s.dither_notch and s.dither_shape != "none" and s.dither_amplitude_v > 0.0:
         import scipy.signal  # here, not at import: scipy.signal takes ~1 s to import
 
         b, a = scipy.signal.iirnotch(s.dither_frequency_hz, s.dither_notch_q, fs=1.0 / dt_s)
-        p[P_NOTCH_ON] = 1.0
-        p[P_NB0], p[P_NB1], p[P_NB2] = b / a[0]
-        p[P_NA1], p[P_NA2] = a[1] / a[0], a[2] / a[0]
+        p[K.P_NOTCH_ON] = 1.0
+        p[K.P_NB0], p[K.P_NB1], p[K.P_NB2] = b / a[0]
+        p[K.P_NA1], p[K.P_NA2] = a[1] / a[0], a[2] / a[0]
     return p
 
 
@@ -108,19 +106,19 @@ def initial_controller_state(params: np.ndarray) -> np.ndarray:
     The first period moves K_hat to K0 when it finds the pressure outside the
     quasi-static band (start-up, module docstring).
     """
-    s = np.zeros(N_STATE)
-    s[S_INTEGRAL] = min(max(params[P_I_START], params[P_UMIN]), params[P_UMAX])
-    s[S_K_RAW] = params[P_KFLOOR]
-    s[S_K_HAT] = params[P_KFLOOR]
-    s[S_PREV_TARGET] = np.nan
-    s[S_KI] = _scheduled_ki(params, params[P_KFLOOR])
-    s[S_U_PI] = s[S_INTEGRAL]
+    s = np.zeros(K.N_STATE)
+    s[K.S_INTEGRAL] = min(max(params[K.P_I_START], params[K.P_UMIN]), params[K.P_UMAX])
+    s[K.S_K_RAW] = params[K.P_KFLOOR]
+    s[K.S_K_HAT] = params[K.P_KFLOOR]
+    s[K.S_PREV_TARGET] = np.nan
+    s[K.S_KI] = _scheduled_ki(params, params[K.P_KFLOOR])
+    s[K.S_U_PI] = s[K.S_INTEGRAL]
     return s
 
 
 def prime_notch(params: np.ndarray, state: np.ndarray, measured_pa: float) -> None:
     """Set the notch memory to its steady state for a constant input (no start transient)."""
-    if params[P_NOTCH_ON] > 0.5:
+    if params[K.P_NOTCH_ON] > 0.5:
         y = measured_pa
-        state[S_NOTCH1] = y - params[P_NB0] * measured_pa
-        state[S_NOTCH2] = params[P_NB2] * measured_pa - params[P_NA2] * y
+        state[K.S_NOTCH1] = y - params[K.P_NB0] * measured_pa
+        state[K.S_NOTCH2] = params[K.P_NB2] * measured_pa - params[K.P_NA2] * y

@@ -35,10 +35,10 @@ import control as ct
 import numpy as np
 
 from artmouth.errors import ArtmouthError, ParameterError
-from artmouth.regulate.settings import ControllerSettings
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
 from artmouth.regulate.resolve import resolve_settings
+from artmouth.regulate.settings import ControllerSettings
 
 
 class ModelError(ArtmouthError):
@@ -113,7 +113,7 @@ class Windway:
     viscous_time_s: float  #: T_v = (h/2)^2 / nu
 
     @classmethod
-    def of(cls, model) -> "Windway":
+    def of(cls, model) -> Windway:
         """The windway of a :class:`~artmouth.instruments.recorder.RecorderModel`."""
         return cls(model.windway_inertance, model.windway_resistance, model.windway_viscous_time_s)
 

@@ -69,7 +69,7 @@ class ControllerSettings:
     feedforward_derivative_v_per_kpa_s: float = 0.0  #: gain on the filtered target derivative (V s/kPa)
     feedforward_filter_s: float = 0.005  #: time constant of the derivative filter (s)
 
-    def with_overrides(self, overrides: dict[str, Any] | None) -> "ControllerSettings":
+    def with_overrides(self, overrides: dict[str, Any] | None) -> ControllerSettings:
         """Return a copy with the given fields replaced (names as above)."""
         if not overrides:
             return self
@@ -79,7 +79,7 @@ class ControllerSettings:
                 raise ParameterError(f"controller.{key}", value, "one of " + ", ".join(sorted(names)))
         return dataclasses.replace(self, **overrides).validate()
 
-    def validate(self) -> "ControllerSettings":
+    def validate(self) -> ControllerSettings:
         """Check ranges; raise :class:`ParameterError` naming the field."""
         def num(name, lo=-math.inf, hi=math.inf, optional=False, strict_lo=False):
             value = getattr(self, name)

@@ -69,7 +69,7 @@ class PiecewiseLinear:
             frac = np.where(t1 > t0, (t_s - t0) / (t1 - t0), 1.0)
         return np.where(t_s >= t[-1], p[-1], p0 + np.clip(frac, 0.0, 1.0) * (p1 - p0))
 
-    def check_limit(self, max_pa: float) -> "PiecewiseLinear":
+    def check_limit(self, max_pa: float) -> PiecewiseLinear:
         """Raise :class:`ParameterError` when the target exceeds ``max_pa``."""
         for k, p in enumerate(self.pressures_pa):
             _check_pressure(f"target.points[{k}].pressure_pa", p, max_pa)

@@ -24,10 +24,10 @@ import control as ct
 import numpy as np
 
 from artmouth.errors import ParameterError
+from artmouth.plant.parameters import RigParameters
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import ControllerSettings
 from artmouth.regulate.step_metrics import step_metrics
-from artmouth.plant.parameters import RigParameters
 
 
 @dataclass(frozen=True)
@@ -190,7 +190,7 @@ def predict_steps(rig: RigParameters, points: Sequence[float], controller: Contr
         duration_s = min(max(8.0 * slowest, 0.02), 5.0)
     t = np.linspace(0.0, duration_s, samples)
     out = []
-    for p, g in zip(pts, loops):
+    for p, g in zip(pts, loops, strict=False):
         r = ct.step_response(g, t)
         y = np.asarray(r.outputs).ravel()
         m = step_metrics(np.asarray(r.time), y)  # the definitions the simulated steps use

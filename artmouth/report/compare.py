@@ -147,7 +147,7 @@ BUDGET_HEAD = ["run", "regimes", "quantity", "value", "statistical", "W", "air d
                "ramp-rate bias", "combined (k = 1)"]
 
 
-def budget_rows(cmp: "Comparison") -> list[list[str]]:
+def budget_rows(cmp: Comparison) -> list[list[str]]:
     """Rows (text) of each run's regime-change uncertainty budgets: θ up, θ down, width, per term."""
     rows = []
     for s in cmp.runs:
@@ -168,7 +168,7 @@ def budget_rows(cmp: "Comparison") -> list[list[str]]:
     return rows
 
 
-def budget_notes(cmp: "Comparison") -> list[str]:
+def budget_notes(cmp: Comparison) -> list[str]:
     """The notes of the reference run's regime-change budget terms (where each number comes from)."""
     p = cmp.reference.regime_change
     b = None if p is None or p.up is None else p.up.budget

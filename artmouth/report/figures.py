@@ -12,8 +12,13 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from artmouth.acoustics.plotting import (PUBLICATION_PX, plot_pressure, plot_spectrogram,
-                                         plot_transition_diagram, transition_caption)
+from artmouth.acoustics.plotting import (
+    PUBLICATION_PX,
+    plot_pressure,
+    plot_spectrogram,
+    plot_transition_diagram,
+    transition_caption,
+)
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
 from .loaded_run import RunAnalysis
@@ -62,7 +67,7 @@ def transition_figure_caption(n_runs: int = 1) -> str:
 def spectrogram_figure(runs: list[RunAnalysis]) -> Figure:
     """Spectrograms (fig. 20) side by side."""
     fig, axes = _row(len(runs))
-    for run, ax in zip(runs, axes):
+    for run, ax in zip(runs, axes, strict=False):
         plot_spectrogram(run.result, ax=ax)
         ax.set_title(_title(run), fontsize=9)
     return fig

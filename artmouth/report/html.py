@@ -95,7 +95,7 @@ def threshold_rows(cmp: Comparison) -> list[tuple[list[str], str]]:
 def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: int = 100) -> str:
     """The report as one HTML string."""
     runs = [s.run for s in cmp.runs]
-    now = _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
     parts = [f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{_e(title)}</title>"
              f"<style>{CSS}</style></head><body>",
              f"<h1>{_e(title)}</h1>",

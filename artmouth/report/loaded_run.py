@@ -258,4 +258,4 @@ def load_runs(paths, settings: AnalysisSettings | None = None) -> list[RunAnalys
         while label in labels:
             label, k = f"{stem}-{k}", k + 1
         labels.append(label)
-    return [load_run(p, settings, label) for p, label in zip(paths, labels)]
+    return [load_run(p, settings, label) for p, label in zip(paths, labels, strict=False)]

@@ -33,9 +33,9 @@ import json
 import math
 import tempfile
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -349,8 +349,8 @@ def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
            for name in ("fixed", "adaptive")}
     fig = Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
-    for ax, (name, title) in zip(axes, (("fixed", "fig. 12: fixed PI"), ("adaptive", "fig. 13: adaptive ki"))):
-        for s, colour in zip(res[name], ("tab:blue", "tab:green")):
+    for ax, (name, title) in zip(axes, (("fixed", "fig. 12: fixed PI"), ("adaptive", "fig. 13: adaptive ki")), strict=False):
+        for s, colour in zip(res[name], ("tab:blue", "tab:green"), strict=False):
             s.plot(ax, color=colour)  # the step response draws itself (one plotting path)
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=7)
@@ -451,8 +451,7 @@ def windway_rows() -> list[ClaimRow]:
     """Fig. 17 with the two-way windway: the paper's adaptive PI + dither, loop stability with the recorder
     attached (the load's windway branch, :class:`artmouth.regulate.linear.Windway`; docs/windway.md)."""
     from artmouth.instruments import RecorderModel
-    from artmouth.regulate import controller_preset
-    from artmouth.regulate import linear
+    from artmouth.regulate import controller_preset, linear
 
     full, _ = _rigs()
     windway, rig = linear.with_windway(RecorderModel(DEFAULT_FINGERING, DEFAULT_GEOMETRY), full)
@@ -505,8 +504,8 @@ def run_protocols(run_dir: Path, log: Callable[[str], None],
                   protocols: dict[str, str | Path] | None = None,
                   force: bool = False) -> dict[str, Path]:
     """Run each protocol (name or file; default :data:`RUNS`) to ``run_dir``."""
-    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
+    from artmouth.runner import run_protocol
 
     out = {}
     for key, name in (protocols or dict(RUNS)).items():
@@ -530,14 +529,14 @@ def _whistle_text(tones) -> str:
 def _quasi_periodic_fraction(result) -> tuple[float, float, float]:
     """Quasi-periodic (combination-tone) frames: fraction of sounding frames, total time
     and longest contiguous stretch (s)."""
-    from artmouth.acoustics.regimes import QUASI_PERIODIC, SILENT
     from artmouth.acoustics.label_runs import runs as contiguous
+    from artmouth.acoustics.regimes import QUASI_PERIODIC, SILENT
 
     kind = result.frames.kind
     sounding = int(np.sum(kind != SILENT))
     qp = int(np.sum(kind == QUASI_PERIODIC))
     start, stop, val = contiguous(kind)
-    longest = int(max((b - a for a, b, v in zip(start, stop, val) if v == QUASI_PERIODIC), default=0))
+    longest = int(max((b - a for a, b, v in zip(start, stop, val, strict=False) if v == QUASI_PERIODIC), default=0))
     hop = result.spec.hop_s
     return (qp / sounding if sounding else 0.0), qp * hop, longest * hop
 
@@ -706,7 +705,7 @@ def markdown_kinds(rows: list[ClaimRow], fitted: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
-def markdown_parameters(res: "Reproduction") -> str:
+def markdown_parameters(res: Reproduction) -> str:
     """Every recorder parameter: value, physical range, fitted, in range (issue 14's table)."""
     if not res.parameters:
         return ""
@@ -724,7 +723,7 @@ def markdown_parameters(res: "Reproduction") -> str:
     return "\n".join(out) + "\n"
 
 
-def parameter_line(res: "Reproduction") -> str:
+def parameter_line(res: Reproduction) -> str:
     """One line for the terminal: the fitted count against the goal, the parameters outside their range."""
     if not res.parameters:
         return "recorder parameters: table unavailable"
@@ -767,16 +766,16 @@ def text_table(rows: list[ClaimRow]) -> str:
     """The table for a terminal (at most :data:`TEXT_TABLE_WIDTH` columns): abbreviated
     claims and values; the full text is in claims.md, claims.json and claims.html."""
     head = ("result", "claim", "kind", "paper", "artmouth", "tolerance")
-    lines = ["  ".join(f"{c:<{w}}" for c, w in zip(head, TEXT_WIDTHS)).rstrip()]
+    lines = ["  ".join(f"{c:<{w}}" for c, w in zip(head, TEXT_WIDTHS, strict=False)).rstrip()]
     for r in rows:
         cells = (_result(r), r.short or r.claim, r.kind, _short_paper(r.paper), r.brief or r.artmouth,
                  _short_tolerance(r.tolerance))
-        line = "  ".join(f"{_cut(c, w):<{w}}" for c, w in zip(cells, TEXT_WIDTHS)).rstrip()
+        line = "  ".join(f"{_cut(c, w):<{w}}" for c, w in zip(cells, TEXT_WIDTHS, strict=False)).rstrip()
         lines.append(line[:TEXT_TABLE_WIDTH])
     return "\n".join(lines)
 
 
-def summary_line(res: "Reproduction") -> str:
+def summary_line(res: Reproduction) -> str:
     """``N pass, N fail ...`` with the failures by kind."""
     c = res.counts()
     bad = [f"{n} {k}" for k, by in res.counts_by_kind().items() if (n := by.get(FAIL, 0) + by.get(ERROR, 0))]

@@ -7,17 +7,17 @@ import math
 import numpy as np
 
 from artmouth import rng as _rng
-from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
-from artmouth.regulate.calibration import NominalModel
-from artmouth.regulate.resolve import resolve_settings
-from artmouth.regulate.settings import ControllerSettings
-from artmouth.kernels import loop as K
-from artmouth.plant import static_model as sm
-from artmouth.plant.parameters import RigParameters
-from artmouth.kernels.valve import valve_flow_m3s
-from artmouth.plant.armature import zoh_matrix
 from artmouth.constants import PATM_PA
 from artmouth.errors import ParameterError
+from artmouth.kernels import loop as K
+from artmouth.kernels.valve import valve_flow_m3s
+from artmouth.plant import static_model as sm
+from artmouth.plant.armature import zoh_matrix
+from artmouth.plant.parameters import RigParameters
+from artmouth.regulate.calibration import NominalModel
+from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
+from artmouth.regulate.resolve import resolve_settings
+from artmouth.regulate.settings import ControllerSettings
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 _EMPTY = np.zeros(1)

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-
 from artmouth.acoustics import Recording
 
 F1, W, RHO = 392.0, 4.5e-3, 1.2

@@ -52,7 +52,7 @@ def test_whistle_tone_islands_found_with_their_mode(synth):
     r = analyze(synth.ramp(truth, duration_s=40, seed=3))
     w = r.whistle_tones
     assert [(x.mode, x.direction) for x in w] == [(1, "up"), (2, "down")]
-    for found, (lo, hi, mode, _, _) in zip(w, truth.whistles):
+    for found, (lo, hi, mode, _, _) in zip(w, truth.whistles, strict=False):
         assert abs(found.theta_min - lo) < TOL and abs(found.theta_max - hi) < TOL
         assert found.frequency_hz == pytest.approx(mode * synth.F1, rel=0.02)
         assert found.level_db_re_main < -20  # weak, as in the paper

@@ -1,8 +1,6 @@
 """WAV/CSV readers, the MCAP adapter (with a fake run) and bad inputs."""
 
 import struct
-import sys
-import types
 
 import numpy as np
 import pandas as pd
@@ -10,9 +8,9 @@ import pytest
 from scipy.io import wavfile
 
 from artmouth.acoustics import Recording
-from artmouth.io.acoustic_input import recording_from_run
 from artmouth.acoustics.readers import load_recording, note_frequency
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
+from artmouth.io.acoustic_input import recording_from_run
 
 FS = 8000
 

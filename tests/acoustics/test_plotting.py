@@ -4,8 +4,7 @@ import sys
 
 from matplotlib.figure import Figure
 
-from artmouth.acoustics import analyze
-from artmouth.acoustics import plotting
+from artmouth.acoustics import analyze, plotting
 
 
 def test_plots_on_given_axes_and_save(synth, tmp_path):

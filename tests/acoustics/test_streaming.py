@@ -11,11 +11,11 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.acoustics import analyze
-from artmouth.commands.analyze import analyze as analyze_cmd
+from artmouth.acoustics.jet import frame_means
 from artmouth.acoustics.readers import load_recording
 from artmouth.acoustics.stft import amplitude_frames, make_stft
 from artmouth.acoustics.stream import OnlineFrameMeans, OnlineSTFT, StreamAnalyzer, analyze_file
-from artmouth.acoustics.jet import frame_means
+from artmouth.commands.analyze import analyze as analyze_cmd
 
 TOL = 0.1
 
@@ -53,7 +53,7 @@ def test_online_stft_and_means_equal_the_whole_array_versions():
     sft = make_stft(50_000.0, 392.0, 16, 4, "blackmanharris", fast_len=True)
     t, a = amplitude_frames(sft, x, slice(0, 90), dtype=np.float32)
     on = OnlineSTFT(sft, slice(0, 90), np.float32)
-    parts = [on.feed(x[i:i + n]) for i, n in zip(range(0, len(x), 777), [777] * 100)]
+    parts = [on.feed(x[i:i + n]) for i, n in zip(range(0, len(x), 777), [777] * 100, strict=False)]
     assert on.expected_frames() == len(t)
     np.testing.assert_array_equal(np.concatenate([p[0] for p in parts]), t)
     np.testing.assert_array_equal(np.concatenate([p[1] for p in parts]), a)
@@ -147,6 +147,6 @@ def test_live_estimate_follows_the_regimes_in_bounded_state(synth):
     got = [(t.direction, t.from_regime, t.to_regime) for t in changes]
     assert got == [("up", 0, 1), ("up", 1, 2), ("down", 2, 1), ("down", 1, 0)], got
     expect = [truth.onset_up, truth.up_12, truth.down_21, truth.offset_down]
-    for t, th in zip(changes, expect):  # causal, so late by the steadiness window at most
+    for t, th in zip(changes, expect, strict=False):  # causal, so late by the steadiness window at most
         assert abs(t.theta - th) < 0.6, (t, th)
     assert {f.regime for f in frames} == {0, 1, 2}

@@ -23,7 +23,7 @@ def test_triangles_give_alternating_sweeps(cycles):
     turns = [s.t_start_s for s in sweeps[1:]]
     np.testing.assert_allclose(turns, np.arange(1, 2 * cycles) * 30 / cycles, atol=0.3)
     assert sweeps[0].start == 0 and sweeps[-1].stop == len(t)
-    assert all(a.stop == b.start for a, b in zip(sweeps, sweeps[1:]))
+    assert all(a.stop == b.start for a, b in zip(sweeps, sweeps[1:], strict=False))
 
 
 def test_plateau_between_ramps_and_hold():

@@ -56,7 +56,7 @@ def test_the_analysis_of_memory_equals_the_analysis_of_the_file(both):
     names = {q["quantity"] for q in from_file}
     assert {"theta_up[1<->2]", "theta_down[1<->2]", "rms_error_pa"} <= names, names  # the ramp crosses a regime change
     assert len(from_memory) == len(from_file)
-    for a, b in zip(from_memory, from_file):
+    for a, b in zip(from_memory, from_file, strict=False):
         assert a["quantity"] == b["quantity"]
         assert a["value"] == b["value"] or (np.isnan(a["value"]) and np.isnan(b["value"])), (a, b)
         assert a["uncertainty"] == b["uncertainty"] or (np.isnan(a["uncertainty"]) and np.isnan(b["uncertainty"]))

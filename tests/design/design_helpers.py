@@ -11,7 +11,7 @@ RIG = RigParameters()
 QUIET = RIG.with_overrides({"sensor": {"noise": False}})
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def experiment_run(kind: str, index: int = 0, seed: int = 3) -> ex.ExperimentRun:
     """The (noisy) simulated run of an identification experiment, computed once per session."""
     return ex.EXPERIMENTS[kind](RIG)[index].run(RIG, seed=seed)

@@ -7,11 +7,10 @@ import sys
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from design_helpers import experiment_run
 
 from artmouth.cli import ArtmouthGroup
 from artmouth.commands.design import design, identify
-
-from design_helpers import experiment_run
 
 cli = ArtmouthGroup(name="artmouth", commands={"design": design, "identify": identify})
 

@@ -5,13 +5,12 @@ import math
 import control as ct
 import numpy as np
 import pytest
+from design_helpers import QUIET, RIG
 
 from artmouth.experiments.regulation import limit_cycle_run
 from artmouth.regulate import describing as dsc
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset
-
-from design_helpers import QUIET, RIG
 
 
 def test_undithered_table_matches_python_control_backlash():

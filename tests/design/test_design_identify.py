@@ -4,13 +4,12 @@ import math
 
 import numpy as np
 import pytest
-
-from artmouth.experiments import identification as ex
-from artmouth.errors import ParameterError
-from artmouth.regulate import identify as idf
-from artmouth.plant import static_model as sm
-
 from design_helpers import RIG, experiment_run, rel_err
+
+from artmouth.errors import ParameterError
+from artmouth.experiments import identification as ex
+from artmouth.plant import static_model as sm
+from artmouth.regulate import identify as idf
 
 
 def test_kv_recovered_within_5_percent():

@@ -5,13 +5,12 @@ import math
 import control as ct
 import numpy as np
 import pytest
+from design_helpers import RIG
 
 from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.plant import static_model as sm
 from artmouth.regulate import linear as lin
 from artmouth.regulate.settings import controller_preset
-from artmouth.plant import static_model as sm
-
-from design_helpers import RIG
 
 
 def test_gain_difference_10pa_3kpa_is_25db_and_matches_python_control():

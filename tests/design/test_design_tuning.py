@@ -1,13 +1,12 @@
 """Tuning on the linear models: PI for a margin spec, beta of eq. 27, predicted steps (figs. 12-13)."""
 
 import pytest
+from design_helpers import RIG
 
 from artmouth.errors import ParameterError
 from artmouth.regulate import linear as lin
 from artmouth.regulate import tuning
 from artmouth.regulate.settings import ControllerSettings, controller_preset
-
-from design_helpers import RIG
 
 
 def test_tune_pi_meets_the_spec_and_is_maximal():

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import pytest
+from fw_helpers import skip_unless
 
 from artmouth.firmware import build as fwbuild
-from fw_helpers import skip_unless
 
 
 @pytest.fixture(scope="session")

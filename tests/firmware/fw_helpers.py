@@ -46,8 +46,8 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
 
     inject: (period, kind, value) to start an injected fault during the run.
     """
-    from artmouth.rig import SimulatedRig
     from artmouth.kernels import loop as K
+    from artmouth.rig import SimulatedRig
 
     rig = SimulatedRig(rig_params, seed=seed)
     rig.configure(settings)
@@ -62,7 +62,7 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
     if inject is not None:
         cut = sorted(set(cut + [inject[0]]))
     blocks, ceilings = [], np.empty(n)
-    for a, b in zip(cut[:-1], cut[1:]):
+    for a, b in zip(cut[:-1], cut[1:], strict=False):
         if inject is not None and a == inject[0]:
             rig.inject(inject[1], inject[2])
         ceilings[a:b] = rig._x[K.X_CMD_CEIL] if a > 0 else ceiling0

@@ -7,10 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fw_helpers import LAW_CASES, bits, record, safety_params_from_rig
 
 from artmouth.firmware import wire as W
-
-from fw_helpers import LAW_CASES, bits, record, safety_params_from_rig
 
 D = 5  # board periods per entry in these tests
 

@@ -7,11 +7,10 @@ import struct
 import subprocess
 
 import pytest
+from fw_helpers import skip_unless
 
 from artmouth.errors import ArtmouthError
 from artmouth.firmware import build as fwbuild
-
-from fw_helpers import skip_unless
 
 
 def test_missing_cross_compiler_names_what_to_install(monkeypatch, tmp_path):

@@ -8,11 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from fw_helpers import skip_unless
 
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
-
-from fw_helpers import skip_unless
 
 VECTORS = Path(__file__).parent / "vectors" / "wire_vectors.txt"
 
@@ -115,19 +114,19 @@ def test_python_frames(name, kind, f):
     assert W.decode_frame(wire_bytes) == (t, seq, payload)
     if kind == "exchange":
         got = W.decode_exchange(payload)
-        assert all(_same(a, _f(f[k])) for a, k in zip(got, ("target", "measured", "excitation", "ceiling")))
+        assert all(_same(a, _f(f[k])) for a, k in zip(got, ("target", "measured", "excitation", "ceiling"), strict=False))
     if kind == "targets":
         first, e = W.decode_targets(payload)
         assert first == _int(f["first"])
         for col, key in (("target_pa", "target"), ("excitation_v", "excitation"), ("ceiling_v", "ceiling")):
-            assert all(_same(float(a), _f(b)) for a, b in zip(e[col], f[key].split(",")))
+            assert all(_same(float(a), _f(b)) for a, b in zip(e[col], f[key].split(","), strict=False))
     if kind == "targets_ack":
         a = W.decode_targets_ack(payload)
         assert (a.next, a.head, a.free, a.underruns) == tuple(_int(f[k]) for k in ("next", "head", "free", "underruns"))
     if kind == "telemetry":
         first, tm, under = W.decode_telemetry(payload)
         assert first == _int(f["first"]) and under == _int(f["underruns"])
-        assert all(_same(float(a), _f(b)) for a, b in zip(tm["measured_pa"], f["measured_pa"].split(",")))
+        assert all(_same(float(a), _f(b)) for a, b in zip(tm["measured_pa"], f["measured_pa"].split(","), strict=False))
         assert [int(v) for v in tm["fault"]] == [_int(v) for v in f["fault"].split(",")]
     if kind == "reply":
         r = W.decode_exchange_reply(payload)

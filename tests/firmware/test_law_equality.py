@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from artmouth.regulate import law as L
-from artmouth.kernels import loop as K
-
 from fw_helpers import FULL, LAW_CASES, bits, record, reference
+
+from artmouth.kernels import loop as K
+from artmouth.regulate import law as L
 
 DAC_LSB = 20.0 / 2**16
 

@@ -6,12 +6,11 @@ import re
 import subprocess
 
 import pytest
+from fw_helpers import skip_unless
 
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
 from artmouth.regulate import law as L
-
-from fw_helpers import skip_unless
 
 
 def _header(name: str) -> str:

@@ -12,10 +12,9 @@ import time
 
 import numpy as np
 import pytest
+from fw_helpers import LAW_CASES, bits, record, safety_params_from_rig
 
 from artmouth.firmware import wire as W
-
-from fw_helpers import LAW_CASES, bits, record, safety_params_from_rig
 
 N = 3000  # periods per case (0.12 s of control; ~1-2 s over QEMU's UART)
 
@@ -170,10 +169,10 @@ def closed_loop_on_the_rig(step, preset="adaptive", target_pa=3000.0, n=5000, se
     ``step(target, measured, ceiling) -> command`` is the firmware (QEMU or the host library).
     Returns the rig's record and that of the same rig closing the loop itself.
     """
+    from fw_helpers import CLEAN
+
     from artmouth.regulate import controller_preset
     from artmouth.rig import SimulatedRig
-
-    from fw_helpers import CLEAN
 
     K = _kernel()
     settings = controller_preset(preset)
@@ -210,10 +209,10 @@ def test_host_lib_closes_the_loop_like_the_rig(hostlib):
         box["c"] = hostlib.HostControl(cp, safety_params_from_rig(q))
         box["c"].set_law_state(cs)
 
+    from fw_helpers import CLEAN
+
     from artmouth.regulate import controller_preset
     from artmouth.rig import SimulatedRig
-
-    from fw_helpers import CLEAN
 
     pre = SimulatedRig(CLEAN, seed=3)
     pre.configure(controller_preset("adaptive"))
@@ -230,13 +229,13 @@ def test_qemu_firmware_closes_the_loop_on_the_simulated_plant(transport, n):
     from fw_helpers import safety_params_from_rig, skip_unless
 
     skip_unless("pil-sh" if transport == "semihosting" else "pil")
+    from fw_helpers import CLEAN
+
     from artmouth.firmware import build as fwbuild
     from artmouth.firmware.pil import FirmwareLink, PilController
     from artmouth.firmware.qemu import QemuSemihosting, QemuUart
     from artmouth.regulate import controller_preset
     from artmouth.rig import SimulatedRig
-
-    from fw_helpers import CLEAN
 
     pre = SimulatedRig(CLEAN, seed=3)
     pre.configure(controller_preset("adaptive"))

@@ -8,13 +8,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from fw_helpers import CLEAN, FULL, bits, record, safety_params_from_rig
 
 from artmouth.firmware import wire
+from artmouth.kernels import loop as K
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
-from artmouth.kernels import loop as K
-
-from fw_helpers import CLEAN, FULL, bits, record, safety_params_from_rig
 
 HOLD = tg.constant(400.0, 0.8)
 # name -> (rig, preset, target, injection (period, kind, value), expected fault code)

@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from fw_helpers import skip_unless
 
 from artmouth.cli import main
 from artmouth.firmware import wire as W
-from fw_helpers import skip_unless
 
 PROTOCOLS = Path(__file__).parent / "protocols"
 HOLD = str(PROTOCOLS / "serial_hold.yaml")

@@ -13,7 +13,7 @@ from artmouth.errors import InputFileError, ParameterError
 from artmouth.instruments import RecorderModel
 from artmouth.instruments.datafiles import find
 from artmouth.instruments.jet_response import design_taps, response
-from artmouth.instruments.recorder import jet_length_m, load_geometry, parse_geometry
+from artmouth.instruments.recorder import jet_length_m, parse_geometry
 from artmouth.kernels import recorder as K
 from artmouth.yamlio import load_yaml
 

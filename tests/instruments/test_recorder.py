@@ -124,7 +124,7 @@ def test_block_size_independence():
     m = RecorderModel("Eb", "straight", seed=5)
     cuts = [0, 1, 2, 17, 500, 4097, 4098, 12000, 30011]
     ps, qs = [], []
-    for a, b in zip(cuts[:-1], cuts[1:]):
+    for a, b in zip(cuts[:-1], cuts[1:], strict=False):
         p, q = drive(m.params, m.state, m.rng, pm[a:b])
         ps.append(p)
         qs.append(q)
@@ -244,8 +244,9 @@ def test_rate_too_low_for_the_modes(tmp_path):
 
 
 def test_bad_geometry_file(tmp_path):
-    from artmouth.instruments.recorder import load_geometry
     import copy
+
+    from artmouth.instruments.recorder import load_geometry
     d = yaml.safe_load(open(load_geometry("chamfered").source))
     d = copy.deepcopy(d)
     d["jet"]["kappa"] = -0.4

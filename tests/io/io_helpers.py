@@ -1,5 +1,4 @@
-"""Helpers of the io tests (no conftest.py here: other test folders import
-from their own ``conftest`` module, which a second conftest.py would shadow)."""
+"""Helpers of the io tests: synthetic runs and the TypeScript reader (fixtures in ``conftest.py``)."""
 
 from __future__ import annotations
 
@@ -12,8 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from artmouth.io import RunWriter, open_run
 from fixtures.synthetic_blocks import synthetic_blocks
+
+from artmouth.io import RunWriter, open_run
 
 METADATA = {
     "protocol": {"name": "ramp_test", "version": 1, "segments": [{"kind": "ramp", "from_pa": 200, "to_pa": 2000, "duration_s": 1.0}]},
@@ -51,13 +51,6 @@ def stored(blocks, name, acoustic=False):
     """What the file must hold for ``name``: the written values as float32."""
     src = [b.acoustic[name] if acoustic else b.control[name] for b in blocks]
     return np.concatenate(src).astype(np.float32)
-
-
-@pytest.fixture(scope="session")
-def run2s(tmp_path_factory):
-    path = tmp_path_factory.mktemp("run") / "run2s.mcap"
-    blocks = write_run(path, 2.0)
-    return path, blocks
 
 
 # ---- the TypeScript @mcap/core reader (the one Foxglove uses) ----

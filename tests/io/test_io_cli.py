@@ -6,11 +6,10 @@ import numpy as np
 import pandas as pd
 import pytest
 from click.testing import CliRunner
+from io_helpers import stored
 from scipy.io import wavfile
 
 from artmouth.commands.files import export_command, inspect_command, recover_command
-
-from io_helpers import run2s, stored
 
 
 def run_cli(cmd, *args):

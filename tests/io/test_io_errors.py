@@ -1,11 +1,10 @@
 """Corrupt, truncated and missing files: one-line InputFileError naming the file."""
 
 import pytest
+from io_helpers import write_run
 
 from artmouth.errors import InputFileError
 from artmouth.io import open_run
-
-from io_helpers import write_run
 
 
 @pytest.mark.parametrize(

@@ -4,10 +4,8 @@ Skipped only when CI is unset and tests/io/js/node_modules is absent
 (``npm install --prefix tests/io/js``); under CI=true it must run.
 """
 
-import hashlib
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -15,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from io_helpers import METADATA, _need_node, check_same_as_python, sha, write_run
 
-from artmouth.io import open_run, recover
+from artmouth.io import recover
 
-from io_helpers import run2s, METADATA, write_run, check_same_as_python, read_js, sha, JS, _need_node
 
 def test_js_reads_a_complete_run(run2s):
     path, blocks = run2s

@@ -5,9 +5,9 @@ import importlib
 import os
 
 import pytest
+from fixtures.synthetic_blocks import synthetic_blocks
 
 from artmouth.io import RunWriter, export, open_run, recover
-from fixtures.synthetic_blocks import synthetic_blocks
 from artmouth.outputs import (
     OutputBusyError,
     OutputExistsError,

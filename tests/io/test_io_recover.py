@@ -1,19 +1,17 @@
 """Truncated and killed files: recover every complete chunk."""
 
-import os
 import signal
 import subprocess
-from pathlib import Path
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+from io_helpers import stored, write_run
 from mcap.reader import make_reader
 
 from artmouth.errors import InputFileError
 from artmouth.io import open_run, recover
-
-from io_helpers import stored, write_run
 
 
 def _chunks(path):

@@ -2,19 +2,18 @@
 
 import json
 import subprocess
-from pathlib import Path
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
+from fixtures.synthetic_blocks import synthetic_blocks
+from io_helpers import METADATA, START_NS, stored, write_run
 from mcap.reader import make_reader
 
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.io import RunWriter, open_run
-from fixtures.synthetic_blocks import synthetic_blocks
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
-
-from io_helpers import run2s, METADATA, START_NS, stored, write_run
 
 
 def test_control_and_acoustic_bit_for_bit(run2s):

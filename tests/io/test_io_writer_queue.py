@@ -3,10 +3,10 @@
 import threading
 
 import numpy as np
+from fixtures.synthetic_blocks import synthetic_blocks
 from mcap.reader import make_reader
 
 from artmouth.io import RunWriter, open_run
-from fixtures.synthetic_blocks import synthetic_blocks
 
 
 def _stall_compression(w):

@@ -39,7 +39,7 @@ async def _client(url, got, subscribed, done):
         while not done.is_set():
             try:
                 raw = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except asyncio.TimeoutError:
+            except TimeoutError:
                 continue
             except websockets.ConnectionClosed:
                 return

@@ -1,8 +1,8 @@
 """Running protocols: what is logged, how runs end, recovery (signals: tests/safety/test_interrupts.py)."""
 
 import json
-import re
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -14,14 +14,13 @@ import pytest
 from click.testing import CliRunner
 
 from artmouth.cli import main
-from artmouth.runner import run_protocol
 from artmouth.io import open_run, recover
 from artmouth.protocol.loader import load_protocol
+from artmouth.runner import run_protocol
 from artmouth.signals import CONTROL_SIGNALS
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "io"))
 from io_helpers import check_same_as_python  # noqa: E402  (the TypeScript @mcap/core reader)
-
 
 
 def _run_short(tmp_path, short_protocol, **kw):

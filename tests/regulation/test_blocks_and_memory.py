@@ -1,7 +1,6 @@
 """Streaming contracts: block-size independence, determinism, bounded memory."""
 
 import numpy as np
-import pytest
 
 from artmouth.engine import HalfStats, run
 from artmouth.experiments.plans import protocol_for

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from artmouth.experiments import regulation as ex
+from artmouth.plant import static_model as sm
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
-from artmouth.plant import static_model as sm
 
 
 def _run(params, settings, target, seed=0, signals=None, **kw):

@@ -9,7 +9,6 @@ import yaml
 from click.testing import CliRunner
 
 from artmouth.cli import main
-from artmouth.experiments import identification as ex
 from artmouth.experiments.calibrate import calibration_values, true_calibration_values
 from artmouth.io import open_run
 from artmouth.kernels.loop import friction_play

@@ -33,7 +33,7 @@ def test_design_step_prints_the_same_numbers(fixed_steps):
                                   "--simulate", "--json"])
     assert r.exit_code == 0, r.output
     sims = json.loads(r.output)["simulated"]
-    for s, ref in zip(sims, fixed_steps):
+    for s, ref in zip(sims, fixed_steps, strict=False):
         assert s["rise_time_s"] == ref.rise_time_s and s["settling_time_s"] == ref.settling_time_s
         assert s["overshoot"] == ref.overshoot and s["settled"] == ref.settled
 

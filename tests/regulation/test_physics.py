@@ -8,11 +8,11 @@ import scipy.signal
 
 from artmouth.constants import PA_PER_BAR, PATM_PA
 from artmouth.experiments import regulation as ex
+from artmouth.kernels.valve import valve_flow_m3s
+from artmouth.plant import static_model as sm
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
 from artmouth.rig import RigParameters, SimulatedRig
-from artmouth.plant import static_model as sm
-from artmouth.kernels.valve import valve_flow_m3s
 
 
 @pytest.mark.parametrize("load", ["recorder", "leak"])

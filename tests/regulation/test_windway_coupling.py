@@ -12,12 +12,12 @@ import yaml
 
 from artmouth.instruments import RecorderModel
 from artmouth.io.reader import open_run
+from artmouth.paths import protocols_dir
 from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import load_protocol, load_protocol_text
 from artmouth.regulate import linear as L
 from artmouth.regulate.settings import controller_preset
 from artmouth.runner import run_protocol
-from artmouth.paths import protocols_dir
 
 MODEL = RecorderModel("G4", "chamfered")
 WINDWAY, RIG = L.with_windway(MODEL, RigParameters())

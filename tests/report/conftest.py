@@ -4,7 +4,6 @@ from this file)."""
 from __future__ import annotations
 
 import pytest
-
 import report_helpers as rh
 
 

@@ -112,8 +112,8 @@ def short_protocol(directory, geometry="chamfered", ramp_s=6.0, acoustic=True, n
 def run_short(directory, geometry="chamfered", ramp_s=6.0, acoustic=True, name=None,
               controller="adaptive-dither") -> Path:
     """Run the short protocol on the simulated rig; returns the MCAP path."""
-    from artmouth.runner import run_protocol
     from artmouth.protocol.loader import load_protocol
+    from artmouth.runner import run_protocol
 
     proto = short_protocol(directory, geometry, ramp_s, acoustic, name, controller)
     out = Path(directory) / f"{proto.stem}.mcap"

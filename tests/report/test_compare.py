@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 import pytest
-
 import report_helpers as rh
+
 from artmouth.errors import ArtmouthError
 from artmouth.report import compare, load_run, load_runs
 from artmouth.report.compare import _threshold, pair_summaries

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import pytest
+import report_helpers as rh
 from click.testing import CliRunner
 
-import report_helpers as rh
+from artmouth.commands.report import report
 from artmouth.errors import ArtmouthError
 from artmouth.report import compare, load_runs
-from artmouth.commands.report import report
 
 
 @pytest.fixture(scope="module")

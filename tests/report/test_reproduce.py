@@ -6,13 +6,13 @@ import json
 import sys
 
 import pytest
+import report_helpers as rh
 from click.testing import CliRunner
 
-import report_helpers as rh
+from artmouth.commands.report import reproduce as reproduce_command
 from artmouth.errors import ArtmouthError
 from artmouth.report import load_run
 from artmouth.report import reproduce as R
-from artmouth.commands.report import reproduce as reproduce_command
 
 
 def _no_linear(monkeypatch):

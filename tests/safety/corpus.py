@@ -12,10 +12,10 @@ import subprocess
 import sys
 
 import numpy as np
+from fixtures.synthetic_blocks import synthetic_blocks
 from scipy.io import wavfile
 
 from artmouth.io import RunWriter
-from fixtures.synthetic_blocks import synthetic_blocks
 
 
 def make_good_run(path):

@@ -9,7 +9,6 @@ import textwrap
 
 import numpy as np
 import pytest
-
 from corpus import run_bad_input_case
 
 GOOD_PROTOCOL = textwrap.dedent("""\

@@ -9,7 +9,6 @@ and no file written.
 import textwrap
 
 import pytest
-
 from corpus import run_bad_input_case
 
 GOOD = textwrap.dedent("""\

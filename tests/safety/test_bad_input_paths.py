@@ -8,11 +8,10 @@ import os
 import struct
 
 import pytest
+from corpus import run_bad_input_case
 
 from artmouth.errors import InputFileError
 from artmouth.io import open_run
-
-from corpus import run_bad_input_case
 
 PROTOCOL = ("version: 1\ninstrument: {model: recorder, acoustic: false}\n"
             "trajectory:\n  - {type: hold, pressure_pa: 100, duration_s: 0.2}\n")

@@ -13,9 +13,9 @@ Every fault and every reaction is an event of the MCAP file.
 import numpy as np
 import pytest
 
-from artmouth.runner import EXIT_ABORTED, run_protocol
 from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol_text
+from artmouth.runner import EXIT_ABORTED, run_protocol
 
 MAX_PA = 600.0
 

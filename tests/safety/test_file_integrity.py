@@ -11,13 +11,12 @@ import time
 
 import numpy as np
 import pytest
+from corpus import make_good_run
+from fixtures.synthetic_blocks import synthetic_blocks
 
 from artmouth.errors import InputFileError
 from artmouth.io import RunWriter, export, open_run, recover
 from artmouth.io._mcapw import McapFileWriter
-from fixtures.synthetic_blocks import synthetic_blocks
-
-from corpus import make_good_run
 
 
 def _summary_start(data: bytes) -> int:

@@ -71,7 +71,7 @@ def main() -> None:
     for name, seq, first, vals in [("targets-one", 5, 0, [(0.0, 0.0, 10.0)]),
                                    ("targets-three", 6, 0xFFFFFFFE, [(500.0, 0.0, 7.25), (512.5, -0.125, 7.25),
                                                                      (3000.0, 1e-3, float("inf"))])]:
-        t, e, c = (np.array(col, dtype=np.float32) for col in zip(*vals))
+        t, e, c = (np.array(col, dtype=np.float32) for col in zip(*vals, strict=False))
         add(f"{name} targets seq={seq} first={first} target={','.join(fx(v) for v in t)} "
             f"excitation={','.join(fx(v) for v in e)} ceiling={','.join(fx(v) for v in c)} "
             f"wire={W.encode_frame(W.TARGETS, seq, W.encode_targets(first, t, e, c)).hex()}")
@@ -85,7 +85,7 @@ def main() -> None:
     tm[1] = (500.0, float("nan"), -10.0, 0.05, 35000.0, W.ST_CONFIGURED | W.ST_FAULT | W.ST_UNDERRUN
              | W.ST_STREAMING, 7)
     cols = {k: ",".join(fx(v) if tm.dtype[k].kind == "f" else str(int(v)) for v in tm[k]) for k in tm.dtype.names}
-    add(f"telemetry telemetry seq=0 first=1024 underruns=2 " + " ".join(f"{k}={v}" for k, v in cols.items())
+    add("telemetry telemetry seq=0 first=1024 underruns=2 " + " ".join(f"{k}={v}" for k, v in cols.items())
         + f" wire={W.encode_frame(W.TELEMETRY, 0, W.encode_telemetry(1024, tm, 2)).hex()}")
     good = W.encode_frame(W.EXCHANGE, 5, W.encode_exchange(1.0, 2.0, 3.0, 4.0))
     bad_crc = bytearray(good)
