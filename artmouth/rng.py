@@ -8,6 +8,7 @@ whole state in a ``uint64[4]`` array that the caller keeps between blocks;
 from __future__ import annotations
 
 import numbers
+from typing import cast
 
 import numpy as np
 
@@ -24,7 +25,8 @@ def check_seed(name: str, value: object) -> int:
 
     Allowed: an integer (not a bool, not a float) in 0 .. :data:`SEED_MAX`.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= value <= SEED_MAX:
+    # (typeshed's numbers.Integral has no __ge__, which 0 <= value falls back on: compared as the int it is)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not 0 <= cast(int, value) <= SEED_MAX:
         raise ParameterError(name, value, f"an integer in 0 .. {SEED_MAX} (2^63 - 1)")
     return int(value)
 

@@ -14,6 +14,7 @@ import platform
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -23,6 +24,7 @@ from artmouth.engine.core import EXIT_ABORTED  # noqa: F401  (re-exported: the e
 from artmouth.engine.memory_log import MemoryLog, MemoryRun
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import LoadedProtocol
 from artmouth.protocol.plan import Plan, make_plan
 from artmouth.rig.factory import make_rig
@@ -69,9 +71,9 @@ class RunResult:
         return self.output.stat().st_size if self.output is not None and self.output.exists() else 0
 
     def to_dict(self) -> dict:
-        return {"output": None if self.output is None else str(self.output), "size_bytes": self.size_bytes, "status": self.status,
-                "reason": self.reason, "duration_s": self.duration_s, "wall_s": self.wall_s, "seed": self.seed,
-                "segments": [s.to_dict() for s in self.segments]}
+        return {"output": None if self.output is None else str(self.output), "size_bytes": self.size_bytes,
+                "status": self.status, "reason": self.reason, "duration_s": self.duration_s, "wall_s": self.wall_s,
+                "seed": self.seed, "segments": [s.to_dict() for s in self.segments]}
 
 
 def output_path(plan: Plan, name: str, seed: int, override: str | Path | None) -> Path:
@@ -116,7 +118,7 @@ def _describe_rig(plan: Plan, rig) -> dict:
     d = rig.describe()
     if plan.variation is not None:
         d["plant_variation"] = plan.variation.to_dict()
-        d["declared_parameters"] = plan.nominal_rig.to_dict()
+        d["declared_parameters"] = cast(RigParameters, plan.nominal_rig).to_dict()  # set with the variation
     return d
 
 
@@ -161,8 +163,10 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
         except OSError as exc:
             raise ArtmouthError(f"cannot create the output directory {str(path.parent)!r}: {exc.strerror}") from None
     rig = make_rig(plan, seed, target)
+    log: McapLog | MemoryLog
     if record == "mcap":
-        log = McapLog(path, attachments={loaded.path.name if loaded.path.suffix else "protocol.yaml": loaded.text.encode()},
+        attachment = loaded.path.name if loaded.path.suffix else "protocol.yaml"
+        log = McapLog(path, attachments={attachment: loaded.text.encode()},
                       force=force, telemetry=rec.telemetry, acoustic=rec.acoustic, signals=signals)
     else:
         log = MemoryLog(signals=signals, acoustic=rec.acoustic)
@@ -179,9 +183,9 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
             rig.stop()
     if record == "memory":
         return RunResult(None, result.status, result.reason, result.duration_s, result.wall_s, result.segments,
-                         seed, result.exit_code, memory=log.run)
-    return RunResult(log.output, result.status, result.reason, result.duration_s, result.wall_s, result.segments,
-                     seed, result.exit_code)
+                         seed, result.exit_code, memory=cast(MemoryLog, log).run)
+    return RunResult(cast(McapLog, log).output, result.status, result.reason, result.duration_s, result.wall_s,
+                     result.segments, seed, result.exit_code)
 
 
 class _Sink(Subscriber):

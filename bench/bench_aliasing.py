@@ -33,6 +33,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 
@@ -49,13 +50,14 @@ def run(protocol: str, out: Path, scheme: dict) -> tuple[Path, float]:
     from artmouth.protocol.loader import load_protocol
     from artmouth.runner import run_protocol
 
-    instruments.RecorderModel = functools.partial(RecorderModel, **scheme)  # what the rig builds
+    # monkeypatch what the rig builds (cast: mypy refuses assigning to a class name)
+    cast(Any, instruments).RecorderModel = functools.partial(RecorderModel, **scheme)
     try:
         t0 = time.perf_counter()
         res = run_protocol(load_protocol(protocol), output=out, force=True)
         wall = time.perf_counter() - t0
     finally:
-        instruments.RecorderModel = RecorderModel
+        cast(Any, instruments).RecorderModel = RecorderModel
     if res.status != "complete":
         raise SystemExit(f"{protocol}: run ended {res.status} ({res.reason})")
     return out, wall

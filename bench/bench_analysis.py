@@ -13,10 +13,11 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from typing import cast
 
 import numpy as np
 
-from artmouth.acoustics import Recording, analyze
+from artmouth.acoustics import AnalysisResult, Recording, analyze
 
 FS, FS_PM, DURATION, TARGET_S = 50_000.0, 25_000.0, 120.0, 2.0
 F1, W, RHO = 392.0, 4.5e-3, 1.2
@@ -58,6 +59,7 @@ def main() -> None:
         t0 = time.perf_counter()
         result = analyze(rec)
         times.append(time.perf_counter() - t0)
+    result = cast(AnalysisResult, result)  # set by the loop (--runs >= 1)
     med = statistics.median(times)
     print(f"analysis of {rec.duration_s:.0f} s at {rec.acoustic_rate_hz / 1e3:.0f} kHz: "
           f"median {med:.3f} s over {args.runs} runs (min {min(times):.3f}, max {max(times):.3f})")

@@ -91,7 +91,8 @@ def main() -> None:
     med_nc = {w: statistics.median(x["wall_s"] - x["cluster_s"] for x in v) for w, v in results.items()}
     over = {w: statistics.median(x["overhead_s"] for x in v) for w, v in results.items()}
     size = "the paper's 121 s ramp" if args.leg_s is None else f"{0.5 + 2 * args.leg_s:g} s"
-    print(f"{args.points} points of {size}, median of {args.repeats}: 1 worker {med[1]:.1f} s, 2 workers {med[2]:.1f} s")
+    print(f"{args.points} points of {size}, median of {args.repeats}: 1 worker {med[1]:.1f} s, "
+          f"2 workers {med[2]:.1f} s")
     print(f"ratio 2 workers / 1 worker: {med[2] / med[1]:.3f} (target <= 0.6); "
           f"without the cluster start: {med_nc[2] / med_nc[1]:.3f}")
     pairs = [b["wall_s"] / a["wall_s"] for a, b in zip(results[1], results[2], strict=False)]

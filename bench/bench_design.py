@@ -51,7 +51,6 @@ def main() -> int:
     print(f"   fixed PI at 3 kPa: GM {m.gain_margin_db:.2f} dB, PM {m.phase_margin_deg:.1f} deg (notes: about +2 dB)")
 
     print("\n2. identification on simulated noisy experiments (worst relative error over seeds)")
-    rows = []  # (name, target, worst error, unit, median time)
     for kind, fn in ex.IDENTIFY.items():
         exps = ex.EXPERIMENTS[kind](rig)
         worst: dict[str, float] = {}
@@ -76,7 +75,6 @@ def main() -> int:
             tgt = targets[key]
             ok = err <= tgt
             ok_all &= ok
-            unit = "(abs)" if key == "exponent" else "%"
             val = f"{err:.4f}" if key == "exponent" else f"{100 * err:.2f} %"
             tv = f"± {tgt}" if key == "exponent" else f"± {100 * tgt:.0f} %"
             print(f"   {kind:<9}{key:<15} worst error {val:>10}   target {tv:<8} {'PASS' if ok else 'FAIL'}"

@@ -68,10 +68,10 @@ def main(argv=None) -> int:
         subprocess.run(["git", "-C", str(REPO), "worktree", "add", "--detach", str(before), args.ref],
                        check=True, capture_output=True)
         try:
-            results = {}
-            for label, src in (("before", before), ("after", REPO)):
+            results: dict[str, dict[str, list[float]]] = {}
+            for _label, src in (("before", before), ("after", REPO)):
                 _time_regulation(src), _time_protocol(src, Path(d))  # warm-up: numba's cache
-            for label, src in (("before", before), ("after", REPO)):
+            for label, _src in (("before", before), ("after", REPO)):
                 results[label] = {"regulation": [], "protocol": []}
             for _ in range(args.runs):  # interleaved, so that the machine's load falls on both
                 for label, src in (("before", before), ("after", REPO)):

@@ -24,6 +24,7 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -128,7 +129,7 @@ def whole_ramp() -> None:
     """The paper's 120 s sweep 0 -> 3 kPa -> 0 with adaptive-dither: firmware in QEMU vs the rig, every period."""
     r = record("adaptive-dither", tg.up_down_ramp(0.0, 3000.0, 60.0, 60.0))
     n = len(r["target"])
-    sh = fwbuild.build("pil-sh")
+    sh = cast(Path, fwbuild.build("pil-sh"))  # pil-sh has an artifact
     t0 = time.perf_counter()
     with QemuSemihosting(sh, cpu=0) as t:
         pil = PilController(FirmwareLink(t, timeout_s=60.0), r["cp"], r["sp"], law_state=r["cs"])
@@ -173,7 +174,7 @@ def main() -> None:
                     help="also the paper's whole 120 s up/down ramp (3 M periods) in lockstep over semihosting")
     args = ap.parse_args()
     n = args.steps
-    elf, plugin = fwbuild.build("pil"), fwbuild.build("plugin")
+    elf, plugin = cast(Path, fwbuild.build("pil")), cast(Path, fwbuild.build("plugin"))  # both have an artifact
     print(f"firmware {elf.name}, build {fwbuild.build_id()}; {n} lockstep periods per run")
     idle = idle_rate(elf, plugin)
     print(f"idle (SysTick) {idle:.0f} instructions/s, subtracted from the whole-period counts\n")
@@ -188,7 +189,7 @@ def main() -> None:
         print(f"{name:34s} {ctl:17.1f} {100 * ctl / CYCLES_480:9.2f}% {whole:13.0f} {100 * whole / CYCLES_480:9.1f}%")
 
     r = recs["adaptive-dither (notch), ramp"]
-    sh = fwbuild.build("pil-sh")
+    sh = cast(Path, fwbuild.build("pil-sh"))
     tot0, ctl0, _ = counted_run(sh, plugin, r, 0, QemuSemihosting)
     tot1, ctl1, _ = counted_run(sh, plugin, r, n, QemuSemihosting)
     print(f"{'  same, over semihosting':34s} {(ctl1 - ctl0) / n:17.1f} {'':10s} {(tot1 - tot0) / n:13.0f} "
@@ -210,7 +211,7 @@ def main() -> None:
         print(f"\nlockstep, QEMU and host pinned to core {core} (median of 3):")
         rate, rtt = speed(lambda: QemuUart(elf, cpu=core), r, n)
         print(f"  UART0 -serial stdio : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
-        sh = fwbuild.build("pil-sh")
+        sh = cast(Path, fwbuild.build("pil-sh"))
         rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=core), r, 5 * n)
         print(f"  semihosting FIFOs   : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
     finally:

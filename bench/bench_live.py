@@ -26,6 +26,7 @@ import tempfile
 import threading
 import time
 from pathlib import Path
+from typing import cast
 
 TARGET = 1.2
 
@@ -38,10 +39,11 @@ def _free_port() -> int:
 
 async def _client(url: str, counts: dict, stop: threading.Event) -> None:
     import websockets
+    from websockets.typing import Subprotocol
 
     while not stop.is_set():
         try:
-            ws = await websockets.connect(url, subprotocols=["foxglove.sdk.v1"], max_size=None)
+            ws = await websockets.connect(url, subprotocols=[Subprotocol("foxglove.sdk.v1")], max_size=None)
             break
         except OSError:
             await asyncio.sleep(0.02)
@@ -89,7 +91,8 @@ def run_once(protocol: str, out: Path, live: bool) -> tuple[float, float, dict, 
         t.join(5)
     if p.returncode != 0:
         raise SystemExit(f"run failed ({p.returncode}): {p.stderr[-2000:]}")
-    loop = float(re.search(r"simulated in ([0-9.]+) s", p.stdout).group(1))  # the run loop alone
+    # the run loop alone (the command always prints it)
+    loop = float(cast(re.Match[str], re.search(r"simulated in ([0-9.]+) s", p.stdout)).group(1))
     return wall, loop, counts, out.stat().st_size
 
 
@@ -100,8 +103,10 @@ def main() -> int:
     a = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-live-") as d:
         run_once(a.protocol, Path(d) / "warm.mcap", False)  # compile cache warm
+        sizes: dict[str, int]
+        counts: dict[str, int]
         plain, live, plain_loop, live_loop, sizes, counts = [], [], [], [], {}, {}
-        for i in range(a.runs):  # interleaved, so that drifts hit both alike
+        for _i in range(a.runs):  # interleaved, so that drifts hit both alike
             w, lp, _, sizes["plain"] = run_once(a.protocol, Path(d) / "plain.mcap", False)
             plain.append(w)
             plain_loop.append(lp)

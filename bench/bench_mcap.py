@@ -30,7 +30,7 @@ def main() -> None:
     out_dir = Path(args.out or tempfile.mkdtemp(prefix="bench_mcap_"))
     out_dir.mkdir(parents=True, exist_ok=True)
     path = out_dir / "bench.mcap"
-    rows = {k: [] for k in ("write", "max_put", "size", "control", "acoustic", "telemetry")}
+    rows: dict[str, list[float]] = {k: [] for k in ("write", "max_put", "size", "control", "acoustic", "telemetry")}
     for _ in range(args.repeat):
         t0 = time.perf_counter()
         max_put = 0.0
@@ -44,20 +44,24 @@ def main() -> None:
         rows["max_put"].append(max_put)
         rows["size"].append(summary["size_bytes"])
         run = open_run(path)
-        for what, fn in (("control", run.control_arrays), ("acoustic", run.acoustic_arrays), ("telemetry", run.telemetry_arrays)):
+        for what, fn in (("control", run.control_arrays), ("acoustic", run.acoustic_arrays),
+                         ("telemetry", run.telemetry_arrays)):
             t = time.perf_counter()
             fn()
             rows[what].append(time.perf_counter() - t)
     med = {k: statistics.median(v) for k, v in rows.items()}
     d = args.duration
     raw_mb = sum(b.n * 9 * 4 + len(b.acoustic.get("p_acoustic_pa", ())) * 4 for b in blocks) / 1e6
-    print(f"run: {d:g} s, {len(blocks)} blocks, 25 kHz x 9 control + 50 kHz acoustic ({raw_mb:.0f} MB as float32), median of {args.repeat}")
+    print(f"run: {d:g} s, {len(blocks)} blocks, 25 kHz x 9 control + 50 kHz acoustic ({raw_mb:.0f} MB as float32), "
+          f"median of {args.repeat}")
     print(f"write (RunWriter, to finish()): {med['write']:.2f} s  = {d / med['write']:.0f}x real time")
-    print(f"  longest write_block call: {med['max_put'] * 1e3:.1f} ms (queue put; blocks only when the writer falls behind)")
+    print(f"  longest write_block call: {med['max_put'] * 1e3:.1f} ms "
+          "(queue put; blocks only when the writer falls behind)")
     print(f"file size: {med['size'] / 1e6:.1f} MB ({med['size'] / 1e6 / raw_mb:.2f} of float32 size)")
     total_read = med["control"] + med["acoustic"] + med["telemetry"]
     print(
-        f"read back: control {med['control']:.2f} s, acoustic {med['acoustic']:.2f} s, telemetry {med['telemetry']:.2f} s"
+        f"read back: control {med['control']:.2f} s, acoustic {med['acoustic']:.2f} s, "
+        f"telemetry {med['telemetry']:.2f} s"
         f"  (total {total_read:.2f} s = {d / total_read:.0f}x real time)"
     )
     print("design note bar (mcap-logging.md, 5 signals, no telemetry): write 0.7 s, read 0.4 s, 51 MB")

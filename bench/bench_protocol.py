@@ -76,7 +76,7 @@ def hour(tmp: Path) -> None:
           - {type: hold, duration_s: 3598}
         safety: {max_pressure_pa: 1000, max_rate_pa_s: 1000}
         """)
-    samples = []
+    samples: list[tuple[float, float]] = []
 
     def sample(t_s, total_s, stats):
         if not samples or t_s - samples[-1][0] >= 300.0:

@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 PAPER = {"chamfered": {"up": 10.6, "down": 8.6, "width": 2.0},
          "straight": {"up": 8.9, "down": 8.4, "width": 0.5}}
@@ -40,6 +41,7 @@ def bench_reproduce(out: Path) -> None:
 def bench_compare(out: Path) -> None:
     from artmouth.protocol.loader import load_protocol
     from artmouth.report import compare, load_runs
+    from artmouth.report.compare import Threshold
     from artmouth.report.html import write_html
     from artmouth.report.pdf import write_pdf
     from artmouth.runner import run_protocol
@@ -62,7 +64,8 @@ def bench_compare(out: Path) -> None:
         if rc is None:
             print(f"  {geom:<10} no regime change found")
             continue
-        for what, t in (("up", rc.up), ("down", rc.down)):
+        # the G4 runs' regime change has both thresholds
+        for what, t in (("up", cast(Threshold, rc.up)), ("down", cast(Threshold, rc.down))):
             print(f"  {geom:<10} {what:<6} {t.theta:>12.3f} ± {t.theta_uncertainty:.3f}   "
                   f"{t.pressure_pa:>7.1f} ± {t.pressure_uncertainty_pa:.1f} {PAPER[geom][what]:>7}")
         print(f"  {geom:<10} {'width':<6} {rc.width:>12.3f} ± {rc.width_uncertainty:.3f}   {'':>15} "
@@ -74,11 +77,14 @@ def bench_compare(out: Path) -> None:
                   f"({d.sigma:.0f} u)   paper {paper:+.1f}")
     a, b = (s.regime_change for s in cmp.runs)
     if a is not None and b is not None:
-        wider = a.width - b.width
-        higher = a.up.theta - b.up.theta
-        print(f"  chamfered wider hysteresis:  {'yes' if wider > 2 * (a.width_uncertainty ** 2 + b.width_uncertainty ** 2) ** 0.5 else 'NO'}"
+        # the G4 runs' regime changes have both thresholds (so a width and its uncertainty)
+        a_up, b_up = cast(Threshold, a.up), cast(Threshold, b.up)
+        a_wu, b_wu = cast(float, a.width_uncertainty), cast(float, b.width_uncertainty)
+        wider = cast(float, a.width) - cast(float, b.width)
+        higher = a_up.theta - b_up.theta
+        print(f"  chamfered wider hysteresis:  {'yes' if wider > 2 * (a_wu ** 2 + b_wu ** 2) ** 0.5 else 'NO'}"
               f" ({wider:+.3f});  higher up-threshold: "
-              f"{'yes' if higher > 2 * (a.up.theta_uncertainty ** 2 + b.up.theta_uncertainty ** 2) ** 0.5 else 'NO'}"
+              f"{'yes' if higher > 2 * (a_up.theta_uncertainty ** 2 + b_up.theta_uncertainty ** 2) ** 0.5 else 'NO'}"
               f" ({higher:+.3f})")
     for s in cmp.runs:
         q = s.run.regulation

@@ -30,6 +30,7 @@ import math
 import statistics
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from artmouth.experiments import identification as ex
@@ -44,7 +45,7 @@ from artmouth.regulate.settings import controller_preset
 from artmouth.runner import run_protocol, with_options
 
 #: claim -> (threshold text, pass test, which value is the worst case: min or max)
-CLAIMS = {
+CLAIMS: dict[str, tuple[Callable[[float], bool], Callable[[list[float]], float]]] = {
     "ramp max error ratio fixed/ctrl (>= 5x)": (lambda r: r >= 5.0, min),
     "step rise ratio 10 Pa vs 3 kPa (<= 2x)": (lambda r: r <= 2.0, max),
     "steady mean error 500 Pa, + dither (abs <= 1 Pa)": (lambda e: abs(e) <= 1.0, lambda v: max(v, key=abs)),
@@ -85,7 +86,8 @@ def claims(plant: RigParameters, model, family: str) -> dict[str, float]:
     out = {"ramp max error ratio fixed/ctrl (>= 5x)": fixed / other,
            "step rise ratio 10 Pa vs 3 kPa (<= 2x)": max(rise) / min(rise) if min(rise) > 0 else math.inf}
     for p in (500.0, 20.0):
-        out[f"steady mean error {p:g} Pa, + dither (abs <= 1 Pa)"] = reg.steady_error(plant, r(dith), p)["mean_error_pa"]
+        steady = reg.steady_error(plant, r(dith), p)["mean_error_pa"]
+        out[f"steady mean error {p:g} Pa, + dither (abs <= 1 Pa)"] = steady
     if family == "adaptive":  # the dither's effect does not depend on the feedback (an open-loop sweep)
         plain = reg.valve_hysteresis(plant, controller_preset("open-loop"))["width_v"]
         tuned = reg.valve_hysteresis(plant, controller_preset("adaptive-dither"))["width_v"]
@@ -144,7 +146,8 @@ def main() -> None:
                         results.setdefault((family, src), {}).setdefault(claim, []).append(value)
             print(f"plant {seed}: identified and regulated ({time.perf_counter() - t0:.0f} s)", flush=True)
 
-    print(f"\nidentification error over {args.plants} drawn plants (error = fit - drawn plant; z = error / stated stderr)")
+    print(f"\nidentification error over {args.plants} drawn plants "
+          "(error = fit - drawn plant; z = error / stated stderr)")
     print("| quantity | median abs error | worst abs error | median abs z | within 2 stderr |")
     print("|---|---|---|---|---|")
     for k, rows in ident.items():
@@ -157,11 +160,11 @@ def main() -> None:
     print("|---|---|---|---|---|---|")
     for claim, (ok, worst) in CLAIMS.items():
         for (family, src), values in results.items():
-            v = values.get(claim)
-            if not v:
+            vals = values.get(claim)
+            if not vals:
                 continue
-            print(f"| {claim} | {family} | {src} | {statistics.median(v):.3g} | {worst(v):.3g} | "
-                  f"{sum(bool(ok(x)) for x in v)}/{len(v)} |")
+            print(f"| {claim} | {family} | {src} | {statistics.median(vals):.3g} | {worst(vals):.3g} | "
+                  f"{sum(bool(ok(x)) for x in vals)}/{len(vals)} |")
     print(f"\nwall {time.perf_counter() - t0:.0f} s")
 
 

@@ -15,6 +15,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol_text
@@ -30,7 +31,7 @@ DEFAULT = "{type: adaptive-dither}"
 HIGH = "{type: adaptive-dither, settings: {kp_v_per_kpa: 1.0}}"
 
 #: name, supply (bar), trajectory, faults, expected status (None: any), controller
-CASES = [
+CASES: list[tuple[str, float, str, str, str | None] | tuple[str, float, str, str, str | None, str]] = [
     ("sensor dropout", 1.5, HOLD, "- {type: sensor_dropout, at_s: 1.0, duration_s: 0.5}", "aborted"),
     ("sensor stuck on a ramp", 1.5, RAMP, "- {type: sensor_stuck, at_s: 1.0}", "aborted"),
     ("sensor saturation", 1.5, HOLD, "- {type: sensor_saturation, at_s: 1.0, duration_s: 0.2}", "aborted"),
@@ -70,7 +71,7 @@ def run_case(name, supply, trajectory, faults, directory: Path, controller: str 
     loaded = load_protocol_text(protocol_text(supply, trajectory, faults, controller), name.replace(" ", "_"))
     t0 = time.perf_counter()
     result = run_protocol(loaded, output=directory / f"{loaded.name}.mcap")
-    run = open_run(result.output)
+    run = open_run(cast(Path, result.output))  # given an output, the result has it
     c = run.control_arrays()
     events = run.events()
     fail_safe = events[events["kind"] == "fail_safe"]

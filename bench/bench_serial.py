@@ -23,6 +23,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import IO, cast
 
 import numpy as np
 
@@ -121,10 +122,12 @@ def qemu_period_count(n: int = 5000, decimation: int = 10) -> dict | None:
             }
         }
         }""")
-        hal = hal.replace("static am_app app;", "static am_app app;\nstatic uint32_t bench_seen, bench_on, bench_k, bench_marker;")
+        hal = hal.replace("static am_app app;",
+                          "static am_app app;\nstatic uint32_t bench_seen, bench_on, bench_k, bench_marker;")
         (fw / "hal/pil_mps2.c").write_text(hal)
         ld = (fw / "hal/mps2_an500.ld").read_text()
-        ld = ld.replace("        *control.o(.text .text.*)\n", "        *control.o(.text .text.*)\n        *app.o(.text.am_app_period)\n")
+        ld = ld.replace("        *control.o(.text .text.*)\n",
+                        "        *control.o(.text .text.*)\n        *app.o(.text.am_app_period)\n")
         (fw / "hal/mps2_an500.ld").write_text(ld)
         r = subprocess.run(["make", "-C", str(fw), "pil-sh"], capture_output=True, text=True)
         if r.returncode:
@@ -181,7 +184,7 @@ def virtual_board_run() -> dict:
                                "--status", status, "--protocol", str(HOLD), "--seed", "4"],
                               stdout=subprocess.PIPE, text=True, env=env)
         try:
-            assert vb.stdout.readline().startswith("ready")
+            assert cast(IO[str], vb.stdout).readline().startswith("ready")  # stdout=PIPE
             t0 = time.perf_counter()
             r = subprocess.run([sys.executable, "-m", "artmouth.cli", "protocol", "run", str(HOLD), "--target",
                                 f"serial:{link}", "-o", out, "--quiet"], capture_output=True, text=True, env=env)
@@ -194,9 +197,10 @@ def virtual_board_run() -> dict:
         run = open_run(out)
         ev = run.events()
         fs = ev[ev["kind"] == "fail_safe"].to_dict("records")[0]
-        return {"status": run.run_end["status"], "cli_wall_s": wall, "board": json.load(open(status)),
+        run_end = cast(dict, run.run_end)  # the run ended (fail-safe): its run_end record is in the file
+        return {"status": run_end["status"], "cli_wall_s": wall, "board": json.load(open(status)),
                 "link": fs["link"], "stream": run.metadata["rig"]["stream"], "stdout": r.stdout.strip(),
-                "reason": run.run_end["reason"]}
+                "reason": run_end["reason"]}
 
 
 def main() -> None:

@@ -57,7 +57,7 @@ def openwind_geometry(bore: dict, scale: float | None = None):
     prof = [[float(x) * k, float(d)] for x, d in bore["bore"]["profile"]]
     prof.append([float(bore["bore"]["length_m"]) * k, float(bore["bore"]["end_diameter_m"])])
     main = [[x0, x1, d0 / 2, d1 / 2, "linear"] for (x0, d0), (x1, d1) in zip(prof[:-1], prof[1:], strict=False)]
-    holes = [["label", "position", "radius", "length"]]
+    holes: list[list[str | float]] = [["label", "position", "radius", "length"]]
     for h in bore["holes"]:
         holes.append([h["label"], float(h["position_m"]) * k, float(h["diameter_m"]) / 2, float(h["chimney_m"])])
     return main, holes

@@ -59,7 +59,8 @@ def _threshold_marks(result: AnalysisResult, direction: str) -> list[tuple[float
 def _label_rows(xs: list[float], span: float, min_gap: float = 0.09) -> list[int]:
     """Row (0, 1, 2, ...) of each label so that labels closer than ``min_gap`` of the
     axis span never share a row."""
-    rows, last = [], {}
+    rows: list[int] = []
+    last: dict[int, float] = {}
     for x in xs:
         r = 0
         while r in last and (x - last[r]) < min_gap * span:

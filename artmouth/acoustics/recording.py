@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -43,7 +44,7 @@ def run_air(metadata: dict | None, rho_kg_m3: float | None = None) -> tuple[floa
     return rho, {**env.to_dict(), "density_from": why}
 
 
-def _positive(name: str, value: object, unit: str) -> float:
+def _positive(name: str, value: Any, unit: str) -> float:
     if value is None:
         raise ArtmouthError(f"missing {name} ({unit}): it is required")
     try:

@@ -11,6 +11,7 @@ not tonal, or off-comb lines that no two-frequency lattice explains).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import cast
 
 import numpy as np
 
@@ -23,6 +24,7 @@ KIND_NAMES = {SILENT: "silent", PERIODIC: "periodic", WHISTLE: "whistle",
               QUASI_PERIODIC: "quasi_periodic", BROADBAND: "broadband"}
 NONPERIODIC = (QUASI_PERIODIC, BROADBAND)
 _LATTICE = 4  # |m|, |n| <= 4 for combination tones
+_DEFAULT_SETTINGS = AnalysisSettings()  # the functions' default (frozen, so one shared instance is safe)
 
 
 @dataclass(frozen=True)
@@ -154,7 +156,7 @@ class FrameFeatures:
 
 
 def frame_features(A: np.ndarray, df: float, enbw_bins: float, mode_hz: np.ndarray,
-                   settings: AnalysisSettings = AnalysisSettings()) -> FrameFeatures:
+                   settings: AnalysisSettings = _DEFAULT_SETTINGS) -> FrameFeatures:
     """Per-frame features of the amplitude spectra ``A[frame, bin]`` (bin spacing ``df``)."""
     s = settings
     nf, nb = A.shape
@@ -181,7 +183,7 @@ def frame_features(A: np.ndarray, df: float, enbw_bins: float, mode_hz: np.ndarr
     power = np.sum(band.astype(np.float64) ** 2, axis=1) / enbw_bins
 
     # spectral peaks of the frames that can be tonal
-    candidate = (amp >= floor[:, None] * 10 ** (s.snr_db / 20)).any(axis=1)
+    candidate = cast(np.ndarray, (amp >= floor[:, None] * 10 ** (s.snr_db / 20)).any(axis=1))
     ti = np.flatnonzero(candidate)
     if len(ti):
         sub = A[ti, lo - 1:hi + 1]
@@ -200,7 +202,7 @@ def frame_features(A: np.ndarray, df: float, enbw_bins: float, mode_hz: np.ndarr
 
 
 def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
-                    settings: AnalysisSettings = AnalysisSettings()) -> FrameClasses:
+                    settings: AnalysisSettings = _DEFAULT_SETTINGS) -> FrameClasses:
     """Classify every frame of ``spec`` given the pipe-mode frequencies (Hz)."""
     feats = frame_features(spec.amplitude_pa, spec.df_hz, spec.enbw_bins, mode_hz, settings)
     return classify_features(spec.t_s, feats, spec.df_hz, spec.hop_s, mode_hz, settings)
@@ -208,7 +210,7 @@ def classify_frames(spec: Spectrogram, mode_hz: np.ndarray,
 
 def classify_features(t_s: np.ndarray, feats: FrameFeatures, df: float, hop_s: float,
                       mode_hz: np.ndarray,
-                      settings: AnalysisSettings = AnalysisSettings()) -> FrameClasses:
+                      settings: AnalysisSettings = _DEFAULT_SETTINGS) -> FrameClasses:
     """Classify frames from their :class:`FrameFeatures` (frame centres ``t_s``, s)."""
     s = settings
     amp, freq, floor = feats.amp, feats.freq, feats.floor_pa

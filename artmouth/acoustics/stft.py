@@ -59,7 +59,7 @@ def amplitude_frames(sft: ShortTimeFFT, x: np.ndarray, bins: np.ndarray | slice 
     n, hop = sft.m_num, sft.hop
     win = (np.asarray(sft.win).real * (2.0 / np.sum(sft.win.real))).astype(dtype)
     start = p0 * hop - sft.m_num_mid
-    frames = sliding_window_view(np.asarray(x, dtype=dtype)[start:], n)[::hop][: p1 - p0]
+    frames: np.ndarray = sliding_window_view(np.asarray(x, dtype=dtype)[start:], n)[::hop][: p1 - p0]
     sel = slice(None) if bins is None else bins
     n_cols = sft.f_pts if bins is None else len(np.arange(sft.f_pts)[sel])
     out = np.empty((len(frames), n_cols), dtype=dtype)

@@ -31,6 +31,7 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import scipy.fft
@@ -248,6 +249,8 @@ class DiskJetFrames:
 class _Decimated:
     """Every ``step``-th item of a stream, at most ``2 * limit`` kept (the step doubles)."""
 
+    parts: list[np.ndarray]
+
     def __init__(self, limit: int):
         self.limit, self.step, self.count, self.parts, self.kept = limit, 1, 0, [], 0
 
@@ -410,7 +413,7 @@ class StreamAnalyzer:
         self.spec_t_keep = _Decimated(keep_spectrogram_frames)
         self.pm_keep = _Decimated(keep_pressure_points)
         self.target_keep = _Decimated(keep_pressure_points)
-        self.has_target = None
+        self.has_target: bool | None = None
         self.n_ac = self.n_pm = 0
         self.pm_nonzero = False
 
@@ -441,12 +444,12 @@ class StreamAnalyzer:
         if self.keep_result:  # the one-period amplitudes serve the offline result only
             _, a = self.amp_stft.feed(x)
             if len(a):
-                self.amp_rows.append(a)
+                cast(_RowFile, self.amp_rows).append(a)  # not None: keep_result
         t, A = self.det_stft.feed(x)
         if len(t):
             feats = frame_features(A, self.det_sft.delta_f, self.enbw, self.modes, self.s)
             if self.keep_result:
-                self.freq_rows.append(feats.freq)
+                cast(_RowFile, self.freq_rows).append(feats.freq)  # not None: keep_result
                 for f in _FEATURE_FIELDS:
                     v = getattr(feats, f)
                     if f == "freq":
@@ -476,7 +479,7 @@ class StreamAnalyzer:
         a = self.amp_means.feed(pm) if self.keep_result else None
         d = self.det_means.feed(pm)
         if self.keep_result:
-            self.amp_pm_rows.append(a)
+            cast(_RowFile, self.amp_pm_rows).append(cast(np.ndarray, a))  # not None: keep_result
             self.det_pm_parts.append(d)
             self.pm_keep.add(pm)
             if self.has_target and target is not None:
@@ -582,11 +585,11 @@ class StreamAnalyzer:
     def _features(self) -> FrameFeatures:
         """The stored features joined, each field's parts released once joined."""
         K = len(self.modes)
-        empty = {"amp": np.zeros((0, K), np.float32), "freq": np.zeros((0, K)),
-                 "candidate": np.zeros(0, bool), "line_row": np.zeros(0, np.int64),
-                 "line_amp": np.zeros(0, np.float32)}
-        out = {}
-        out["freq"] = DiskRows(self.freq_rows, self.n_det)
+        empty: dict[str, np.ndarray] = {"amp": np.zeros((0, K), np.float32), "freq": np.zeros((0, K)),
+                                        "candidate": np.zeros(0, bool), "line_row": np.zeros(0, np.int64),
+                                        "line_amp": np.zeros(0, np.float32)}
+        out: dict[str, Any] = {}  # ndarray fields, and freq as DiskRows (an array-like)
+        out["freq"] = DiskRows(cast(_RowFile, self.freq_rows), self.n_det)
         for f in _FEATURE_FIELDS:
             if f == "freq":
                 continue

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -180,14 +181,18 @@ def width_budget(pair: str, up: Budget, down: Budget, inputs: Inputs) -> Budget:
     """Budget of the width theta_up - theta_down (see the module docstring for the correlations)."""
     w = up.value - down.value
     aw = abs(w)
-    offset = 0.5 * inputs.sensor_offset_pa * abs(up.value / up.pressure_pa - down.value / down.pressure_pa)
+    # the thresholds' budgets (threshold_budget) always carry their pressure
+    offset = 0.5 * inputs.sensor_offset_pa * abs(up.value / cast(float, up.pressure_pa)
+                                                 - down.value / cast(float, down.pressure_pa))
     if up.rate_bias is None or down.rate_bias is None:
         bias_term = Term("ramp-rate bias", None, "not estimated: needs the bias of both thresholds (two ramp rates)")
     else:
         bias_term = Term("ramp-rate bias", abs(up.rate_bias - down.rate_bias),
                          "difference of the up and down thresholds' rate biases (not subtracted)")
     terms = [
-        Term("statistical", math.hypot(up.term("statistical").u, down.term("statistical").u), "up and down, independent"),
+        # the statistical term of a threshold is always estimated (a float)
+        Term("statistical", math.hypot(cast(float, up.term("statistical").u), cast(float, down.term("statistical").u)),
+             "up and down, independent"),
         Term("W", aw * inputs.u_W_m / inputs.W_m, "scales the width like theta (correlated)"),
         Term("air density", 0.5 * aw * inputs.u_rho_rel, "scales the width like theta (correlated)"),
         Term("pressure sensor calibration", math.hypot(0.5 * aw * inputs.sensor_gain, offset),
@@ -195,13 +200,13 @@ def width_budget(pair: str, up: Budget, down: Budget, inputs: Inputs) -> Budget:
         bias_term,
     ]
     return Budget("width", pair, w, terms, None, min(up.n, down.n),
-                  None if bias_term.u is None else up.rate_bias - down.rate_bias)
+                  None if bias_term.u is None else cast(float, up.rate_bias) - cast(float, down.rate_bias))
 
 
 def threshold_budgets(transitions, recording, settings) -> list[Budget]:
     """Budgets of every regime pair's up and down thresholds and width, regime changes first."""
     inputs = Inputs.of(recording, settings)
-    out = []
+    out: list[Budget] = []
     groups = group_transitions(transitions)
     for lo, hi in sorted(groups, key=lambda k: (k[0] == 0, k)):
         g = groups[(lo, hi)]

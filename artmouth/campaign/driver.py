@@ -92,7 +92,7 @@ def check_scheduler(scheduler: str) -> None:
     if u.scheme not in ("tcp", "tls", "inproc", "ws", "wss") or not u.hostname:
         raise ArtmouthError(f"--scheduler {scheduler!r}: not a scheduler address (tcp://HOST:8786)")
     try:
-        u.port
+        _ = u.port  # urlparse checks the port only when it is read
     except ValueError:
         raise ArtmouthError(f"--scheduler {scheduler!r}: bad port") from None
 

@@ -106,14 +106,16 @@ def expand(loaded_path: Path, campaign: Campaign, base: Protocol, base_data: dic
     source = str(loaded_path)
     columns = _columns(campaign)
     parsed = {}
-    for k, entry in enumerate(columns):
+    for entry in columns:
         for path, _values in entry:
             try:
                 parsed[path] = check_path(base, path)
             except ArtmouthError as exc:
                 raise InputFileError(f"{source}: {exc}") from None
     points = []
-    for index, combo in enumerate(itertools.product(*[list(zip(*[v for _, v in entry], strict=False)) for entry in columns])):
+    for index, combo in enumerate(
+        itertools.product(*[list(zip(*[v for _, v in entry], strict=False)) for entry in columns])
+    ):
         values = {}
         data = base_data
         for entry, picked in zip(columns, combo, strict=False):

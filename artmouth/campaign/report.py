@@ -66,6 +66,7 @@ def quantity_figure(df, quantity: str, axes: list[str]) -> Figure:
                 lambda g: _mean_u(g["value"].to_numpy(float), g["uncertainty"].to_numpy(float)),
                 include_groups=False)
             keys = list(means.index)
+            x: list[float]
             if xs_all is not None:
                 x = [xs_all.index(k) for k in keys]
             else:
@@ -94,8 +95,10 @@ def quantity_figure(df, quantity: str, axes: list[str]) -> Figure:
 def map_figure(df, quantity: str, ax_x: str, ax_y: str) -> Figure:
     """2-D map of ``quantity`` over two axes (the mean over the other axes in each cell)."""
     sub = df[df["quantity"] == quantity]
-    xs = sorted(sub[ax_x].unique(), key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
-    ys = sorted(sub[ax_y].unique(), key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
+    xs = sorted(sub[ax_x].unique(),
+                key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
+    ys = sorted(sub[ax_y].unique(),
+                key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
     grid = np.full((len(ys), len(xs)), np.nan)
     for (vx, vy), part in sub.groupby([ax_x, ax_y]):
         grid[ys.index(vy), xs.index(vx)] = np.nanmean(part["value"].to_numpy(float))
@@ -119,7 +122,7 @@ def extrapolation_figure(df, fits: list[RateFit], group_by: list[str]) -> Figure
     pairs = sorted({f.quantity.split("[")[1].rstrip("]") for f in fits}, key=lambda k: (k.startswith("0"), k))
     fig = Figure(figsize=(6.0 * len(pairs), 4.4), layout="constrained")
     panels = fig.subplots(1, len(pairs), squeeze=False)[0]
-    colors = {}
+    colors: dict[str, str] = {}
     for f in fits:
         pair = f.quantity.split("[")[1].rstrip("]")
         ax = panels[pairs.index(pair)]

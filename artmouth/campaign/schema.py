@@ -12,13 +12,15 @@ axis whose members advance together). Unknown keys are errors except in ``metada
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, model_validator
 
 CAMPAIGN_VERSION = 1
 MAX_POINTS = 10_000  #: most points a campaign may expand to
-ANALYSES = ("thresholds", "widths", "whistle_tones", "regulation")  #: the analyses a point can run
+Analysis = Literal["thresholds", "widths", "whistle_tones", "regulation"]
+#: the analyses a point can run
+ANALYSES: tuple[Analysis, ...] = ("thresholds", "widths", "whistle_tones", "regulation")
 
 
 class _Strict(BaseModel):
@@ -63,7 +65,8 @@ class Range(_Strict):
         if self.num == 1:
             return [float(self.start)]
         f = np.geomspace if self.scale == "log" else np.linspace
-        return [float(round(v, 12)) for v in f(self.start, self.stop, self.num)]
+        num = cast(int, self.num)  # the validator: num when there is no step
+        return [float(round(v, 12)) for v in f(self.start, self.stop, num)]
 
 
 class Axis(_Strict):
@@ -82,7 +85,8 @@ class Axis(_Strict):
         return self
 
     def resolved(self) -> list:
-        return list(self.values) if self.values is not None else self.range.values()
+        # the validator: exactly one of values and range
+        return list(self.values) if self.values is not None else cast(Range, self.range).values()
 
 
 class Zip(_Strict):

@@ -21,8 +21,12 @@ import time
 import traceback
 import uuid
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 from .points import POINT_FORMAT
+
+if TYPE_CHECKING:
+    from artmouth.engine.memory_log import MemoryRun
 
 #: Units of the quantities (theta is dimensionless).
 UNITS = {"theta_up": "", "theta_down": "", "pressure_up_pa": "Pa", "pressure_down_pa": "Pa", "width": "",
@@ -172,7 +176,7 @@ def _run(spec: dict, attempt: Path, mcap: Path, t0: float) -> dict:
         try:
             analysed = analyse_run(result.memory, Path(label), label=label)
         finally:
-            result.memory.close()
+            cast("MemoryRun", result.memory).close()  # record="memory": the run is in memory
     qs = quantities(analysed, spec["analyses"])
     del analysed
     _settle(attempt, mcap, keep=keep_mcap)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from typing import cast
 
 import click
 
@@ -18,9 +19,10 @@ def _stop_check() -> None:
     from artmouth.errors import ArtmouthError
 
     if STOP.set:
-        err = ArtmouthError(f"{signal.Signals(STOP.signum).name} received: calibration stopped after "
+        signum = cast(int, STOP.signum)  # STOP.set: a signal came
+        err = ArtmouthError(f"{signal.Signals(signum).name} received: calibration stopped after "
                             "its last model run, no file written")
-        err.exit_code = exit_code(STOP.signum)
+        err.exit_code = exit_code(signum)
         raise err
 
 

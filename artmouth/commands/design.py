@@ -88,7 +88,8 @@ def _rig(rig_file):
 
 
 def _fmt(x, spec=".3g"):
-    return "inf" if isinstance(x, float) and math.isinf(x) else ("nan" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec))
+    return "inf" if isinstance(x, float) and math.isinf(x) else (
+        "nan" if x is None or (isinstance(x, float) and math.isnan(x)) else format(x, spec))
 
 
 def _output_context() -> tuple[bool, tuple]:
@@ -212,7 +213,8 @@ def bode_command(points, controller, rig_file, windway_geometry, out, as_json):
     else:
         click.echo("H(s) = ri Ksv A(s) / (1 + nu ri s)  [kPa/V], eq. 19")
         for o in result["points"]:
-            click.echo(f"  {o['pm0_pa']:>8g} Pa: |H(0)| {o['dc_gain_db']:+7.2f} dB   ri {o['ri_pa_s_per_m3']:.4g} Pa s/m^3"
+            click.echo(f"  {o['pm0_pa']:>8g} Pa: |H(0)| {o['dc_gain_db']:+7.2f} dB"
+                       f"   ri {o['ri_pa_s_per_m3']:.4g} Pa s/m^3"
                        f"   tau {o['tau_s'] * 1e3:.3f} ms")
         if "gain_difference" in result:
             g = result["gain_difference"]
@@ -226,8 +228,10 @@ def bode_command(points, controller, rig_file, windway_geometry, out, as_json):
         if ctrl is not None:
             click.echo("open loop C(s)H(s), eq. 22:")
             for m in result["margins"]:
-                click.echo(f"  {m['pm0_pa']:>8g} Pa: kp {m['kp']:.3g} ki {m['ki']:.4g}  GM {_fmt(m['gain_margin_db'], '.2f')} dB"
-                           f"  PM {_fmt(m['phase_margin_deg'], '.1f')} deg  bandwidth {_fmt(m['bandwidth_hz'], '.1f')} Hz"
+                click.echo(f"  {m['pm0_pa']:>8g} Pa: kp {m['kp']:.3g} ki {m['ki']:.4g}"
+                           f"  GM {_fmt(m['gain_margin_db'], '.2f')} dB"
+                           f"  PM {_fmt(m['phase_margin_deg'], '.1f')} deg"
+                           f"  bandwidth {_fmt(m['bandwidth_hz'], '.1f')} Hz"
                            f"  {'stable' if m['closed_loop_stable'] else 'UNSTABLE'}")
     if out:
         from artmouth.design import paper_figures as figures
@@ -268,7 +272,8 @@ def nichols_command(points, controller, rig_file, simulate, out, as_json):
         click.echo("friction play in the loop (first-harmonic describing function), L(jw) = -1/N(a):")
         for k, a in enumerate(analyses):
             p = a.predicted
-            line = (f"  {a.pm0_pa:>8g} Pa: limit cycle {p.frequency_hz:.1f} Hz, pressure {p.pressure_amplitude_pa:.3g} Pa, "
+            line = (f"  {a.pm0_pa:>8g} Pa: limit cycle {p.frequency_hz:.1f} Hz, "
+                    f"pressure {p.pressure_amplitude_pa:.3g} Pa, "
                     f"current {p.current_amplitude_ma:.3g} mA" if p else f"  {a.pm0_pa:>8g} Pa: no stable limit cycle")
             if simulate:
                 s = result["simulated"][k]
@@ -308,7 +313,8 @@ def step_command(points, controller, rig_file, simulate, out, as_json):
         click.echo(json.dumps(result))
     else:
         for k, p in enumerate(preds):
-            line = (f"  {p.pm0_pa:>8g} Pa: rise {p.rise_time_s * 1e3:.3g} ms, settling {p.settling_time_s * 1e3:.3g} ms, "
+            line = (f"  {p.pm0_pa:>8g} Pa: rise {p.rise_time_s * 1e3:.3g} ms, "
+                    f"settling {p.settling_time_s * 1e3:.3g} ms, "
                     f"overshoot {100 * p.overshoot:.1f} %")
             if sims:
                 sk = sims[k]
@@ -337,10 +343,13 @@ def _simulated_steps(rig, pts, ctrl):
 @design.command("tune")
 @click.option("--reference", "reference_pa", type=float, default=3000.0, show_default=True,
               help="Operating point of the margin spec (Pa).")
-@click.option("--gain-margin", "gm_db", type=float, default=2.0, show_default=True, help="Minimum gain margin (dB).")
-@click.option("--phase-margin", "pm_deg", type=float, default=45.0, show_default=True, help="Minimum phase margin (deg).")
+@click.option("--gain-margin", "gm_db", type=float, default=2.0, show_default=True,
+              help="Minimum gain margin (dB).")
+@click.option("--phase-margin", "pm_deg", type=float, default=45.0, show_default=True,
+              help="Minimum phase margin (deg).")
 @_points_opt
-@click.option("--all-points", is_flag=True, help="Choose beta so that the spec holds at every point, not only the highest.")
+@click.option("--all-points", is_flag=True,
+              help="Choose beta so that the spec holds at every point, not only the highest.")
 @_rig_opt
 @_json_opt
 def tune_command(reference_pa, gm_db, pm_deg, points, all_points, rig_file, as_json):
@@ -380,7 +389,8 @@ def tune_command(reference_pa, gm_db, pm_deg, points, all_points, rig_file, as_j
 @click.option("--profile", is_flag=True, help="Print the experiment as a protocol file (protocol validate accepts it).")
 @_force_opt
 @_rig_opt
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def experiment_command(kind, out, profile, rig_file, seed):
     """Run an identification experiment on the simulated rig (and/or print it as a protocol)."""
     from artmouth.experiments import identification as ex
@@ -415,7 +425,8 @@ def experiment_command(kind, out, profile, rig_file, seed):
 @_force_opt
 @_checked_out
 @_rig_opt
-@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
+@click.option("--seed", type=int, default=0, show_default=True,
+              help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
     from artmouth.design import paper_figures as figures
@@ -525,8 +536,10 @@ def identify_process_command(run, as_json, out):
     from artmouth.experiments import identification as ex
 
     fit = ex.identify_process(ex.load_run(run))
-    _print_estimates(f"process from {len(fit.steps)} steps ({fit.steps[0].pm_mid_pa:.3g}-{fit.steps[-1].pm_mid_pa:.4g} Pa): "
-                     "ri = c Pm0^n, tau = nu ri^m", fit.to_dict(), ["exponent", "coefficient", "alpha", "nu", "tau_ri_exponent"],
+    _print_estimates(f"process from {len(fit.steps)} steps "
+                     f"({fit.steps[0].pm_mid_pa:.3g}-{fit.steps[-1].pm_mid_pa:.4g} Pa): "
+                     "ri = c Pm0^n, tau = nu ri^m", fit.to_dict(),
+                     ["exponent", "coefficient", "alpha", "nu", "tau_ri_exponent"],
                      as_json)
     if out:
         from artmouth.design import paper_figures as figures

@@ -17,11 +17,12 @@ from artmouth.io.reader import open_run
 from artmouth.io.recover import recover
 
 
-def _size(n: int) -> str:
+def _size(n: float) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1000 or unit == "GB":
             return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
         n /= 1000.0
+    raise AssertionError("unreachable: the loop returns at GB")
 
 
 def _short(value, width: int = 100) -> str:
@@ -61,7 +62,8 @@ def inspect_command(run: str, as_json: bool):
         rows.append((c["topic"], c["schema"], str(c["messages"]), rate))
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     for row in rows:
-        click.echo("  " + "  ".join(v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(row, widths, strict=False))).rstrip())
+        cells = (v.ljust(w) if i < 2 else v.rjust(w) for i, (v, w) in enumerate(zip(row, widths, strict=False)))
+        click.echo("  " + "  ".join(cells).rstrip())
     if d["attachments"]:
         click.echo("attachments  " + ", ".join(d["attachments"]))
     click.echo("metadata")
@@ -77,7 +79,8 @@ def inspect_command(run: str, as_json: bool):
 @click.command("export", cls=OneLineCommand)
 @click.argument("run", metavar="RUN.mcap")
 @click.option("--to", "to", required=True, type=click.Choice(FORMATS), help="Output format.")
-@click.option("--signals", default=None, help="Comma-separated signal names (default: all control signals; WAV: p_acoustic_pa).")
+@click.option("--signals", default=None,
+              help="Comma-separated signal names (default: all control signals; WAV: p_acoustic_pa).")
 @click.option("--start", "start_s", type=float, default=None, help="Window start (s since run start).")
 @click.option("--end", "end_s", type=float, default=None, help="Window end (s since run start, exclusive).")
 @click.option("-o", "--output", "out", required=True, help="Output file.")
@@ -88,7 +91,8 @@ def export_command(run, to, signals, start_s, end_s, out, wav_format, force):
     """Export a run (or a time window of it) to parquet, CSV or WAV."""
     res = export(run, to=to, signals=signals, start_s=start_s, end_s=end_s, out=out, wav_format=wav_format,
                  force=force)
-    line = f"wrote {res['output']} ({res['format']}, {res['rows']} rows of {','.join(res['signals'])} at {res['rate_hz']:g} Hz, {_size(res['size_bytes'])})"
+    line = (f"wrote {res['output']} ({res['format']}, {res['rows']} rows of {','.join(res['signals'])} "
+            f"at {res['rate_hz']:g} Hz, {_size(res['size_bytes'])})")
     if res.get("pa_full_scale"):
         line += f"; full scale = {res['pa_full_scale']:.4g} Pa"
     click.echo(line)

@@ -14,6 +14,7 @@ import subprocess
 import tempfile
 import time
 from pathlib import Path
+from typing import cast
 
 import click
 import numpy as np
@@ -42,7 +43,8 @@ def build_command(board: str) -> None:
         size = path.stat().st_size if path else 0
         click.echo(f"{target}: {path} ({size} B), build id {fwbuild.build_id()}")
         if target == "nucleo-h743":
-            click.echo(f"  flash: st-flash write {path.with_suffix('.bin')} 0x08000000")
+            elf = cast(Path, path)  # the nucleo-h743 target builds an ELF
+            click.echo(f"  flash: st-flash write {elf.with_suffix('.bin')} 0x08000000")
 
 
 # ---------------------------------------------------------------------------------- verify
@@ -152,7 +154,7 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
     counts_file = None
     tmp = None
     if count_instructions:
-        rng = _control_range(elf)
+        rng = _control_range(cast(Path, elf))  # the PIL targets build an ELF
         try:
             plugin = fwbuild.build("plugin") if rng else None
         except ArtmouthError as exc:
@@ -161,7 +163,8 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
         if plugin is not None:
             tmp = tempfile.TemporaryDirectory(prefix="artmouth-verify-")
             counts_file = Path(tmp.name) / "counts"
-            qemu_args = ("-plugin", f"{plugin},arg=start={rng[0]:#x},arg=end={rng[1]:#x},arg=out={counts_file}")
+            start, end = cast("tuple[int, int]", rng)  # the plugin is built only with a range
+            qemu_args = ("-plugin", f"{plugin},arg=start={start:#x},arg=end={end:#x},arg=out={counts_file}")
     from artmouth.rig.instrument import instrument_for
 
     inst = instrument_for(loaded.protocol.instrument, seed=seed, pm_max_pa=loaded.protocol.safety.max_pressure_pa)
@@ -185,7 +188,7 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
             insn = {"control": int(counts["control"]) / periods, "total": int(counts["total"]) / periods}
         except (OSError, KeyError, ValueError):
             notes.append("instruction counts not read (QEMU did not exit cleanly)")
-        tmp.cleanup()
+        cast(tempfile.TemporaryDirectory, tmp).cleanup()  # made with counts_file
 
     lsb = 2.0 * plan.rig.dac.range_v / 2**plan.rig.dac.bits
     ca, cb = a["arrays"].get("command_v", np.zeros(0)), b["arrays"].get("command_v", np.zeros(0))
@@ -281,7 +284,8 @@ def verify_command(protocol, seconds, transport, no_count, as_json):
     if as_json:
         click.echo(json.dumps(r, indent=2, default=float))
     else:
-        click.echo(f"{r['protocol']}: first {seconds:g} s, {r['samples']} samples; firmware {r['firmware'].get('board')} "
+        click.echo(f"{r['protocol']}: first {seconds:g} s, {r['samples']} samples; "
+                   f"firmware {r['firmware'].get('board')} "
                    f"build {r['firmware'].get('build_id')} over {transport}")
         click.echo(f"  max |command diff|   {r['max_command_diff_lsb']:.3g} LSB"
                    + ("  (bit-identical run)" if r["bit_identical"] else ""))
@@ -291,7 +295,8 @@ def verify_command(protocol, seconds, transport, no_count, as_json):
             click.echo(f"  {k:<4} {r[k]['status']:<9} {r[k]['samples']:>8} samples {r[k]['wall_s']:8.2f} s"
                        + (f"  trip: {t['reason']} at period {t['period']}" if t else ""))
         if r["firmware_instructions_per_step"] is not None:
-            click.echo(f"  firmware             {r['firmware_instructions_per_step']:.0f} instructions per control step "
+            click.echo(f"  firmware             {r['firmware_instructions_per_step']:.0f} "
+                       "instructions per control step "
                        f"({r['percent_of_480mhz_period']:.2f} % of a 480 MHz M7 period)")
         lk = r["link"]
         click.echo(f"  link                 {lk.get('frames_sent', 0)} frames out, {lk.get('crc_errors', 0)} CRC "

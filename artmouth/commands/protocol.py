@@ -38,7 +38,7 @@ def validate(file: str) -> None:
     click.echo(f"{loaded.path}: valid ({len(plan.segments)} segments, up to {plan.duration_s:g} s)")
 
 
-def _human_size(n: int) -> str:
+def _human_size(n: float) -> str:
     for unit in ("B", "kB", "MB", "GB"):
         if n < 1000 or unit == "GB":
             return f"{n:.1f} {unit}" if unit != "B" else f"{n} B"

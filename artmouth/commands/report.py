@@ -130,7 +130,8 @@ def _figure_command(kind: str):
 
 
 _TRANSITION_HELP = "Transition diagram (figs. 18-19) of RUN (.mcap), written to the -o file (.png, .pdf or .svg)."
-_SPECTROGRAM_HELP = "Spectrogram of the acoustic pressure (fig. 20) of RUN (.mcap), written to the -o file (.png, .pdf or .svg)."
+_SPECTROGRAM_HELP = ("Spectrogram of the acoustic pressure (fig. 20) of RUN (.mcap), "
+                     "written to the -o file (.png, .pdf or .svg).")
 for _kind, _help in (("transition", _TRANSITION_HELP), ("spectrogram", _SPECTROGRAM_HELP)):
     report.command(_kind, help=_help)(
         click.argument("run", type=_RUN)(

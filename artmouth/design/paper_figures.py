@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import cast
 
 import matplotlib
 
@@ -80,7 +81,8 @@ def fig8_process_steps(fit: idf.ProcessFit, ax=None):
         tau = fit.nu.value * ri
         dt = float(np.median(np.diff(s.t_s)))
         al = math.exp(-dt / tau)
-        q = s.q_model_m3s - s.q_model_m3s[0]
+        q_model = cast(np.ndarray, s.q_model_m3s)  # set by every step fit (idf.fit_step)
+        q = q_model - q_model[0]
         model = ri * scipy.signal.lfilter([0.0, 1 - al], [1, -al], q)
         ax.plot(s.t_s * 1e3, model * 1e-3, ":", color=line.get_color(), lw=1.5)
     ax.set_xlim(s.t_s[0] * 1e3 if fit.steps else 0, min(30.0, fit.steps[-1].t_s[-1] * 1e3))
@@ -153,7 +155,8 @@ def nichols_figure(analyses: Sequence[dsc.LimitCycleAnalysis], ax=None, title: s
     fig, ax = _ax(ax, figsize=(6.4, 5.2))
     systems = [a.loop for a in analyses]
     ct.nichols_plot(systems, 2 * math.pi * np.geomspace(0.5, 3e3, 800), ax=ax,
-                    label=[f"L at {a.pm0_pa:g} Pa" for a in analyses], title=title or "Nichols plane: loop and friction")
+                    label=[f"L at {a.pm0_pa:g} Pa" for a in analyses],
+                    title=title or "Nichols plane: loop and friction")
     if analyses:
         a = analyses[0]
         nz = np.abs(a.n_values) > 0
@@ -163,10 +166,10 @@ def nichols_figure(analyses: Sequence[dsc.LimitCycleAnalysis], ax=None, title: s
         ax.plot(ph, 20 * np.log10(np.abs(crit)), "k--", lw=1.5, label="−1/N(a), friction play")
     for a in analyses:
         for c in a.cycles:
-            l = complex(np.squeeze(a.loop(2j * math.pi * c.frequency_hz)))
-            phase = math.degrees(np.angle(l))
+            loop_at = complex(np.squeeze(a.loop(2j * math.pi * c.frequency_hz)))
+            phase = math.degrees(np.angle(loop_at))
             phase = phase - 360.0 if phase > 0 else phase
-            ax.plot([phase], [20 * math.log10(abs(l))], "o" if c.stable else "x", color="r", ms=8,
+            ax.plot([phase], [20 * math.log10(abs(loop_at))], "o" if c.stable else "x", color="r", ms=8,
                     label=f"{'stable' if c.stable else 'unstable'} cycle {a.pm0_pa:g} Pa: "
                           f"{c.frequency_hz:.0f} Hz, {c.pressure_amplitude_pa:.3g} Pa")
     ax.set_ylim(-40, 40)

@@ -14,6 +14,7 @@ import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -32,7 +33,7 @@ MISSING_SPANS = 1.0
 REFUSED_SPANS = 2.0
 
 #: Geometry field -> its place in a geometry YAML file
-YAML_PATH = {name: ("jet", name) for name in numeric_fields()}
+YAML_PATH: dict[str, tuple[str, ...]] = {name: ("jet", name) for name in numeric_fields()}
 YAML_PATH.update({"W_m": ("W_m",), "window_width_m": ("window_width_m",),
                   "h_m": ("flue", "h_m"), "width_m": ("flue", "width_m"),
                   "channel_length_m": ("flue", "channel_length_m"),
@@ -142,7 +143,7 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
         if missing:
             raise CalibrationError(f"{recording.source}: the run shows no {missing[0].replace('theta_', '')} "
                                    "1 <-> 2 regime change to calibrate on (give --theta-up/--theta-down)")
-        targets = measured
+        targets = cast("dict[str, float]", measured)  # none missing: checked just above
     targets = {k: float(targets[k]) for k in TARGETS}
     check_targets(targets["theta_up"], targets["theta_down"])
     fg = fingering if not isinstance(fingering, str) else load_fingering(fingering)
@@ -176,7 +177,7 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
 
     def cost(x) -> float:
         x = np.clip(x, [bounds[k][0] for k in free], [bounds[k][1] for k in free])
-        entry = {"values": dict(zip(free, map(float, x), strict=False))}
+        entry: dict[str, object] = {"values": dict(zip(free, map(float, x), strict=False))}
         try:
             got = model_thresholds(x)
             c = threshold_cost(got, targets, tolerance, span["theta"])

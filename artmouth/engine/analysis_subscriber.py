@@ -17,6 +17,7 @@ blocks (a block the live view dropped) restarts the analyser at the next block.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -24,8 +25,11 @@ from artmouth.acoustics.stream import LiveFrame, LiveTransition, StreamAnalyzer
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.signals import SignalBlock
 
+if TYPE_CHECKING:
+    from artmouth.acoustics.analysis_settings import AnalysisSettings
 
-def _instrument(metadata: dict) -> dict | None:
+
+def _instrument(metadata: dict[str, Any]) -> dict[str, Any] | None:
     inst = dict((metadata or {}).get("instrument") or {})
     f1, W = inst.get("f1_hz"), inst.get("W_m")
     if not f1 or not W:
@@ -40,9 +44,9 @@ class AnalysisSubscriber(Subscriber):
 
     def __init__(self, on_frame: Callable[[LiveFrame], None] | None = None,
                  on_transition: Callable[[LiveTransition], None] | None = None,
-                 settings=None):
+                 settings: AnalysisSettings | None = None):
         self.on_frame, self.on_transition, self.settings = on_frame, on_transition, settings
-        self.instrument: dict | None = None
+        self.instrument: dict[str, Any] | None = None
         self.analyzer: StreamAnalyzer | None = None
         self.active = False
         self.transitions: list[LiveTransition] = []
@@ -59,7 +63,7 @@ class AnalysisSubscriber(Subscriber):
         self.analyzer = StreamAnalyzer(block.acoustic_rate_hz, block.control_rate_hz,
                                        settings=self.settings, keep_result=False,
                                        initial_regime=self.last.regime if self.last else 0,
-                                       **self.instrument)
+                                       **cast("dict[str, Any]", self.instrument))  # set: the run is active
         # the two streams start together: at the later of the two first samples
         t_ct = block.start_index / block.control_rate_hz
         t_ac = block.acoustic_start_index / block.acoustic_rate_hz
@@ -82,9 +86,10 @@ class AnalysisSubscriber(Subscriber):
             self._skip = (0, 0)
         self._next = (block.start_index + len(pm), block.acoustic_start_index + len(ac))
         sc, sa = self._skip
-        self.analyzer.feed_acoustic(np.asarray(ac[sa:], np.float64))
-        self.analyzer.feed_mouth(np.asarray(pm[sc:], np.float64))
-        frames, transitions = self.analyzer.poll()
+        analyzer = cast(StreamAnalyzer, self.analyzer)  # made by _restart when it was None
+        analyzer.feed_acoustic(np.asarray(ac[sa:], np.float64))
+        analyzer.feed_mouth(np.asarray(pm[sc:], np.float64))
+        frames, transitions = analyzer.poll()
         for f in frames:
             f = LiveFrame(f.t_s + self._t0, f.pm_pa, f.theta, f.regime, f.amplitude_pa)
             self.last = f

@@ -23,10 +23,12 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from artmouth.engine import interrupts
 from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, Watchdog
@@ -36,6 +38,10 @@ from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
 from artmouth.regulate.profiles import evaluate_command
 from artmouth.signals import SignalBlock
 
+if TYPE_CHECKING:
+    from artmouth.protocol.schema import WaitUntilSettled
+    from artmouth.regulate.settings import ControllerSettings
+
 EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks
 CLOSED_OPENING = 1e-6  #: a valve whose measured opening is at most this is closed
 
@@ -44,7 +50,7 @@ CLOSED_OPENING = 1e-6  #: a valve whose measured opening is at most this is clos
 class Start:
     """First document of a run."""
 
-    metadata: dict  #: the run's self-description (protocol, resolved rig, controller, software, seed)
+    metadata: dict[str, Any]  #: the run's self-description (protocol, resolved rig, controller, software, seed)
     plan: Plan
     control_rate_hz: float
 
@@ -60,6 +66,33 @@ class Stop:
     exit_code: int
 
 
+class EngineRig(Protocol):
+    """What the engine calls on a rig: the :class:`artmouth.rig.interface.Rig` interface (the engine imports
+    no rig unit, so it states it here) and the fault injection a plan's ``faults`` use."""
+
+    @property
+    def control_rate_hz(self) -> float: ...
+
+    def configure(self, controller: ControllerSettings) -> None: ...
+
+    def run_block(self, target_pa: npt.NDArray[np.float64],
+                  excitation_v: npt.NDArray[np.float64] | None = None) -> SignalBlock: ...
+
+    def warm_up(self) -> None: ...
+
+    def close_valve(self) -> None: ...
+
+    def valve_state(self) -> dict[str, Any]: ...
+
+    def safety_status(self) -> dict[str, Any] | None: ...
+
+    def flow_limit_command_v(self) -> float | None: ...
+
+    def inject(self, kind: str, value: float | None = None) -> None: ...
+
+    def clear(self, kind: str) -> None: ...
+
+
 class Subscriber:
     """Consumer of a run's documents; every method is optional (no-ops here)."""
 
@@ -69,7 +102,7 @@ class Subscriber:
     def block(self, block: SignalBlock, segment: int | None) -> None:
         """One block of signals; ``segment`` is the trajectory segment's index, None for the closing log."""
 
-    def event(self, kind: str, t_s: float, fields: dict) -> None:
+    def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
         """Something happened at run time ``t_s`` (s)."""
 
     def checkpoint(self) -> None:
@@ -93,9 +126,10 @@ class SegmentResult:
     settled: bool | None = None  #: wait_until_settled only
     within_tolerance_samples: int = 0  #: wait_until_settled: current run of samples within tolerance
 
-    def to_dict(self) -> dict:
-        d = {"index": self.index, "type": self.kind, "start_s": self.start_s, "duration_s": self.duration_s,
-             "start_index": self.start_index, "n_samples": self.n_samples}
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"index": self.index, "type": self.kind, "start_s": self.start_s,
+                             "duration_s": self.duration_s, "start_index": self.start_index,
+                             "n_samples": self.n_samples}
         d.update({k: v for k, v in self.stats.to_dict().items() if k != "samples"})
         if self.settled is not None:
             d["settled"] = self.settled
@@ -124,7 +158,7 @@ class _Fanout:
         for s in self.subs:
             s.block(block, segment)
 
-    def event(self, kind: str, t_s: float, **fields) -> None:
+    def event(self, kind: str, t_s: float, **fields: Any) -> None:
         for s in self.subs:
             s.event(kind, t_s, fields)
 
@@ -133,7 +167,7 @@ class _Fanout:
             s.checkpoint()
 
 
-def run(plan: Plan, rig, subscribers: Iterable[Subscriber] = (), *, metadata: dict | None = None,
+def run(plan: Plan, rig: EngineRig, subscribers: Iterable[Subscriber] = (), *, metadata: dict[str, Any] | None = None,
         stop: interrupts.StopFlag | None = None) -> EngineResult:
     """Drive ``rig`` through ``plan``; stream the run to ``subscribers``; end safe.
 
@@ -173,7 +207,7 @@ def run(plan: Plan, rig, subscribers: Iterable[Subscriber] = (), *, metadata: di
             stop.uninstall()
 
 
-def _loop(plan: Plan, rig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:
+def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:
     rate = rig.control_rate_hz
     block_samples = max(int(round(plan.protocol.recording.block_ms * 1e-3 * rate)), 1)
     safety = plan.protocol.safety
@@ -271,25 +305,25 @@ def _loop(plan: Plan, rig, out: _Fanout, stop: interrupts.StopFlag) -> EngineRes
             status, reason = "aborted", (f"max_pressure_pa = {safety.max_pressure_pa:g} Pa exceeded with the "
                                          f"interlocks off ({peak[0]:.1f} Pa at t = {peak[1]:.3f} s)")
         if status == "complete" and stop.set:  # a signal before the Stop makes the run interrupted
-            name = signal.Signals(stop.signum).name
+            name = signal.Signals(cast(int, stop.signum)).name  # stop.set: a signal number is recorded
             status, reason = "interrupted", f"{name} received"
             out.event("interrupted", t_end, signal=name, signals_received=stop.count, at_s=t_run)
         exit_code = {"complete": 0, "aborted": EXIT_ABORTED}[status] if status != "interrupted" \
-            else interrupts.exit_code(stop.signum)
+            else interrupts.exit_code(cast(int, stop.signum))
         final = Stop(status, reason, t_run, t_end, exit_code)
         for s in out.subs:
             s.stop(final)
     return EngineResult(status, reason, t_run, time.perf_counter() - wall0, segments, exit_code)
 
 
-def _track_peak(peak: list, block: SignalBlock, rate: float) -> None:
+def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:
     pm = np.nan_to_num(block.control["pm_measured_pa"], nan=0.0)
     if pm.size and pm.max() > peak[0]:
         k = int(np.argmax(pm))
         peak[:] = float(pm[k]), (block.start_index + k) / rate
 
 
-def _close_and_log(rig, out: _Fanout, n_run: int, rate: float) -> tuple[float, dict | None]:
+def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int, rate: float) -> tuple[float, dict[str, Any] | None]:
     """Fail-safe command, 0.1 s of blocks in that state, the ``fail_safe`` event with the measured valve state.
 
     Returns the end of the log (s) and the measured state (None if the rig could not be read).
@@ -313,7 +347,7 @@ def _close_and_log(rig, out: _Fanout, n_run: int, rate: float) -> tuple[float, d
     return t, valve
 
 
-def _at_flow_limit(rig, block: SignalBlock) -> str:
+def _at_flow_limit(rig: EngineRig, block: SignalBlock) -> str:
     """Why the regulation may be lost: the command sits at the flow-limit interlock."""
     ceiling = rig.flow_limit_command_v()
     if ceiling is None or block.control["command_v"][-1] < ceiling - 1e-3:
@@ -322,12 +356,12 @@ def _at_flow_limit(rig, block: SignalBlock) -> str:
             f"through the declared load): declare a leak (rig.load.leak_area_m2) or raise max_pressure_pa")
 
 
-def _apply_fault(rig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:
+def _apply_fault(rig: EngineRig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:
     """Start or end an injected fault on the rig and log it."""
     f = act.fault
     if f.type == "stall":  # the loop itself stalls (wall time): the watchdog must act; a signal ends it
         out.event("fault_injected", t_s, type=f.type, duration_s=f.duration_s)
-        deadline = time.monotonic() + f.duration_s
+        deadline = time.monotonic() + cast(float, f.duration_s)  # a stall has a duration (schema)
         while not stop.set and time.monotonic() < deadline:
             time.sleep(min(0.01, max(deadline - time.monotonic(), 0.0)))
         return
@@ -339,22 +373,24 @@ def _apply_fault(rig, act: FaultAction, out: _Fanout, t_s: float, stop: interrup
         out.event("fault_cleared", t_s, type=f.type)
 
 
-def _segment_blocks(planned: PlannedSegment, rate: float, block_samples: int):
+def _segment_blocks(planned: PlannedSegment, rate: float, block_samples: int) -> Iterator[npt.NDArray[np.float64]]:
     if planned.target is not None:
         yield from planned.target.blocks(rate, block_samples)
         return
-    n_max = int(round(planned.settle.timeout_s * rate))
+    settle = cast("WaitUntilSettled", planned.settle)  # a segment without a target is a wait_until_settled
+    n_max = int(round(settle.timeout_s * rate))
     for start in range(0, n_max, block_samples):
         yield np.full(min(block_samples, n_max - start), planned.hold_pa)
 
 
 def _settle_check(seg: SegmentResult, planned: PlannedSegment, err: np.ndarray, rate: float) -> bool:
     """Track the run of samples within tolerance; True once it spans the window."""
-    tol = planned.settle.tolerance_pa
+    settle = cast("WaitUntilSettled", planned.settle)  # called for wait_until_settled segments only
+    tol = settle.tolerance_pa
     bad = np.flatnonzero(np.abs(err) > tol)
     run_ = err.size - 1 - bad[-1] if bad.size else seg.within_tolerance_samples + err.size
     seg.within_tolerance_samples = run_
-    if run_ >= planned.settle.window_s * rate:
+    if run_ >= settle.window_s * rate:
         seg.settled = True
         return True
     return False

@@ -20,6 +20,15 @@ from __future__ import annotations
 import signal
 import threading
 import time
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+    from types import FrameType
+    from typing import TypeAlias
+
+    #: what signal.signal takes and returns (a function, SIG_DFL/SIG_IGN, or None for a handler not set from Python)
+    _Handler: TypeAlias = Callable[[int, FrameType | None], Any] | int | signal.Handlers | None
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -41,12 +50,12 @@ class Interrupted(Exception):
 class StopFlag:
     """What SIGINT/SIGTERM asked for: the first signal, when it came, and how many came."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.signum: int | None = None
         self.count = 0
         self.first_at: float | None = None  #: time.monotonic() of the first signal
         self.guarded = False
-        self._previous: dict[int, object] = {}
+        self._previous: dict[int, _Handler] = {}
 
     # ------------------------------------------------------------ installation
     def install(self) -> bool:
@@ -83,7 +92,7 @@ class StopFlag:
         self.signum, self.count, self.first_at = None, 0, None
 
     # ------------------------------------------------------------ use
-    def _handle(self, signum, frame) -> None:
+    def _handle(self, signum: int, frame: FrameType | None) -> None:
         self.count += 1
         if self.signum is None:
             self.signum, self.first_at = signum, time.monotonic()

@@ -39,6 +39,8 @@ import json
 import queue
 import threading
 import time
+from types import ModuleType
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -46,6 +48,9 @@ from artmouth.engine.analysis_subscriber import AnalysisSubscriber
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.errors import ArtmouthError
 from artmouth.signals import SignalBlock
+
+if TYPE_CHECKING:
+    from artmouth.acoustics.stream import LiveFrame, LiveTransition
 
 REGIME_TOPIC = "/regime"
 REGIME_TRANSITIONS_TOPIC = "/regime/transitions"
@@ -75,7 +80,7 @@ TRANSITION_SCHEMA = {
 }
 
 
-def _foxglove():
+def _foxglove() -> ModuleType:
     try:
         import foxglove
     except ImportError:
@@ -105,14 +110,15 @@ class LiveServer(Subscriber):
         except Exception as e:  # the SDK raises its own error types (address in use, ...)
             raise ArtmouthError(f"--live: cannot serve on {host}:{port}: {e}") from None
         self.port = int(self.server.port)
-        self.queue: queue.Queue = queue.Queue(maxsize=queue_items)
+        #: ("start", Start), ("block", SignalBlock, segment), ("event", kind, t_s, fields), ("stop", Stop); None ends
+        self.queue: queue.Queue[tuple[Any, ...] | None] = queue.Queue(maxsize=queue_items)
         self.dropped = 0
         self.published = {"telemetry": 0, "events": 0, "regime": 0, "transitions": 0}
         self.analysis = AnalysisSubscriber(self._on_frame, self._on_transition) if analysis else None
         self.max_telemetry_hz, self.max_regime_hz = max_telemetry_hz, max_regime_hz
         # worker batches: up to 2 s of run, waiting at most 50 ms of wall time for 1 s of it
         self.min_batch_s, self.max_batch_s, self.max_wait_s = 1.0, 2.0, 0.05
-        self._wall0: float | None = None
+        self._wall0: tuple[float, float] | None = None  #: wall time and run time (s) of the first telemetry
         self._speed = 1.0  # run seconds per wall second (a simulation runs faster than real time)
         self._frame_count = 0
         self._t0_ns = 0
@@ -124,7 +130,7 @@ class LiveServer(Subscriber):
         return f"ws://{self.host}:{self.port}"
 
     # ------------------------------------------------------------------ engine thread
-    def _put(self, item) -> None:
+    def _put(self, item: tuple[Any, ...]) -> None:
         try:
             self.queue.put_nowait(item)
         except queue.Full:
@@ -164,7 +170,7 @@ class LiveServer(Subscriber):
         # to them): passed on as it is, so the engine thread pays one put_nowait
         self._put(("block", block, segment))
 
-    def event(self, kind: str, t_s: float, fields: dict) -> None:
+    def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
         self._put(("event", kind, t_s, dict(fields)))
 
     def stop(self, doc: Stop) -> None:
@@ -272,9 +278,10 @@ class LiveServer(Subscriber):
             ch.log(data[j * size:(j + 1) * size], log_time=self._log_time(t))
         self.published["telemetry"] += len(values["t_s"])
 
-    def _on_frame(self, f) -> None:
+    def _on_frame(self, f: LiveFrame) -> None:
         self._frame_count += 1
-        frames_hz = 1.0 / max(self.analysis.analyzer.hop_s, 1e-6) if self.analysis.analyzer else 100.0
+        analysis = cast(AnalysisSubscriber, self.analysis)  # frames come from the live analysis
+        frames_hz = 1.0 / max(analysis.analyzer.hop_s, 1e-6) if analysis.analyzer else 100.0
         every = max(1, int(np.ceil(self._speed * frames_hz / self.max_regime_hz)))
         if self._frame_count % every:
             return
@@ -283,7 +290,7 @@ class LiveServer(Subscriber):
                                      log_time=self._log_time(f.t_s))
         self.published["regime"] += 1
 
-    def _on_transition(self, tr) -> None:
+    def _on_transition(self, tr: LiveTransition) -> None:
         self._channels["transitions"].log(tr.to_dict(), log_time=self._log_time(tr.t_s))
         self.published["transitions"] += 1
 

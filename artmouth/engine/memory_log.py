@@ -18,12 +18,16 @@ Only the control signals named in ``keep`` are held (the analysis needs ``target
 from __future__ import annotations
 
 from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.io._common import block_times, decode_record, encode_record, window_mask
 from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS, SignalBlock
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: What the acoustic analysis and the regulation quality read from a run.
 ANALYSIS_SIGNALS = ("target_pa", "pm_measured_pa", "pm_true_pa")
@@ -46,16 +50,17 @@ class _Channel:
         firsts = np.array([b[0] for b in self.blocks], np.int64)
         rates = np.array([b[1] for b in self.blocks])
         counts = np.array([len(b[2][self.names[0]]) for b in self.blocks], np.int64)
-        return {"t_s": block_times(firsts, rates, counts), **{k: np.concatenate([b[2][k] for b in self.blocks]) for k in names}}
+        return {"t_s": block_times(firsts, rates, counts),
+                **{k: np.concatenate([b[2][k] for b in self.blocks]) for k in names}}
 
 
 class MemoryRun:
     """The read side of a :class:`MemoryLog` (the subset of :class:`artmouth.io.reader.Run` analyses use)."""
 
-    def __init__(self, metadata: dict, stored: tuple[str, ...], control: _Channel, acoustic: _Channel):
+    def __init__(self, metadata: dict[str, Any], stored: tuple[str, ...], control: _Channel, acoustic: _Channel):
         self.metadata = metadata
         self._stored, self._control, self._acoustic = stored, control, acoustic
-        self.run_end: dict | None = None
+        self.run_end: dict[str, Any] | None = None
 
     @property
     def status(self) -> str:
@@ -69,22 +74,24 @@ class MemoryRun:
         """The control signals the file would store (``/acoustic``: the acoustic ones)."""
         return tuple(ACOUSTIC_SIGNALS) if topic == "/acoustic" else self._stored
 
-    def control_arrays(self, start_s=None, end_s=None, signals=None) -> dict[str, np.ndarray]:
+    def control_arrays(self, start_s: float | None = None, end_s: float | None = None,
+                       signals: Iterable[str] | None = None) -> dict[str, np.ndarray]:
         names = self._control.names if signals is None else tuple(signals)
         missing = [k for k in names if k not in self._control.names]
         if missing:
             raise KeyError(f"not kept in memory: {missing} (kept: {list(self._control.names)})")
         return _window(self._control.arrays(names), start_s, end_s)
 
-    def control(self, start_s=None, end_s=None, signals=None):
+    def control(self, start_s: float | None = None, end_s: float | None = None,
+                signals: Iterable[str] | None = None) -> pd.DataFrame:
         import pandas as pd
 
         return pd.DataFrame(self.control_arrays(start_s, end_s, signals), copy=False)
 
-    def acoustic_arrays(self, start_s=None, end_s=None) -> dict[str, np.ndarray]:
+    def acoustic_arrays(self, start_s: float | None = None, end_s: float | None = None) -> dict[str, np.ndarray]:
         return _window(self._acoustic.arrays(self._acoustic.names), start_s, end_s)
 
-    def acoustic(self, start_s=None, end_s=None):
+    def acoustic(self, start_s: float | None = None, end_s: float | None = None) -> pd.DataFrame:
         import pandas as pd
 
         return pd.DataFrame(self.acoustic_arrays(start_s, end_s), copy=False)
@@ -94,7 +101,7 @@ class MemoryRun:
         self._acoustic.blocks.clear()
 
 
-def _window(a: dict[str, np.ndarray], start_s, end_s) -> dict[str, np.ndarray]:
+def _window(a: dict[str, np.ndarray], start_s: float | None, end_s: float | None) -> dict[str, np.ndarray]:
     keep = window_mask(a["t_s"], start_s, end_s)
     return a if isinstance(keep, slice) else {k: v[keep] for k, v in a.items()}
 
@@ -125,10 +132,11 @@ class MemoryLog(Subscriber):
         if n:
             self._end_index = max(self._end_index, block.start_index + n)
             self._rate = block.control_rate_hz
-        self.run._control.add(block.start_index, block.control_rate_hz, block.control)
+        run = cast(MemoryRun, self.run)  # made by the Start document
+        run._control.add(block.start_index, block.control_rate_hz, block.control)
         if self.acoustic and block.acoustic:
-            self.run._acoustic.add(block.acoustic_start_index, block.acoustic_rate_hz, block.acoustic)
+            run._acoustic.add(block.acoustic_start_index, block.acoustic_rate_hz, block.acoustic)
 
     def stop(self, doc: Stop) -> None:
-        self.run.run_end = {"status": doc.status, "reason": doc.reason,
-                            "duration_s": self._end_index / self._rate if self._rate else 0.0}
+        cast(MemoryRun, self.run).run_end = {"status": doc.status, "reason": doc.reason,
+                                             "duration_s": self._end_index / self._rate if self._rate else 0.0}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from typing import TextIO
 
 from artmouth.engine.stats import ErrorStats
 
@@ -11,7 +12,7 @@ from artmouth.engine.stats import ErrorStats
 class ProgressBar:
     """Redraws one line on a terminal (at most 10 times a second); prints every 10 % otherwise."""
 
-    def __init__(self, label: str, width: int = 30, stream=None):
+    def __init__(self, label: str, width: int = 30, stream: TextIO | None = None):
         self.label, self.width = label, width
         self.stream = stream or sys.stderr
         self.tty = self.stream.isatty()

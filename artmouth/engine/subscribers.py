@@ -7,12 +7,19 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.engine.stats import ErrorStats
 from artmouth.signals import SignalBlock
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.axes import Axes
+
+    from artmouth.io import RunWriter
 
 
 class McapLog(Subscriber):
@@ -28,8 +35,8 @@ class McapLog(Subscriber):
         self.attachments, self.force, self.telemetry = attachments or {}, force, telemetry
         self.signals = None if signals is None else tuple(signals)
         self.acoustic = acoustic
-        self.writer = None
-        self.summary: dict = {}
+        self.writer: RunWriter | None = None
+        self.summary: dict[str, Any] = {}
 
     def start(self, doc: Start) -> None:
         from artmouth.io import RunWriter
@@ -40,16 +47,16 @@ class McapLog(Subscriber):
     def block(self, block: SignalBlock, segment: int | None) -> None:
         if not self.acoustic and block.acoustic:
             block = SignalBlock(block.start_index, block.control_rate_hz, block.control)
-        self.writer.write_block(block)
+        cast("RunWriter", self.writer).write_block(block)  # the writer exists from the Start document on
 
-    def event(self, kind: str, t_s: float, fields: dict) -> None:
-        self.writer.write_event(kind, t_s, **fields)
+    def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
+        cast("RunWriter", self.writer).write_event(kind, t_s, **fields)
 
     def checkpoint(self) -> None:
-        self.writer.flush()
+        cast("RunWriter", self.writer).flush()
 
     def stop(self, doc: Stop) -> None:
-        self.summary = self.writer.finish(doc.status, doc.reason)
+        self.summary = cast("RunWriter", self.writer).finish(doc.status, doc.reason)
 
     @property
     def output(self) -> Path:
@@ -78,7 +85,7 @@ class Progress(Subscriber):
 class HalfStats(Subscriber):
     """Tracking error over the second half of the trajectory, on the measured and the true pressure (Pa)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.second_half, self.whole, self.true_second_half = ErrorStats(), ErrorStats(), ErrorStats()
         self._half = 0
 
@@ -96,9 +103,9 @@ class HalfStats(Subscriber):
             self.second_half.add(err[k:])
             self.true_second_half.add(c["pm_true_pa"][k:] - c["target_pa"][k:])
 
-    def to_dict(self, duration_s: float, wall_s: float) -> dict:
+    def to_dict(self, duration_s: float, wall_s: float) -> dict[str, Any]:
         """Second-half statistics (measured), the whole run's, the true pressure's, and the speed."""
-        d = {"duration_s": duration_s, "wall_s": wall_s,
+        d: dict[str, Any] = {"duration_s": duration_s, "wall_s": wall_s,
              "real_time_factor": duration_s / wall_s if wall_s > 0 else float("inf")}
         d.update({k: v for k, v in self.second_half.to_dict().items() if k != "samples"})
         d["whole_run"] = self.whole.to_dict()
@@ -116,7 +123,7 @@ class Collector(Subscriber):
         self.signals = None if signals is None else list(signals)
         self.closing, self.acoustic = closing, acoustic
         self.blocks: list[SignalBlock] = []
-        self.events: list[dict] = []
+        self.events: list[dict[str, Any]] = []
         self.stopped: Stop | None = None
 
     def block(self, block: SignalBlock, segment: int | None) -> None:
@@ -127,19 +134,19 @@ class Collector(Subscriber):
         self.blocks.append(SignalBlock(block.start_index, block.control_rate_hz, keep, block.acoustic_start_index,
                                        block.acoustic_rate_hz, block.acoustic if self.acoustic else {}))
 
-    def event(self, kind: str, t_s: float, fields: dict) -> None:
+    def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
         self.events.append({"kind": kind, "t_s": t_s, **fields})
 
     def stop(self, doc: Stop) -> None:
         self.stopped = doc
 
-    def to_pandas(self):
+    def to_pandas(self) -> pd.DataFrame:
         """The kept control signals, indexed by time (s)."""
         import pandas as pd
 
         return pd.DataFrame(self.arrays()).set_index("t_s")
 
-    def plot(self, ax=None, signals=("target_pa", "pm_measured_pa")):
+    def plot(self, ax: Axes | None = None, signals: Iterable[str] = ("target_pa", "pm_measured_pa")) -> Axes:
         """Draw the kept signals against time; returns ``ax``."""
         if ax is None:
             from matplotlib.figure import Figure
@@ -170,6 +177,6 @@ class Warnings(Subscriber):
     def __init__(self, on_warning: Callable[[str], None], kinds: tuple[str, ...] = ("warning",)):
         self.on_warning, self.kinds = on_warning, kinds
 
-    def event(self, kind: str, t_s: float, fields: dict) -> None:
+    def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
         if kind in self.kinds and "message" in fields and fields.get("interlocks") is False:
             self.on_warning(fields["message"])

@@ -82,7 +82,8 @@ def calibrate(runs: Sequence[ex.ExperimentRun], names: Sequence[str] | None = No
     missing = [k for k in KINDS if k not in by_kind]
     if missing:
         raise ParameterError("runs", "no " + ", ".join(missing) + " run",
-                             "one run of each identification protocol: " + ", ".join(f"identify_{k}.yaml" for k in KINDS))
+                             "one run of each identification protocol: "
+                             + ", ".join(f"identify_{k}.yaml" for k in KINDS))
     kv = ex.identify_kv(by_kind["kv"][1])
     valve_run = by_kind["valve"][1]
     valve = ex.identify_valve(valve_run)

@@ -159,7 +159,8 @@ def load_run(path: str | Path) -> ExperimentRun:
     events = run.events()
     ends = events[events["kind"] == "segment_end"]["t_s"] if len(events) else []
     if len(ends):  # the trajectory only: not the closing log (valve in its fail-safe state) after it
-        keep = arrays["t_s"] < float(np.max(ends)) - 0.5 / float(run.metadata["rig"]["parameters"]["loop"]["control_rate_hz"])
+        keep = arrays["t_s"] < float(np.max(ends)) - 0.5 / float(
+            run.metadata["rig"]["parameters"]["loop"]["control_rate_hz"])
         arrays = {k: v[keep] for k, v in arrays.items()}
     return ExperimentRun(None, arrays, dict(run.metadata))
 

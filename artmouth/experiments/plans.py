@@ -11,6 +11,7 @@ into a validated :class:`~artmouth.protocol.schema.Protocol`, which
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import parse_protocol
@@ -52,7 +53,7 @@ def protocol_for(params: RigParameters, controller: ControllerSettings, target: 
         instrument["leak_area_m2"] = load["leak_area_m2"]
     d["load"] = {"recorder_area_m2": load["recorder_area_m2"], "leak_area_m2": load["leak_area_m2"]}
     d["safety"] = {"stuck_command_v": sa["stuck_command_v"], "trip_lead_s": sa["trip_lead_s"]}
-    data = {
+    data: dict[str, Any] = {
         "version": 1, "description": description,
         "rig": {"overrides": d},
         "instrument": instrument,

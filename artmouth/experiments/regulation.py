@@ -270,7 +270,8 @@ def limit_cycle_run(params: RigParameters, pm0_pa: float, settings: ControllerSe
     # trips) is off, lest it close the valve on a large cycle instead of letting it be observed, and so
     # is the regulation-lost monitor; the engine still ends it aborted if it exceeds max_pressure_pa
     total = kick_s + settle_s + measure_s
-    target = tg.PiecewiseLinear((0.0, kick_s, kick_s, total), (pm0_pa * (1 + kick), pm0_pa * (1 + kick), pm0_pa, pm0_pa))
+    target = tg.PiecewiseLinear((0.0, kick_s, kick_s, total),
+                                (pm0_pa * (1 + kick), pm0_pa * (1 + kick), pm0_pa, pm0_pa))
     d = run_experiment(params.with_overrides({"safety": {"interlocks": False}}), settings, target,
                        signals=["pm_true_pa", "current_ma"], seed=seed, equilibrium_pa=pm0_pa, track_error_pa=1e9,
                        what=f"limit-cycle run at {pm0_pa:g} Pa", allow_abort=True)

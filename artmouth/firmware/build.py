@@ -30,7 +30,8 @@ TARGETS = {
     "fuzz": None,
     "plugin": "build/host/libinsn_count.so",
 }
-_HOST_TARGETS = ("host-lib", "host-tests", "codec-test", "fuzz", "plugin")
+#: targets built with the host compiler (no cross toolchain, no emulator)
+HOST_TARGETS = ("host-lib", "host-tests", "codec-test", "fuzz", "plugin")
 
 
 class ToolMissing(ArtmouthError):
@@ -61,7 +62,7 @@ def _have(tool: str) -> str | None:
 def missing_tools(target: str) -> list[str]:
     """Tools the target needs that are not installed (empty: all there)."""
     missing = [t for t in ("make",) if not _have(t)]
-    if target in _HOST_TARGETS:
+    if target in HOST_TARGETS:
         if not _have(os.environ.get("HOSTCC", "gcc")):
             missing.append("gcc")
         return missing
@@ -81,7 +82,7 @@ def missing_tools(target: str) -> list[str]:
 def require_tools(target: str) -> None:
     missing = missing_tools(target)
     if missing:
-        hint = HOST_HINT if target in _HOST_TARGETS else INSTALL_HINT
+        hint = HOST_HINT if target in HOST_TARGETS else INSTALL_HINT
         raise ToolMissing(f"the firmware target {target!r} needs {', '.join(missing)}, not found: {hint}")
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import ctypes as C
 from functools import cache
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -95,7 +96,7 @@ class HostLaw:
         u = np.empty(n)
         states = np.empty((n, N_STATE)) if record_state else None
         self.lib.am_host_law_run(self.params, self.state, n, t, m, e, u,
-                                 states.ctypes.data if record_state else None)
+                                 cast(np.ndarray, states).ctypes.data if record_state else None)
         return (u, states) if record_state else u
 
 
@@ -135,7 +136,7 @@ class HostControl:
         n = t.shape[0]
         e = np.zeros(n) if excitation_v is None else _arr(excitation_v)
         c = np.full(n, 10.0) if ceiling_v is None else np.broadcast_to(_arr(ceiling_v), (n,)).copy()
-        out = {k: np.empty(n) for k in ("command_v", "k_hat", "ki")}
+        out: dict[str, np.ndarray] = {k: np.empty(n) for k in ("command_v", "k_hat", "ki")}
         fault, status = np.empty(n, dtype=np.uint32), np.empty(n, dtype=np.uint32)
         self.lib.am_host_control_run(self._buf, n, t, m, e, c, out["command_v"], out["k_hat"], out["ki"],
                                      fault, status)

@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import socket
 import time
+from typing import cast
 
 KINDS = ("corrupt", "corrupt_reply", "drop", "stall", "reset")
 
@@ -82,7 +83,7 @@ class FaultyTransport:
             elif self.kind == "stall":
                 time.sleep(self.stall_s)
             elif self.kind == "reset":
-                qmp_command(self.qmp, "system_reset")
+                qmp_command(cast(str, self.qmp), "system_reset")  # a reset has qmp (checked in __init__)
                 time.sleep(0.2)  # the firmware reboots (and sends its banner) before this frame
             elif self.kind == "corrupt_reply":
                 self._corrupt_next_read = True

@@ -12,6 +12,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -226,7 +227,7 @@ class PilController:
         n = target.shape[0]
         exc = np.zeros(n) if excitation_v is None else np.ascontiguousarray(excitation_v, dtype=np.float64)
         ceil = np.broadcast_to(np.asarray(ceiling_v, dtype=np.float64), (n,))
-        out = {"command_v": np.empty(n), "k_hat": np.empty(n), "ki": np.empty(n),
+        out: dict[str, np.ndarray] = {"command_v": np.empty(n), "k_hat": np.empty(n), "ki": np.empty(n),
                "status": np.empty(n, dtype=np.uint16), "fault": np.empty(n, dtype=np.uint8),
                "measured_pa": np.empty(n)}
         plant = measured_pa if callable(measured_pa) else None
@@ -247,7 +248,7 @@ class PilController:
             return r.command_v
 
         for k in range(n):
-            m = plant(self.index + k, last) if plant else meas[k]
+            m = plant(self.index + k, last) if plant else cast(np.ndarray, meas)[k]  # meas is set without a plant
             out["measured_pa"][k] = m
             seq = link.send(W.EXCHANGE, W.encode_exchange(target[k], m, exc[k], ceil[k]))
             pending.append((k, seq))

@@ -23,6 +23,7 @@ import tempfile
 import time
 import weakref
 from pathlib import Path
+from typing import IO, cast
 
 from artmouth.errors import ArtmouthError
 from artmouth.firmware import build as _build
@@ -111,7 +112,8 @@ class _QemuBase:
         self._closed = True
         self._close_channel()
         _kill_group(self.proc)
-        for f in (self.proc.stdin, self.proc.stdout):
+        # both are pipes (stdin=PIPE, stdout=PIPE in __init__), never None
+        for f in (cast(IO[bytes], self.proc.stdin), cast(IO[bytes], self.proc.stdout)):
             try:
                 f.close()
             except OSError:
@@ -149,7 +151,7 @@ class QemuUart(_QemuBase):
 
     def write(self, data: bytes) -> None:
         self._check_alive()
-        fd = self.proc.stdin.fileno()
+        fd = cast(IO[bytes], self.proc.stdin).fileno()  # a pipe: stdin=PIPE
         view = memoryview(data)
         while view:
             n = os.write(fd, view)
@@ -157,7 +159,7 @@ class QemuUart(_QemuBase):
 
     def read(self, timeout_s: float) -> bytes:
         try:
-            return _read_fd(self.proc.stdout.fileno(), timeout_s)
+            return _read_fd(cast(IO[bytes], self.proc.stdout).fileno(), timeout_s)  # a pipe: stdout=PIPE
         except EOFError:
             self._check_alive()
             raise
@@ -179,11 +181,11 @@ class QemuSemihosting(_QemuBase):
             try:
                 self._wfd = os.open(self._in, os.O_WRONLY | os.O_NONBLOCK)
                 break
-            except OSError:
+            except OSError as err:
                 self._check_alive()
                 if time.monotonic() > deadline:
                     self.close()
-                    raise ArtmouthError("the semihosting firmware did not open its input FIFO")
+                    raise ArtmouthError("the semihosting firmware did not open its input FIFO") from err
                 time.sleep(0.002)
         os.set_blocking(self._wfd, True)
         self._rfd = os.open(self._out, os.O_RDONLY | os.O_NONBLOCK)

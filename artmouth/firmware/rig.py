@@ -22,7 +22,9 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -35,6 +37,9 @@ from artmouth.kernels import pil_plant as PK
 from artmouth.plant.parameters import RigParameters
 from artmouth.rig.simulated import _ROWS, SimulatedRig
 from artmouth.signals import SignalBlock
+
+if TYPE_CHECKING:
+    from artmouth.firmware.qemu import QemuSemihosting, QemuUart
 
 #: transports: name -> (make target of the ELF, board name in its banner)
 TRANSPORTS = {"semihosting": ("pil-sh", "mps2-an500-sh"), "uart": ("pil", "mps2-an500")}
@@ -89,7 +94,7 @@ class PilRig:
         self.link_timeout_s = float(link_timeout_s)
         self.reply_timeout_s = float(reply_timeout_s)
         self._cpu, self._wrap, self._qemu_args = cpu, wrap_transport, tuple(qemu_args)
-        self._qemu = None
+        self._qemu: QemuSemihosting | QemuUart | None = None
         self.link: FirmwareLink | None = None
         self.banner: W.Banner | None = None
         self._lock = threading.RLock()
@@ -106,7 +111,8 @@ class PilRig:
         self.log: list[str] = []  #: what happened on the link, for the operator
         self._last_frame_t = time.monotonic()
         self._exchanges = 0
-        self._partial = None  # periods of a block the link failed in, logged with the next block
+        # periods of a block the link failed in, logged with the next block
+        self._partial: tuple[np.ndarray, np.ndarray] | None = None
         self._safe_cmd = float(K._quantise(self._sim._q[K.Q_SAFE_CMD], self._sim._q[K.Q_DAC_LSB],
                                            self._sim._q[K.Q_DAC_RANGE]))
 
@@ -114,11 +120,12 @@ class PilRig:
     def connect(self) -> W.Banner:
         """Start QEMU and shake hands: banner, HELLO, protocol version, parameter counts, build id."""
         if self.link is not None:
-            return self.banner
+            # set by hello(); still None only if an earlier connect() failed after the link was made
+            return cast(W.Banner, self.banner)
         target, board = TRANSPORTS[self.transport_name]
         from artmouth.firmware import qemu
 
-        elf = self._elf or fwbuild.build(target)
+        elf = self._elf or cast(Path, fwbuild.build(target))  # "pil" and "pil-sh" build an ELF
         make = qemu.QemuSemihosting if self.transport_name == "semihosting" else qemu.QemuUart
         self._qemu = make(elf, cpu=self._cpu, extra_args=self._qemu_args)
         try:
@@ -163,9 +170,10 @@ class PilRig:
         sim = self._sim
         timeout = round(self.link_timeout_s * self.control_rate_hz) if self.link_timeout_s > 0 else 0
         sp = safety_params(sim._q, link_timeout=float(timeout))
+        link = cast(FirmwareLink, self.link)  # called once connected
         try:
-            self.settings_hash = self.link.configure(sim._cp, sp)
-            self.link.set_law_state(sim._cs)
+            self.settings_hash = link.configure(sim._cp, sp)
+            link.set_law_state(sim._cs)
         except FirmwareError as exc:
             if exc.code in (W.E_SETTINGS_HASH, W.E_SETTINGS_INVALID):
                 raise FirmwareMismatch(str(exc)) from None
@@ -253,8 +261,11 @@ class PilRig:
         with self._lock:
             if n and self._dead is None and (self.link is None or not self._armed):
                 raise ArtmouthError("the PIL rig is not ready: call warm_up() first")
-            link = self.link
-            enc, send, recv = W.encode_exchange, link.send if link else None, link.receive if link else None
+            # link, send and recv are used only while self._dead is None: the link is then set (checked above)
+            link = cast(FirmwareLink, self.link)
+            enc = W.encode_exchange
+            send = cast("Callable[[int, bytes], int]", link.send if link else None)
+            recv = cast("Callable[[int, int], bytes]", link.receive if link else None)
             first_fault = -1
             timeout = self.link_timeout_s
             host_watchdog = timeout > 0 and self.transport_name == "semihosting"
@@ -271,7 +282,7 @@ class PilRig:
                             was_closed = self._closed
                             self._send_settings()
                             if was_closed:  # new settings re-arm: a close asked for meanwhile stays
-                                self.link.close_valve()
+                                cast(FirmwareLink, self.link).close_valve()
                                 self._closed = True
                         t0 = time.perf_counter()
                         seq = send(W.EXCHANGE, enc(target[k], m, exc[k], x[K.X_CMD_CEIL]))
@@ -280,7 +291,8 @@ class PilRig:
                     except (ArtmouthError, OSError, EOFError, ValueError) as e:
                         reason = self._lose(f"{type(e).__name__}: {e} (period {self._index + k})")
                         self._stash(k, m, target[k], out, acoustic, a_idx)
-                        raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
+                        raise LinkLost(f"link to the firmware lost at t = "
+                                       f"{(self._index + k) / self.control_rate_hz:.5f}"
                                        f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state") from None
                     now = time.monotonic()
                     if host_watchdog and not rearm and now - self._last_frame_t > timeout:
@@ -290,7 +302,8 @@ class PilRig:
                                             f"{timeout:g} s (host-side link watchdog, semihosting) "
                                             f"(period {self._index + k})")
                         self._stash(k, m, target[k], out, acoustic, a_idx)
-                        raise LinkLost(f"link to the firmware lost at t = {(self._index + k) / self.control_rate_hz:.5f}"
+                        raise LinkLost(f"link to the firmware lost at t = "
+                                       f"{(self._index + k) / self.control_rate_hz:.5f}"
                                        f" s: {reason}; QEMU stopped, valve commanded to its fail-safe state")
                     self._last_frame_t = now
                     self._exchanges += 1
@@ -345,7 +358,7 @@ class PilRig:
         code = self._fault_code
         value, index = float("nan"), period
         try:
-            s = self.link.get_state()
+            s = cast(FirmwareLink, self.link).get_state()  # a fault came over the link
             value, index = float(s["safety"][7]), int(s["fault_index"])
         except (ArtmouthError, OSError, EOFError) as e:
             self._log(f"fault {code}: state not read ({e})")
@@ -356,7 +369,7 @@ class PilRig:
     def _close_now(self) -> None:
         self._close_pending = False
         try:
-            self.link.close_valve()
+            cast(FirmwareLink, self.link).close_valve()  # called only while the link lives
             self._closed = True
             self._last_frame_t = time.monotonic()
         except (ArtmouthError, OSError, EOFError) as e:
@@ -412,7 +425,11 @@ class PilRig:
     # ------------------------------------------------------------ description
     def firmware_identity(self) -> dict:
         target, board = TRANSPORTS[self.transport_name]
-        d = {"transport": self.transport_name, "machine": "qemu-system-arm -M mps2-an500", "make_target": target}
+        d: dict[str, object] = {
+            "transport": self.transport_name,
+            "machine": "qemu-system-arm -M mps2-an500",
+            "make_target": target,
+        }
         if self.banner is not None:
             b = self.banner
             d.update(board=b.board, version=".".join(map(str, b.firmware_version)), build_id=b.build_id,
@@ -439,7 +456,7 @@ class PilRig:
 def make_pil_rig(plan, seed: int, target: str = "pil", instrument=None) -> PilRig:
     """The PIL rig of a plan (``artmouth.rig.factory.make_rig(plan, seed, "pil" | "pil:uart")``), connected:
     QEMU runs and the firmware is identified before the run's metadata is written."""
-    rig = PilRig(plan.rig, seed=seed, instrument=instrument, transport="uart" if target == "pil:uart" else "semihosting",
-                 model=plan.model)
+    rig = PilRig(plan.rig, seed=seed, instrument=instrument,
+                 transport="uart" if target == "pil:uart" else "semihosting", model=plan.model)
     rig.connect()
     return rig

@@ -26,6 +26,7 @@ import os
 import select
 import threading
 import time
+from typing import cast
 
 import numpy as np
 
@@ -146,7 +147,7 @@ class SerialRig:
         self._index = 0
         self._last = None  # the last telemetry sample
         self._underrun_samples = 0
-        self._ceiling = None
+        self._ceiling: float | None = None
         self._partial = np.empty(0, dtype=W.TELEMETRY_SAMPLE)
         self._safe_cmd = float(self.params.fail_safe_command_v)
 
@@ -154,7 +155,7 @@ class SerialRig:
     def connect(self) -> W.Banner:
         """Open the port, shake hands (protocol version, parameter counts, build id), STOP: fail-safe."""
         if self.link is not None:
-            return self.banner
+            return cast(W.Banner, self.banner)  # set with the link (a failed connect drops the link)
         self.transport = SerialTransport(self.port, self.baud)
         try:
             self.transport.reset_input()
@@ -179,7 +180,7 @@ class SerialRig:
 
     def _hello(self) -> W.Banner:
         """HELLO until a BANNER answers (other bytes ignored: a board may be mid-stream)."""
-        link = self.link
+        link = cast(StreamLink, self.link)  # set by connect() just before
         deadline = time.monotonic() + self.connect_timeout_s
         while time.monotonic() < deadline:
             seq = link.send(W.HELLO, W.encode_hello())
@@ -273,11 +274,12 @@ class SerialRig:
                 return
             sim = self._sim
             timeout = round(self.link_timeout_s * self.board_rate_hz) if self.link_timeout_s > 0 else 0
+            link = cast(StreamLink, self.link)  # connected just above
             try:
-                self.settings_hash = self.link.configure(sim._cp, safety_params(sim._q, link_timeout=float(timeout)))
+                self.settings_hash = link.configure(sim._cp, safety_params(sim._q, link_timeout=float(timeout)))
                 prefill = self.prefill or self._lead_entries  # <= the lead: the first blocks cannot wait for nothing
-                ack = W.decode_stream_ack(self.link.request(W.STREAM, W.encode_stream(self.decimation, prefill),
-                                                            W.STREAM_ACK))
+                ack = W.decode_stream_ack(link.request(W.STREAM, W.encode_stream(self.decimation, prefill),
+                                                       W.STREAM_ACK))
             except FirmwareError as exc:
                 self.stop()
                 if exc.code in (W.E_SETTINGS_HASH, W.E_SETTINGS_INVALID, W.E_STREAM):
@@ -285,7 +287,7 @@ class SerialRig:
                 raise LinkLost(f"--target serial:{self.port}: the board stopped answering while it was set up: "
                                f"{exc}") from None
             self.stream_ack = ack
-            self.stream = TargetStream(self.link, ack["capacity"], self.reply_timeout_s,
+            self.stream = TargetStream(link, ack["capacity"], self.reply_timeout_s,
                                        ack_timeout_s=min(self.reply_timeout_s, 0.5 * self.lead_s))
             ceil = sim.flow_limit_command_v()
             self._ceiling = float(ceil) if ceil is not None and np.isfinite(ceil) else float(self.params.dac.range_v)
@@ -322,7 +324,8 @@ class SerialRig:
                 self._note_stream()
             except (StreamError, ArtmouthError, OSError, EOFError) as e:
                 reason = self._lose(f"{type(e).__name__}: {e} (entry {s.head})")
-                self.link.stream = None  # the stream is over: its frames are dropped from now on
+                # the stream is over: its frames are dropped from now on (armed: connected, unless stop() ran)
+                cast(StreamLink, self.link).stream = None
                 self._partial = s.take()  # logged with the engine's closing block: nothing received is lost
                 self._scan(self._partial)
                 raise LinkLost(f"link to the board lost at t = {self._index / self.control_rate_hz:.4f} s: {reason}; "
@@ -332,7 +335,7 @@ class SerialRig:
             return self._block(tm)
 
     def _note_stream(self) -> None:
-        s = self.stream
+        s = cast(TargetStream, self.stream)  # called while a block streams
         while s.errors:
             self._log("recovered: " + s.errors.pop(0))
 
@@ -353,7 +356,7 @@ class SerialRig:
     def _record_fault(self, code: int, sample: int) -> None:
         value, index = float("nan"), sample * self.decimation
         try:
-            st = self.link.get_state()
+            st = cast(StreamLink, self.link).get_state()  # a fault came in the telemetry
             value, index = float(st["safety"][7]), int(st["fault_index"])
         except (ArtmouthError, OSError, EOFError) as e:
             self._log(f"fault {code}: state not read ({e})")
@@ -375,7 +378,7 @@ class SerialRig:
         self._close_pending = False
         for attempt in range(3):
             try:
-                self.link.request(W.CLOSE, b"", W.CLOSE_ACK)
+                cast(StreamLink, self.link).request(W.CLOSE, b"", W.CLOSE_ACK)  # called while connected
                 self._closed = True
                 self._log("close acknowledged: fail-safe command from the next period, latched")
                 return

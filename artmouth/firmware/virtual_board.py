@@ -17,8 +17,8 @@ then slower than nominal, never paced by the host.
 Between batches of at most 64 periods (a board's main loop) it hands received bytes to the engine,
 sends a full telemetry block and reports a lost link. Faults for tests (``--fault``):
 ``corrupt-rx:N`` / ``drop-rx:N`` corrupt or drop the N-th host frame (0-based),
-``corrupt-telemetry:N`` corrupts the N-th TELEMETRY frame the board sends, ``settings-bit`` flips one bit of a SETTINGS payload
-with its CRC-16 recomputed (only the settings hash can tell).
+``corrupt-telemetry:N`` corrupts the N-th TELEMETRY frame the board sends, ``settings-bit`` flips one bit of a
+SETTINGS payload with its CRC-16 recomputed (only the settings hash can tell).
 
 ``artmouth firmware virtual-board --link /tmp/board [--protocol FILE] [--speed 1]`` (:func:`serve`)
 prints ``ready <device>`` once the pseudo-terminal and the plant are ready (and ``running`` when a

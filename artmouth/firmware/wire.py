@@ -172,7 +172,7 @@ class FrameReader:
 
     def feed(self, data: bytes) -> list[bytes]:
         self._buf += data
-        blocks = []
+        blocks: list[bytes] = []
         while True:
             i = self._buf.find(0)
             if i < 0:

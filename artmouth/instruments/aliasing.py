@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -156,7 +157,7 @@ def segment_purity(x, fs: float, t_s: float = 0.0, fmax_hz: float | None = None,
         lo, hi = max(j - 3, 1), min(j + 4, len(db) - 1)
         if hi <= lo:
             break
-        i = lo + int(np.argmax(db[lo:hi]))
+        i: int | np.integer[Any] = lo + int(np.argmax(db[lo:hi]))  # also the loop over numpy indices below
         if db[i] < l0 - 50.0:
             continue
         fk, _ = _peak(f, db, i)

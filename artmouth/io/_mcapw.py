@@ -22,6 +22,8 @@ from __future__ import annotations
 import struct
 import zlib
 from collections import defaultdict
+from collections.abc import Sequence
+from typing import BinaryIO, cast
 
 import numpy as np
 import zstandard
@@ -36,6 +38,7 @@ from mcap.records import (
     DataEnd,
     Footer,
     Header,
+    McapRecord,
     Metadata,
     MetadataIndex,
     Schema,
@@ -51,7 +54,7 @@ _MSG_HEAD_SIZE = _MSG_HEAD.size  # 31
 class McapFileWriter:
     """Writes a chunked, indexed MCAP file to an open binary file object."""
 
-    def __init__(self, file, chunk_size: int = 1 << 20, zstd_level: int = 3):
+    def __init__(self, file: BinaryIO, chunk_size: int = 1 << 20, zstd_level: int = 3):
         self._f = file
         self._pos = 0
         self.chunk_size = chunk_size
@@ -68,11 +71,11 @@ class McapFileWriter:
         self._reset_chunk()
 
     # -------------------------------------------------------------- low level
-    def _write(self, data) -> None:
+    def _write(self, data: bytes | bytearray) -> None:
         self._f.write(data)
         self._pos += len(data)
 
-    def _write_record(self, record) -> int:
+    def _write_record(self, record: McapRecord) -> tuple[int, int]:
         """Write one non-chunk record; return its offset and length."""
         rb = RecordBuilder()
         record.write(rb)
@@ -150,7 +153,15 @@ class McapFileWriter:
         if size * n != len(payload):
             raise ValueError("payload length is not a multiple of the message count")
         dt = np.dtype(
-            [("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"), ("log", "<u8"), ("pub", "<u8"), ("data", f"V{size}")]
+            [
+                ("op", "u1"),
+                ("len", "<u8"),
+                ("ch", "<u2"),
+                ("seq", "<u4"),
+                ("log", "<u8"),
+                ("pub", "<u8"),
+                ("data", f"V{size}"),
+            ]
         )
         rec = np.empty(n, dt)
         rec["op"] = Opcode.MESSAGE
@@ -186,15 +197,15 @@ class McapFileWriter:
         chunk = Chunk(
             compression="zstd",
             data=self._zstd.compress(raw),
-            message_start_time=self._chunk_t0,
+            message_start_time=cast(int, self._chunk_t0),  # set by _note: the chunk has messages
             message_end_time=self._chunk_t1,
             uncompressed_crc=zlib.crc32(raw),
             uncompressed_size=len(raw),
         )
         chunk_offset, chunk_length = self._write_record(chunk)
         index_start = self._pos
-        offsets = {}
-        parts = []
+        offsets: dict[int, int] = {}
+        parts: list[bytes] = []
         pos = index_start
         for cid in sorted(self._idx_t):
             t = np.concatenate([np.atleast_1d(np.asarray(x, np.uint64)) for x in self._idx_t[cid]])
@@ -239,13 +250,15 @@ class McapFileWriter:
         sb = RecordBuilder()
         offsets: list[SummaryOffset] = []
 
-        def group(opcode, records):
+        def group(opcode: int, records: Sequence[McapRecord]) -> None:
             if not records:
                 return
             start = sb.count
             for r in records:
                 r.write(sb)
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + start, group_length=sb.count - start))
+            offsets.append(
+                SummaryOffset(group_opcode=opcode, group_start=summary_start + start, group_length=sb.count - start)
+            )
 
         group(Opcode.SCHEMA, list(self._schemas.values()))
         group(Opcode.CHANNEL, list(self._channels.values()))
@@ -271,6 +284,8 @@ class McapFileWriter:
         crc = zlib.crc32(summary)
         crc = zlib.crc32(struct.pack("<BQQQ", Opcode.FOOTER, 20, summary_start, summary_offset_start), crc)
         self._write(summary)
-        self._write_record(Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc))
+        self._write_record(
+            Footer(summary_start=summary_start, summary_offset_start=summary_offset_start, summary_crc=crc)
+        )
         self._write(MAGIC)
         self._f.flush()

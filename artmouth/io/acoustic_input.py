@@ -13,6 +13,7 @@ signals are cut to their common start; ``meta["t0_s"]`` keeps that start.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -65,10 +66,11 @@ def recording_from_run(run, *, f1_hz: float | None = None, W_m: float | None = N
         mode_frequencies_hz = tuple(float(f) for f in inst["mode_frequencies_hz"])
     extra = {k: inst[k] for k in ("fingering", "geometry") if isinstance(inst.get(k), str)}
     rho, environment = run_air(meta, rho_kg_m3)
+    # f1 and W may still be None here: Recording rejects that ("missing f1 (Hz): it is required")
     return Recording(
         p_ac[ia:], _rate(t_ac, "acoustic data", source), pm[ic:],
-        _rate(t_ct, "control data", source), f1_hz,
-        W_m if W_m is not None else inst.get("W_m"), rho,
+        _rate(t_ct, "control data", source), cast(float, f1_hz),
+        cast(float, W_m if W_m is not None else inst.get("W_m")), rho,
         mode_frequencies_hz=mode_frequencies_hz,
         target_pa=None if target is None else target[ic:], source=source,
         meta={**extra, "t0_s": t0, "environment": environment})
@@ -93,7 +95,7 @@ class _MedianStep:
     ``np.median(np.diff(t))`` on the whole stream (a histogram of the few distinct
     step values, not the times)."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.counts: dict[float, int] = {}
         self.last: float | None = None
         self.n_t = 0
@@ -147,8 +149,8 @@ def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fing
     meta = dict(getattr(run, "metadata", None) or {})
     inst = dict(meta.get("instrument") or {})
     ac_topic, ct_topic = "/acoustic", "/control"  # the run file's topics
-    steps = {}
-    first = {}
+    steps: dict[str, _MedianStep] = {}
+    first: dict[str, float] = {}
     for topic, sig in ((ac_topic, ["p_acoustic_pa"]), (ct_topic, ["pm_measured_pa"])):
         m = _MedianStep()
         for t, _ in _windows(run, topic, sig, window_s):
@@ -174,7 +176,8 @@ def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fing
     if W_m is None and inst.get("W_m") is None:
         raise ArtmouthError("missing W (m): it is required")
     rho, environment = run_air(meta, rho_kg_m3)
-    sa = StreamAnalyzer(fs, fs_pm, f1_hz, W_m if W_m is not None else inst.get("W_m"), rho,
+    # W_m or inst["W_m"] is not None: checked just above
+    sa = StreamAnalyzer(fs, fs_pm, f1_hz, cast(float, W_m if W_m is not None else inst.get("W_m")), rho,
                         mode_frequencies_hz, settings, live=False, source=source,
                         meta={**extra, "t0_s": t0, "environment": environment})
     cut = t0 - 1e-12

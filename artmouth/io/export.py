@@ -78,7 +78,7 @@ def export(
     with outputs.atomic_output(out, inputs=(src,), force=force) as tmp:
         if to == "csv":
             rows = _csv(tmp, windows(), names)
-            extra = {}
+            extra: dict[str, float | None] = {}
         elif to == "parquet":
             rows = _parquet(tmp, windows(), names)
             extra = {}
@@ -144,7 +144,8 @@ def _windows(run: Run, topic: str, names, t0: float, t1: float):
     a = t0
     while a < t1:
         b = min(a + _WINDOW_S, t1)
-        ts, parts = [], {k: [] for k in names}
+        ts: list[np.ndarray] = []
+        parts: dict[str, list[np.ndarray]] = {k: [] for k in names}
         for t, arrays, _ in run.iter_blocks(topic, a, b, names):
             ts.append(t)
             for k in names:

@@ -176,7 +176,7 @@ class Run:
             schema = self._summary.schemas.get(ch.schema_id)
             rate = ch.metadata.get("sample_rate_hz")
             spec = self._specs.get(ch.topic)
-            signals = ()
+            signals: tuple[str, ...] = ()
             if spec is not None:
                 signals = tuple(f.name for f in spec.fields if f.name not in ("start_index", "sample_rate_hz", "t_s"))
             out.append(

@@ -30,7 +30,17 @@ from . import schemas as S
 from ._common import RUN_END_RECORD, decode_record, encode_record
 from ._mcapw import MAGIC, McapFileWriter
 
-_OP = {"header": 0x01, "footer": 0x02, "schema": 0x03, "channel": 0x04, "message": 0x05, "chunk": 0x06, "attachment": 0x09, "metadata": 0x0C, "data_end": 0x0F}
+_OP = {
+    "header": 0x01,
+    "footer": 0x02,
+    "schema": 0x03,
+    "channel": 0x04,
+    "message": 0x05,
+    "chunk": 0x06,
+    "attachment": 0x09,
+    "metadata": 0x0C,
+    "data_end": 0x0F,
+}
 
 
 def _records(data: bytes):
@@ -65,7 +75,9 @@ def _stream(broken: Path, counts: dict):
                     chunk = Chunk.read(ReadDataStream(io.BytesIO(body)))
                     try:
                         if chunk.compression == "zstd":
-                            raw = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+                            raw = zstandard.ZstdDecompressor().decompress(
+                                chunk.data, max_output_size=chunk.uncompressed_size
+                            )
                         elif chunk.compression == "":
                             raw = chunk.data
                         else:
@@ -151,7 +163,16 @@ def _rewrite(broken: Path, tmp: Path):
         schema_map, channel_map, topics = {}, {}, {}
         schemas_by_id: dict[int, Schema] = {}
         run_end = None
-        ctrl = {"blocks": 0, "control_samples": 0, "acoustic_samples": 0, "end_index": 0, "rate": 0.0, "max_block_s": 0.0, "telemetry_messages": 0, "events": 0}
+        ctrl = {
+            "blocks": 0,
+            "control_samples": 0,
+            "acoustic_samples": 0,
+            "end_index": 0,
+            "rate": 0.0,
+            "max_block_s": 0.0,
+            "telemetry_messages": 0,
+            "events": 0,
+        }
         codecs = {}
         w.start(library="artmouth recover")
         for kind, rec in _stream(broken, counts):
@@ -162,10 +183,16 @@ def _rewrite(broken: Path, tmp: Path):
             elif kind == "channel":
                 if rec.id in channel_map:
                     continue
-                channel_map[rec.id] = w.register_channel(rec.topic, rec.message_encoding, schema_map.get(rec.schema_id, 0), rec.metadata)
+                channel_map[rec.id] = w.register_channel(
+                    rec.topic, rec.message_encoding, schema_map.get(rec.schema_id, 0), rec.metadata
+                )
                 topics[rec.id] = rec.topic
                 schema = schemas_by_id.get(rec.schema_id)
-                if schema is not None and schema.encoding == "protobuf" and rec.topic in (S.CONTROL_TOPIC, S.ACOUSTIC_TOPIC):
+                if (
+                    schema is not None
+                    and schema.encoding == "protobuf"
+                    and rec.topic in (S.CONTROL_TOPIC, S.ACOUSTIC_TOPIC)
+                ):
                     try:
                         codecs[rec.id] = S.BlockCodec(S.MessageSpec.from_descriptor_set(schema.data, schema.name))
                     except S.WireError:

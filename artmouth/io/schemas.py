@@ -58,7 +58,9 @@ from __future__ import annotations
 
 import json
 import struct
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -97,6 +99,13 @@ _LABEL_OPTIONAL, _LABEL_REPEATED = 1, 3
 _VARINT, _I64, _LEN, _I32 = 0, 1, 2, 5
 
 
+#: What :func:`parse_fields` reads from: the bytes of a message, or a view of them.
+WireBuffer = bytes | bytearray | memoryview
+#: A parsed field's value: an int (varint), ``(offset, length)`` (length-delimited)
+#: or the raw bytes (fixed-width); which one is given by the wire type.
+WireValue = int | tuple[int, int] | bytes
+
+
 class WireError(ValueError):
     """Bytes that are not a valid message of the expected schema."""
 
@@ -124,7 +133,7 @@ def _len_field(number: int, payload: bytes) -> bytes:
     return _tag(number, _LEN) + varint(len(payload)) + payload
 
 
-def _read_varint(buf, pos: int, end: int) -> tuple[int, int]:
+def _read_varint(buf: WireBuffer, pos: int, end: int) -> tuple[int, int]:
     result = shift = 0
     while True:
         if pos >= end:
@@ -139,19 +148,20 @@ def _read_varint(buf, pos: int, end: int) -> tuple[int, int]:
             raise WireError("varint longer than 10 bytes")
 
 
-def parse_fields(buf, pos: int = 0, end: int | None = None) -> list[tuple[int, int, object]]:
+def parse_fields(buf: WireBuffer, pos: int = 0, end: int | None = None) -> list[tuple[int, int, WireValue]]:
     """Split protobuf bytes into ``(number, wire_type, value)``.
 
     ``value`` is an int for varints, ``(offset, length)`` into ``buf`` for
     length-delimited fields, and the raw 8/4 bytes for fixed-width fields.
     """
     end = len(buf) if end is None else end
-    out = []
+    out: list[tuple[int, int, WireValue]] = []
     while pos < end:
         key, pos = _read_varint(buf, pos, end)
         number, wt = key >> 3, key & 7
         if number == 0:
             raise WireError("field number 0")
+        value: WireValue
         if wt == _VARINT:
             value, pos = _read_varint(buf, pos, end)
         elif wt == _LEN:
@@ -193,7 +203,8 @@ class Field:
 
     @property
     def dtype(self) -> np.dtype | None:
-        return {"float": np.dtype("<f4"), "double": np.dtype("<f8")}.get(self.scalar)
+        dtypes: dict[str, np.dtype] = {"float": np.dtype("<f4"), "double": np.dtype("<f8")}
+        return dtypes.get(self.scalar)
 
 
 _KIND_TO_TYPE = {"uint64": _TYPE_UINT64, "double": _TYPE_DOUBLE, "float": _TYPE_FLOAT}
@@ -250,20 +261,24 @@ class MessageSpec:
         for number, wt, value in parse_fields(buf):
             if number != 1 or wt != _LEN:
                 continue
-            fpos, flen = value
-            package, messages = "", []
+            fpos, flen = cast("tuple[int, int]", value)  # wire type _LEN
+            package = ""
+            messages: list[tuple[int, int]] = []
             for n2, wt2, v2 in parse_fields(buf, fpos, fpos + flen):
                 if n2 == 2 and wt2 == _LEN:
-                    package = bytes(buf[v2[0] : v2[0] + v2[1]]).decode()
+                    p2 = cast("tuple[int, int]", v2)
+                    package = bytes(buf[p2[0] : p2[0] + p2[1]]).decode()
                 elif n2 == 4 and wt2 == _LEN:
-                    messages.append(v2)
+                    messages.append(cast("tuple[int, int]", v2))
             for mpos, mlen in messages:
-                name, fields = "", []
+                name = ""
+                fields: list[Field] = []
                 for n3, wt3, v3 in parse_fields(buf, mpos, mpos + mlen):
                     if n3 == 1 and wt3 == _LEN:
-                        name = bytes(buf[v3[0] : v3[0] + v3[1]]).decode()
+                        p3 = cast("tuple[int, int]", v3)
+                        name = bytes(buf[p3[0] : p3[0] + p3[1]]).decode()
                     elif n3 == 2 and wt3 == _LEN:
-                        fields.append(_parse_field_descriptor(buf, *v3))
+                        fields.append(_parse_field_descriptor(buf, *cast("tuple[int, int]", v3)))
                 qualified = f"{package}.{name}" if package else name
                 if qualified == full_name:
                     if package != PACKAGE:
@@ -272,17 +287,18 @@ class MessageSpec:
         raise WireError(f"message {full_name!r} not in schema")
 
 
-def _parse_field_descriptor(buf, pos: int, length: int) -> Field:
+def _parse_field_descriptor(buf: WireBuffer, pos: int, length: int) -> Field:
     name, number, label, ftype = "", 0, _LABEL_OPTIONAL, 0
     for n, wt, v in parse_fields(buf, pos, pos + length):
         if n == 1 and wt == _LEN:
-            name = bytes(buf[v[0] : v[0] + v[1]]).decode()
+            p = cast("tuple[int, int]", v)
+            name = bytes(buf[p[0] : p[0] + p[1]]).decode()
         elif n == 3 and wt == _VARINT:
-            number = v
+            number = cast(int, v)
         elif n == 4 and wt == _VARINT:
-            label = v
+            label = cast(int, v)
         elif n == 5 and wt == _VARINT:
-            ftype = v
+            ftype = cast(int, v)
     if ftype not in _TYPE_TO_KIND:
         raise WireError(f"field {name!r} has unsupported type {ftype}")
     kind = _TYPE_TO_KIND[ftype]
@@ -293,8 +309,9 @@ def _parse_field_descriptor(buf, pos: int, length: int) -> Field:
     return Field(name, number, kind)
 
 
-def _numbers(names, fixed: dict[str, int]) -> dict[str, int]:
-    out, nxt = {}, _FIRST_FREE_FIELD
+def _numbers(names: Iterable[str], fixed: dict[str, int]) -> dict[str, int]:
+    out: dict[str, int] = {}
+    nxt = _FIRST_FREE_FIELD
     for name in names:
         if name in fixed:
             out[name] = fixed[name]
@@ -304,7 +321,7 @@ def _numbers(names, fixed: dict[str, int]) -> dict[str, int]:
     return out
 
 
-def _block_spec(name: str, signals, fixed: dict[str, int]) -> MessageSpec:
+def _block_spec(name: str, signals: Iterable[str], fixed: dict[str, int]) -> MessageSpec:
     header = (Field("start_index", 1, "uint64"), Field("sample_rate_hz", 2, "double"))
     arrays = tuple(
         Field(s, n, "repeated double" if s in FLOAT64_SIGNALS else "repeated float")
@@ -313,20 +330,25 @@ def _block_spec(name: str, signals, fixed: dict[str, int]) -> MessageSpec:
     return MessageSpec(name, header + arrays)
 
 
-def control_spec(signals=tuple(CONTROL_SIGNALS)) -> MessageSpec:
+def control_spec(signals: Iterable[str] = tuple(CONTROL_SIGNALS)) -> MessageSpec:
     return _block_spec("ControlBlock", signals, CONTROL_FIELD_NUMBERS)
 
 
-def acoustic_spec(signals=tuple(ACOUSTIC_SIGNALS)) -> MessageSpec:
+def acoustic_spec(signals: Iterable[str] = tuple(ACOUSTIC_SIGNALS)) -> MessageSpec:
     return _block_spec("AcousticBlock", signals, ACOUSTIC_FIELD_NUMBERS)
 
 
-def telemetry_spec(signals=tuple(CONTROL_SIGNALS)) -> MessageSpec:
+def telemetry_spec(signals: Iterable[str] = tuple(CONTROL_SIGNALS)) -> MessageSpec:
     head = (Field("t_s", 1, "double"), Field("error_pa", 2, "float"))
     rest = tuple(
         Field(s, n, "float") for s, n in _numbers(signals, CONTROL_FIELD_NUMBERS).items()
     )
     return MessageSpec("Telemetry", head + rest)
+
+
+def _float_dtype(f: Field) -> np.dtype:
+    """``f.dtype`` of a float/double field (never None for those)."""
+    return cast(np.dtype, f.dtype)
 
 
 # ---------------------------------------------------------------- block codec
@@ -339,7 +361,8 @@ class BlockCodec:
         self._rate = spec.field("sample_rate_hz")
         self._arrays = spec.array_fields
         self._by_number = {f.number: f for f in spec.fields}
-        self._array_info = {f.number: (f.name, f.dtype, f.dtype.itemsize) for f in self._arrays}
+        # array fields are repeated float/double (what MessageSpec holds), so a dtype
+        self._array_info = {f.number: (f.name, _float_dtype(f), _float_dtype(f).itemsize) for f in self._arrays}
         self._head_tags = (_tag(self._start.number, _VARINT), _tag(self._rate.number, _I64))
         self._array_tags = [(f.name, _tag(f.number, _LEN), f.dtype) for f in self._arrays]
 
@@ -359,7 +382,7 @@ class BlockCodec:
             parts += (tag, varint(len(raw)), raw)
         return b"".join(parts)
 
-    def decode(self, data: bytes) -> tuple[int, float, dict[str, np.ndarray]]:
+    def decode(self, data: WireBuffer) -> tuple[int, float, dict[str, np.ndarray]]:
         """Return ``(start_index, rate_hz, {signal: array})``; arrays view ``data``."""
         start, rate = 0, 0.0
         pieces: dict[str, list[np.ndarray]] = {}
@@ -368,20 +391,20 @@ class BlockCodec:
             a = info.get(number)
             if a is not None and wt == _LEN:
                 name, dtype, itemsize = a
-                off, n = value
+                off, n = cast("tuple[int, int]", value)
                 if n % itemsize:
                     raise WireError(f"packed field {name!r} has {n} bytes")
                 pieces.setdefault(name, []).append(np.frombuffer(data, dtype, n // itemsize, off))
             elif a is not None and wt in (_I32, _I64):  # unpacked element
-                pieces.setdefault(a[0], []).append(np.frombuffer(value, a[1]))
+                pieces.setdefault(a[0], []).append(np.frombuffer(cast(bytes, value), a[1]))
             elif number == start_no and wt == _VARINT:
-                start = value
+                start = cast(int, value)
             elif number == rate_no and wt == _I64:
-                rate = struct.unpack("<d", value)[0]
+                rate = struct.unpack("<d", cast(bytes, value))[0]
             elif number in self._by_number:
                 raise WireError(f"field {self._by_number[number].name!r} has wire type {wt}")
             # unknown field: skipped, as protobuf does
-        arrays = {}
+        arrays: dict[str, np.ndarray] = {}
         for name, dtype, _ in info.values():
             p = pieces.get(name)
             if not p:
@@ -403,15 +426,16 @@ class TelemetryCodec:
 
     def __init__(self, spec: MessageSpec):
         self.spec = spec
-        names, formats = [], []
-        self._tags = {}
+        names: list[str] = []
+        formats: list[str] = []
+        self._tags: dict[str, bytes] = {}
         for f in spec.fields:
             if f.repeated or f.scalar not in ("float", "double"):
                 raise WireError(f"telemetry field {f.name!r} must be a float/double scalar")
             tag = _tag(f.number, _I64 if f.scalar == "double" else _I32)
             self._tags[f"_tag_{f.name}"] = tag
             names += [f"_tag_{f.name}", f.name]
-            formats += [f"S{len(tag)}", f.dtype.str]
+            formats += [f"S{len(tag)}", _float_dtype(f).str]
         self.dtype = np.dtype({"names": names, "formats": formats})
         self._template = np.zeros(1, self.dtype)
         for k, tag in self._tags.items():
@@ -442,7 +466,7 @@ class TelemetryCodec:
             return {f.name: rec[f.name].copy() for f in self.spec.fields}
         return self.decode_many([row.tobytes() for row in raw])
 
-    def decode_many(self, datas: list[bytes]) -> dict[str, np.ndarray]:
+    def decode_many(self, datas: Sequence[WireBuffer]) -> dict[str, np.ndarray]:
         size = self.dtype.itemsize
         if datas and all(len(d) == size for d in datas):
             rec = np.frombuffer(b"".join(datas), self.dtype)
@@ -453,7 +477,7 @@ class TelemetryCodec:
             for number, wt, value in parse_fields(d):
                 f = self._by_number.get(number)
                 if f is not None and wt in (_I32, _I64):
-                    out[f.name][i] = np.frombuffer(value, f.dtype)[0]
+                    out[f.name][i] = np.frombuffer(cast(bytes, value), f.dtype)[0]
         return out
 
 

@@ -63,6 +63,7 @@ import queue
 import threading
 import time
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -319,10 +320,14 @@ class RunWriter:
         acoustic = None
         if block.acoustic:
             if set(block.acoustic) != set(self._acoustic_signals):
-                raise ParameterError("block.acoustic", sorted(block.acoustic), f"exactly {list(self._acoustic_signals)} or empty")
+                raise ParameterError(
+                    "block.acoustic", sorted(block.acoustic), f"exactly {list(self._acoustic_signals)} or empty"
+                )
             arate = float(block.acoustic_rate_hz)
             if not arate > 0:
-                raise ParameterError("block.acoustic_rate_hz", block.acoustic_rate_hz, "> 0 when acoustic samples are given")
+                raise ParameterError(
+                    "block.acoustic_rate_hz", block.acoustic_rate_hz, "> 0 when acoustic samples are given"
+                )
             na = len(block.acoustic[self._acoustic_signals[0]])
             adata = np.empty((len(self._acoustic_signals), na), np.float32)
             for i, name in enumerate(self._acoustic_signals):
@@ -417,7 +422,7 @@ class RunWriter:
     def __enter__(self) -> RunWriter:
         return self
 
-    def __exit__(self, exc_type, exc, tb) -> bool:
+    def __exit__(self, exc_type, exc, tb) -> Literal[False]:
         if not self._finished:
             if exc_type is None:
                 self.finish("complete", "")
@@ -441,11 +446,12 @@ class RunWriter:
 
     # ------------------------------------------------------------------ writer thread
     def _register(self, which: str, rate: float | None = None) -> int:
-        codec = {
+        codecs: dict[str, S.BlockCodec | S.TelemetryCodec] = {
             "control": self._control_codec,
             "acoustic": self._acoustic_codec,
             "telemetry": self._telemetry_codec,
-        }[which]
+        }
+        codec = codecs[which]
         topic = {"control": S.CONTROL_TOPIC, "acoustic": S.ACOUSTIC_TOPIC, "telemetry": S.TELEMETRY_TOPIC}[which]
         units = {**CONTROL_SIGNALS, **ACOUSTIC_SIGNALS, "error_pa": "Pa", "t_s": "s"}
         names = [f.name for f in codec.spec.fields if f.name not in ("start_index", "sample_rate_hz", "t_s")]

@@ -46,7 +46,7 @@ def _use_keyed_cache() -> None:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:  # no writable home: numba falls back to its own locations
         return
-    numba.config.CACHE_DIR = str(path)
+    numba.config.CACHE_DIR = str(path)  # type: ignore[attr-defined]  # numba's config sets its names at run time
 
 
 _use_keyed_cache()

@@ -114,9 +114,10 @@ S_K_HOLD = 10
 SCHEDULE_FIXED, SCHEDULE_ADAPTIVE, SCHEDULE_POLE = 0, 1, 2
 
 #: Quasi-static band of the K estimator (eq. 24 defines K under quasi-static conditions): it adapts only
-#: while |error| <= QUASI_STATIC_ERROR |target| + QUASI_STATIC_FLOOR_KPA. A run that starts outside the band (a step from rest)
-#: starts K_hat at K0, so ki starts at beta ki0, and does not let K_hat below K0 (ki above its start) until the
-#: error first changes sign (the pressure has reached its target). Not in the paper: see artmouth/regulate/law.py.
+#: while |error| <= QUASI_STATIC_ERROR |target| + QUASI_STATIC_FLOOR_KPA. A run that starts outside the band
+#: (a step from rest) starts K_hat at K0, so ki starts at beta ki0, and does not let K_hat below K0 (ki above its
+#: start) until the error first changes sign (the pressure has reached its target). Not in the paper: see
+#: artmouth/regulate/law.py.
 QUASI_STATIC_ERROR = 0.1
 #: ... plus this (kPa): the band is never narrower than the sensor can resolve (0.5 Pa rms noise, 0.3 Pa ADC)
 QUASI_STATIC_FLOOR_KPA = 0.002

@@ -62,7 +62,7 @@ def regenerate(source: str) -> str:
     for node, prefix, names in reversed(decls):  # from the bottom, so earlier line numbers stay valid
         end = node.end_lineno or node.lineno  # 1-based last line of the declaration
         block = [_begin(prefix)] + [f"{prefix}{name} = {k}" for k, name in enumerate(names)] + [_end(prefix)]
-        stop = end
+        stop: int | None = end
         if end < len(lines) and lines[end].startswith(f"# <slots {prefix}>"):
             closing = _end(prefix)
             stop = next((i + 1 for i in range(end, len(lines)) if lines[i] == closing), None)

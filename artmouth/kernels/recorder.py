@@ -85,7 +85,8 @@ N_SCALAR_PARAMS = slot_count("P_", [
     ('WW_BACK', 'back-action of the window pressure on the windway (1: on, 0: off)'),
     ('JFIR_N', 'taps of the jet response from linear stability (0: the filter chain instead)'),
     ('JFIR_C', 'b * internal rate (m/s): tap k is delayed by s_k * P_JFIR_C / Uj samples'),
-    ('RECEPT', "receptivity: 0 Verge's eta = G0 (h/Uj) v(t - tau); 1 Fletcher's eta = xi(t) - C xi(t - tau), xi = int v dt"),
+    ('RECEPT', "receptivity: 0 Verge's eta = G0 (h/Uj) v(t - tau); "
+               "1 Fletcher's eta = xi(t) - C xi(t - tau), xi = int v dt"),
     ('XI_A', 'leak of the acoustic-displacement integrator xi (one-pole coefficient, corner XI_LEAK_HZ)'),
     ('DIRECT', "Fletcher: 1/C = 1/cosh(alpha_i W), the jet's direct following of the acoustic displacement"),
 ])
@@ -626,7 +627,7 @@ def recorder_step(params, state, rng, pm_pa):
         uj_qs = np.sqrt(2.0 * pm_pa / rho)
     else:
         uj_qs = -np.sqrt(-2.0 * pm_pa / rho)
-    for j in range(m_os):
+    for _j in range(m_os):
         uj, p_mic = _substep(params, state, pm_pa, uj_qs)
         state[S_DEC + didx] = p_mic
         state[S_DEC + NDEC + didx] = p_mic

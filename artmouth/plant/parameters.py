@@ -18,7 +18,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from artmouth.constants import PA_PER_BAR, PATM_PA, RHO_NORMAL, T_AMBIENT_K, air_density
 from artmouth.errors import InputFileError, ParameterError
@@ -172,7 +172,7 @@ class SensorParameters:
     @property
     def lsb_pa(self) -> float:
         """Pressure step of one ADC count (Pa)."""
-        return 2.0 * self.adc_range_v / 2**self.adc_bits / self.sensitivity_v_per_pa
+        return cast(float, 2.0 * self.adc_range_v / 2**self.adc_bits / self.sensitivity_v_per_pa)  # int ** int: Any
 
     @property
     def full_scale_pa(self) -> float:
@@ -202,7 +202,8 @@ class SafetyParameters:
 
     max_pressure_pa: float = 4000.0  #: highest target and highest mouth pressure allowed (Pa)
     interlocks: bool = True  #: switch the safety layer on/off
-    trip_rate_pa_s: float = 500_000.0  #: trip on a faster change (Pa/s): a valve stuck open fills the mouth at ~1.6 MPa/s, regulated steps stay below
+    #: trip on a faster change (Pa/s): a valve stuck open fills the mouth at ~1.6 MPa/s, regulated steps stay below
+    trip_rate_pa_s: float = 500_000.0
     stuck_sensor_s: float = 0.1  #: a reading unchanged this long is stuck (s)
     stuck_command_v: float = 0.5  #: ... or unchanged while the command moved this much (V)
     trip_lead_s: float = 0.6e-3  #: the overpressure trip looks this far ahead (s): the valve's closing time
@@ -285,8 +286,9 @@ class RigParameters:
         from artmouth.kernels.valve import valve_flow_m3s  # local: avoids an import cycle
 
         p1 = self.supply.p1_rel_bar if p1_rel_bar is None else p1_rel_bar
-        return valve_flow_m3s(self.valve.kv, 1.0, (p1 * PA_PER_BAR + PATM_PA), PATM_PA,
-                              self.supply.temperature_k, self.rho)
+        q: float = valve_flow_m3s(self.valve.kv, 1.0, (p1 * PA_PER_BAR + PATM_PA), PATM_PA,
+                                  self.supply.temperature_k, self.rho)  # a compiled kernel: untyped for mypy
+        return q
 
     # ------------------------------------------------------------- overrides
     def with_overrides(self, overrides: dict[str, Any] | None) -> RigParameters:
@@ -320,8 +322,8 @@ class RigParameters:
     # ------------------------------------------------------------ validation
     def validate(self) -> RigParameters:
         """Check every value and their consistency; raise :class:`ParameterError`."""
-        s, d, a, v, c, l, se, lo, sa = (self.supply, self.dac, self.amplifier, self.valve,
-                                         self.cavity, self.load, self.sensor, self.loop, self.safety)
+        s, d, a, v, c, ld, se, lo, sa = (self.supply, self.dac, self.amplifier, self.valve,
+                                          self.cavity, self.load, self.sensor, self.loop, self.safety)
         _positive("rig.supply.p1_rel_bar", s.p1_rel_bar, upper=10.0)
         _positive("rig.supply.temperature_k", s.temperature_k, upper=400.0)
         _nonneg("rig.supply.fluctuation_amplitude_bar", s.fluctuation_amplitude_bar, upper=s.p1_rel_bar)
@@ -356,12 +358,12 @@ class RigParameters:
                                      f"(at P1 = {p1} bar)")
         _positive("rig.cavity.volume_m3", c.volume_m3, upper=1.0)
         _finite("rig.cavity.polytropic_index", c.polytropic_index, 1.0, 1.4)
-        if l.kind not in ("recorder", "leak"):
-            raise ParameterError("rig.load.kind", l.kind, "'recorder' or 'leak'")
-        _nonneg("rig.load.recorder_area_m2", l.recorder_area_m2, upper=1e-3)
-        _nonneg("rig.load.leak_area_m2", l.leak_area_m2, upper=1e-3)
+        if ld.kind not in ("recorder", "leak"):
+            raise ParameterError("rig.load.kind", ld.kind, "'recorder' or 'leak'")
+        _nonneg("rig.load.recorder_area_m2", ld.recorder_area_m2, upper=1e-3)
+        _nonneg("rig.load.leak_area_m2", ld.leak_area_m2, upper=1e-3)
         if self.load_alpha <= 0.0:
-            raise ParameterError("rig.load.leak_area_m2", l.leak_area_m2,
+            raise ParameterError("rig.load.leak_area_m2", ld.leak_area_m2,
                                  "> 0 when the load has no recorder (a closed cavity cannot be regulated)")
         _positive("rig.sensor.sensitivity_v_per_pa", se.sensitivity_v_per_pa)
         _int_range("rig.sensor.adc_bits", se.adc_bits, 4, 32)

@@ -87,7 +87,7 @@ def command_ceiling_v(rig: RigParameters, p1_rel_bar: float | None = None) -> fl
     p_max = rig.safety.max_pressure_pa
     v, a = rig.valve, rig.amplifier
     q_needed = flow_limit_m3s(rig)
-    q_full = valve_flow_m3s(v.kv, 1.0, p1 * 1e5 + PATM_PA, p_max + PATM_PA, rig.supply.temperature_k, rig.rho)
+    q_full: float = valve_flow_m3s(v.kv, 1.0, p1 * 1e5 + PATM_PA, p_max + PATM_PA, rig.supply.temperature_k, rig.rho)
     opening = q_needed / q_full
     if opening >= 1.0:
         return None

@@ -31,6 +31,7 @@ The tolerances and their sources:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -103,9 +104,9 @@ class DrawnPlant:
 
     seed: int
     params: RigParameters
-    values: dict[str, dict]  #: "section.name" -> {"nominal", "drawn", "tolerance"}
+    values: dict[str, dict[str, Any]]  #: "section.name" -> {"nominal", "drawn", "tolerance"}
 
-    def to_dict(self) -> dict:
+    def to_dict(self) -> dict[str, Any]:
         return {"seed": self.seed, "values": self.values}
 
 
@@ -113,7 +114,7 @@ def draw_plant(nominal: RigParameters, seed: int, where: str = "--plant-variatio
     """The rig of variation ``seed`` around ``nominal`` (reproducible from the seed, within the tolerances)."""
     seed = check_seed(where, seed)
     u = np.random.default_rng(np.random.SeedSequence([seed, _STREAM])).uniform(-1.0, 1.0, len(TOLERANCES))
-    overrides: dict[str, dict] = {}
+    overrides: dict[str, dict[str, float]] = {}
     values = {}
     d = nominal.to_dict()
     for tol, ui in zip(TOLERANCES, u, strict=False):

@@ -36,7 +36,7 @@ def resolve_protocol_path(name_or_path: str | Path) -> Path:
     raise InputFileError(f"{name_or_path}: protocol file not found (shipped protocols: {known})")
 
 
-def _location(loc: tuple) -> str:
+def _location(loc: tuple[int | str, ...]) -> str:
     out = ""
     for part in loc:
         if isinstance(part, int):

@@ -10,8 +10,9 @@ dry-run figures (duration, pressure and theta ranges, expected output size).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 from artmouth.defaults import DEFAULT_GEOMETRY
 from artmouth.environment import NOMINAL, Environment
@@ -48,7 +49,8 @@ class PlannedSegment:
 
     @property
     def duration_s(self) -> float:
-        return self.target.duration_s if self.target is not None else self.settle.timeout_s
+        # a segment without a target is a wait_until_settled: its settle section is set
+        return self.target.duration_s if self.target is not None else cast(WaitUntilSettled, self.settle).timeout_s
 
     @property
     def label(self) -> str:
@@ -63,7 +65,7 @@ class Plan:
     rig: RigParameters
     controller: ControllerSettings
     segments: list[PlannedSegment]
-    instrument: dict = field(default_factory=dict)  #: f1_hz, W_m, rho_kg_m3, ... when known
+    instrument: dict[str, Any] = field(default_factory=dict)  #: f1_hz, W_m, rho_kg_m3, ... when known
     #: what the controller knows of the plant (artmouth.regulate.calibration): a calibration or the nominal model
     model: Any = None
     nominal_rig: RigParameters | None = None  #: the declared parameters, when a plant variation drew ``rig``
@@ -91,7 +93,7 @@ class Plan:
         if not (f1 and w and rho):
             return None
         lo, hi = self.pressure_range_pa
-        theta = lambda p: math.sqrt(2.0 * p / rho) / (f1 * w)  # noqa: E731
+        theta: Callable[[float], float] = lambda p: math.sqrt(2.0 * p / rho) / (f1 * w)  # noqa: E731
         return theta(lo), theta(hi)
 
     def expected_size_bytes(self) -> int:
@@ -129,7 +131,7 @@ def _rig_parameters(protocol: Protocol) -> RigParameters:
     except ParameterError as exc:
         raise ParameterError(f"rig.overrides.{exc.name.removeprefix('rig.')}", exc.value, exc.allowed) from None
     inst = protocol.instrument
-    load = {"kind": inst.model}
+    load: dict[str, Any] = {"kind": inst.model}
     if inst.model == "leak":
         load["leak_area_m2"] = inst.leak_area_m2 or params.load.recorder_area_m2
     safety_max = protocol.safety.max_pressure_pa
@@ -207,7 +209,7 @@ def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[Pla
             assert isinstance(seg, WaitUntilSettled)
             out.append(PlannedSegment(k, seg.type, None, last, seg))
             continue
-        for j, p in enumerate(target.pressures_pa):
+        for _j, p in enumerate(target.pressures_pa):
             if p > max_p:
                 raise ParameterError(f"{where}", p, f"pressures <= safety.max_pressure_pa = {max_p:g} Pa")
         last = target.pressures_pa[-1]
@@ -215,7 +217,7 @@ def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[Pla
     return out
 
 
-def instrument_constants(protocol: Protocol, control_rate_hz: float) -> dict:
+def instrument_constants(protocol: Protocol, control_rate_hz: float) -> dict[str, Any]:
     """f1, W, rho and the acoustic rate of the protocol's instrument (when it is a recorder)."""
     inst = protocol.instrument
     if inst.model != "recorder":
@@ -299,7 +301,7 @@ def make_plan(protocol: Protocol) -> Plan:
         if fault.at_s >= total:
             raise ParameterError(f"faults[{k}].at_s", fault.at_s, f"< the run's duration {total:g} s")
         if fault.type == "supply_drop":  # an injected supply step must still let the valve close
-            rig.check_valve_closes(fault.value, where=f"faults[{k}].value")
+            rig.check_valve_closes(cast(float, fault.value), where=f"faults[{k}].value")
     if protocol.start is not None and protocol.start.equilibrium_pa > protocol.safety.max_pressure_pa:
         raise ParameterError("start.equilibrium_pa", protocol.start.equilibrium_pa,
                              f"<= safety.max_pressure_pa = {protocol.safety.max_pressure_pa:g} Pa")

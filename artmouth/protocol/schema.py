@@ -19,7 +19,7 @@ one control period (40 us at 25 kHz; checked when planning, see
 from __future__ import annotations
 
 import string
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -97,7 +97,7 @@ class UpDownRamp(_Strict):
     down_s: Duration
 
     @model_validator(mode="after")
-    def _order(self):
+    def _order(self) -> Self:
         if self.high_pa <= self.low_pa:
             raise ValueError(f"high_pa ({self.high_pa}) must be > low_pa ({self.low_pa})")
         return self
@@ -118,7 +118,7 @@ class WaitUntilSettled(_Strict):
     timeout_s: Annotated[float, Field(gt=0.0, le=MAX_SETTLE_TIMEOUT_S, allow_inf_nan=False)] = 10.0  #: s, <= 1 h
 
     @model_validator(mode="after")
-    def _window(self):
+    def _window(self) -> Self:
         if self.window_s > self.timeout_s:
             raise ValueError(f"window_s ({self.window_s:g} s) must be <= timeout_s ({self.timeout_s:g} s)")
         return self
@@ -168,7 +168,7 @@ class RecordingSection(_Strict):
 
     @field_validator("signals")
     @classmethod
-    def _known_signals(cls, v):
+    def _known_signals(cls, v: list[str] | Literal["all"]) -> list[str] | Literal["all"]:
         from artmouth.signals import CONTROL_SIGNALS
 
         if v != "all":
@@ -179,7 +179,7 @@ class RecordingSection(_Strict):
 
     @field_validator("output")
     @classmethod
-    def _template(cls, v):
+    def _template(cls, v: str) -> str:
         allowed = "a file name template using only " + ", ".join(f"{{{f}}}" for f in OUTPUT_FIELDS) + \
             " (no format spec, conversion, index or attribute)"
         if not v.strip():
@@ -235,7 +235,7 @@ class Fault(_Strict):
     value: Annotated[float, Field(allow_inf_nan=False)] | None = None  #: see SimulatedRig.FAULTS
 
     @model_validator(mode="after")
-    def _value(self):
+    def _value(self) -> Self:
         need = {"supply_drop": (0.0, 10.0, "bar"), "leak": (1e-9, 1e-3, "m^2"), "noise_burst": (1.0, 1e4, "x")}
         if self.type in need:
             lo, hi, unit = need[self.type]
@@ -243,7 +243,8 @@ class Fault(_Strict):
                 raise ValueError(f"{self.type} needs a value in [{lo:g}, {hi:g}] {unit}, got {self.value}")
         if self.type == "stall" and self.duration_s is None:
             raise ValueError("stall needs a duration_s (wall seconds the loop stalls)")
-        if self.type == "stall" and self.duration_s > MAX_STALL_S:
+        # (a stall's duration_s is not None here: checked just above)
+        if self.type == "stall" and self.duration_s is not None and self.duration_s > MAX_STALL_S:
             raise ValueError(f"a stall's duration_s must be <= {MAX_STALL_S:g} wall s, got {self.duration_s:g}")
         return self
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from artmouth.errors import InputFileError, ParameterError
 from artmouth.plant import static_model as sm
@@ -131,7 +131,8 @@ class Calibration(PlantModel):
 
         head = ("# artmouth rig calibration: what the controller knows of this rig, from its identification runs\n"
                 "# (artmouth identify all). The controller reads the `controller` section; the others record the\n"
-                "# fits it came from. Every value has its standard error (fit statistics, propagated to first order).\n")
+                "# fits it came from. Every value has its standard error (fit statistics, propagated to first "
+                "order).\n")
         return head + yaml.safe_dump(self.data, sort_keys=False, width=110)
 
     def save(self, path: str | Path) -> Path:
@@ -146,7 +147,8 @@ def _estimate(where: str, value: Any, lo: float, hi: float) -> dict:
     extra = set(value) - {"value", "stderr", "unit"}
     if extra:
         raise ParameterError(f"{where}.{sorted(extra)[0]}", value[sorted(extra)[0]], "value, stderr or unit")
-    v, se = value.get("value"), value.get("stderr", 0.0)
+    # value: present (checked above), and checked to be a finite number below
+    v, se = cast(float, value.get("value")), value.get("stderr", 0.0)
     for name, x in (("value", v), ("stderr", se)):
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not -math.inf < x < math.inf:
             raise ParameterError(f"{where}.{name}", x, "a finite number")

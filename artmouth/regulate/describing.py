@@ -152,7 +152,8 @@ def loop_nonlinearity(rig: RigParameters, settings: ControllerSettings | None = 
     """The valve's play at the rig's supply pressure, dithered if ``settings`` has a dither."""
     width = rig.valve.hysteresis_width_ma(rig.supply.p1_rel_bar)
     if width <= 0:
-        raise ParameterError("rig.valve.hysteresis_ma", width, "> 0 mA (friction on) for a describing-function analysis")
+        raise ParameterError("rig.valve.hysteresis_ma", width,
+                             "> 0 mA (friction on) for a describing-function analysis")
     if settings is not None and settings.dither_shape != "none" and settings.dither_amplitude_v > 0:
         return DitheredPlay(width, armature_dither_waveform(rig, settings))
     return play_nonlinearity(width)
@@ -262,7 +263,8 @@ def predict_limit_cycles(rig: RigParameters, pm0_pa: float, controller: Controll
         e_kpa = a / abs(k_play * c_jw * a_jw)  # error amplitude that drives amplitude a at the play
         cycles.append(LimitCycle(amplitude_ma=float(a), frequency_hz=float(w / (2 * math.pi)),
                                  stable=bool(in_lo and not in_hi), pressure_amplitude_pa=float(1e3 * e_kpa),
-                                 current_amplitude_ma=float(a / abs(a_jw)), command_amplitude_v=float(e_kpa * abs(c_jw))))
+                                 current_amplitude_ma=float(a / abs(a_jw)),
+                                 command_amplitude_v=float(e_kpa * abs(c_jw))))
     cycles.sort(key=lambda c: c.amplitude_ma)
     notes = []
     if isinstance(f, DitheredPlay) and settings is not None:

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import scipy.optimize
@@ -65,6 +66,9 @@ def _new_axes(ax, size=(6.0, 4.2)):
 
 class _EstimatesTable:
     """Mixin of the fits: their :class:`Estimate` fields as a table (python-control's ``*_response`` pattern)."""
+
+    if TYPE_CHECKING:  # for the type checker only: every fit defines it
+        def to_dict(self) -> dict: ...
 
     def to_pandas(self):
         """One row per fitted quantity: value, standard error, unit."""
@@ -141,7 +145,8 @@ def flow_law(kv: float, p1_rel_bar: np.ndarray, p2_rel_pa: np.ndarray | float = 
     p1 = np.asarray(p1_rel_bar, dtype=float) * PA_PER_BAR + PATM_PA
     p2 = np.broadcast_to(np.asarray(p2_rel_pa, dtype=float), p1.shape) + PATM_PA
     rho = air_density(temperature_k, PATM_PA)
-    return np.array([valve_flow_m3s(kv, opening, a, b, temperature_k, rho) for a, b in zip(p1.ravel(), p2.ravel(), strict=False)])
+    return np.array([valve_flow_m3s(kv, opening, a, b, temperature_k, rho)
+                     for a, b in zip(p1.ravel(), p2.ravel(), strict=False)])
 
 
 def fit_kv(p1_rel_bar, flow_m3s, p2_rel_pa=None, temperature_k: float = 293.15, opening=None) -> KvFit:
@@ -232,7 +237,9 @@ def fit_valve_characteristic(current_ma, flow_m3s, gain_ma_per_v: float = 20.0, 
     # delta method
     j_i0 = np.array([b0 / s ** 2, -1.0 / s, 0.0])
     j_w = np.array([2.0 * b1 / s ** 2, 0.0, -2.0 / s])
-    se = lambda j: float(math.sqrt(j @ cov @ j))
+    def se(j: np.ndarray) -> float:
+        return float(math.sqrt(j @ cov @ j))
+
     return ValveFit(float(p1_rel_bar), Estimate(float(i0), se(j_i0), "mA"), Estimate(float(w), se(j_w), "mA"),
                     Estimate(float(s), float(math.sqrt(cov[0, 0])), "m^3/s/mA"),
                     Estimate(float(s * gain_ma_per_v), float(math.sqrt(cov[0, 0]) * gain_ma_per_v), "m^3/s/V"),
@@ -252,7 +259,8 @@ class ArmatureFit(_EstimatesTable):
     frf: np.ndarray = field(repr=False)  #: empirical current -> opening frequency response (1/mA)
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k).to_dict() for k in ("frequency_hz", "damping", "play_ma", "onset_ma", "span_ma")} | {
+        return {k: getattr(self, k).to_dict()
+                for k in ("frequency_hz", "damping", "play_ma", "onset_ma", "span_ma")} | {
             "residual_rms": self.residual_rms}
 
     def plot(self, axes=None):
@@ -285,7 +293,8 @@ def empirical_frf(t_s, u, y, nperseg: int = 4096):
     return f, puy / np.where(puu > 0, puu, np.inf), puu
 
 
-def fit_armature(t_s, current_ma, opening, band_hz: tuple[float, float] = (20.0, 1000.0), substeps: int = 4) -> ArmatureFit:
+def fit_armature(t_s, current_ma, opening, band_hz: tuple[float, float] = (20.0, 1000.0),
+                 substeps: int = 4) -> ArmatureFit:
     """omega_r, xi (and the play, onset, span) from a chirp of the coil current and the measured opening."""
     t = _as1d("t_s", t_s, min_size=1000)
     i = _as1d("current_ma", current_ma, t.size)
@@ -318,7 +327,7 @@ def fit_armature(t_s, current_ma, opening, band_hz: tuple[float, float] = (20.0,
         return sim[skip:] - x[skip:]
 
     skip = min(int(0.02 / dt), t.size // 10)
-    best = None
+    best: Any = None  # scipy.optimize.OptimizeResult (scipy ships no stubs)
     for play0 in (2.0, 8.0):
         p0 = [f_pk / math.sqrt(max(1 - 2 * xi0 ** 2, 0.1)), xi0, play0, i_open0, span0]
         lo = [0.2 * f_pk, 0.01, 0.0, i_open0 - 0.5 * span0, 0.2 * span0]
@@ -359,7 +368,8 @@ class StepFit(_EstimatesTable):
     t_s: np.ndarray = field(repr=False)  #: time from the step
     pm_pa: np.ndarray = field(repr=False)  #: measured pressure
     model_pa: np.ndarray = field(repr=False)  #: fitted first-order response
-    q_model_m3s: np.ndarray = field(repr=False, default=None)  #: fitted (noise-free) flow step, the model's input
+    #: fitted (noise-free) flow step, the model's input
+    q_model_m3s: np.ndarray | None = field(repr=False, default=None)
 
     @property
     def pm_mid_pa(self) -> float:
@@ -399,7 +409,7 @@ def fit_step(t_s, pm_pa, flow_m3s, k_step: int, before: int, after: int) -> Step
         resp = scipy.signal.lfilter([0.0, 1 - al], [1, -al], qq - q_base)
         return pb + ri * resp
 
-    best = None
+    best: Any = None  # scipy.optimize.OptimizeResult (scipy ships no stubs)
     for tau0 in (1e-4, 1e-3, 1e-2):
         sol = scipy.optimize.least_squares(lambda par: model(par) - pp, [ri0, math.log(tau0), p_base0],
                                            x_scale=[abs(ri0), 1.0, max(abs(dp0), 1.0)])
@@ -410,7 +420,8 @@ def fit_step(t_s, pm_pa, flow_m3s, k_step: int, before: int, after: int) -> Step
     cov = np.linalg.pinv(j.T @ j) * s2
     ri, log_tau, pb = best.x
     tau = math.exp(log_tau)
-    return StepFit(p_base0, float(pp[post].mean()), dq, Estimate(float(ri), float(math.sqrt(max(cov[0, 0], 0))), "Pa s/m^3"),
+    return StepFit(p_base0, float(pp[post].mean()), dq,
+                   Estimate(float(ri), float(math.sqrt(max(cov[0, 0], 0))), "Pa s/m^3"),
                    Estimate(tau, tau * float(math.sqrt(max(cov[1, 1], 0))), "s"), tt, pp, model(best.x), qq)
 
 
@@ -487,7 +498,8 @@ class ProcessFit(_EstimatesTable):
 
     def to_dict(self) -> dict:
         return {"exponent": self.exponent.to_dict(), "coefficient": self.coefficient.to_dict(),
-                "alpha": self.alpha.to_dict(), "nu": self.nu.to_dict(), "tau_ri_exponent": self.tau_ri_exponent.to_dict(),
+                "alpha": self.alpha.to_dict(), "nu": self.nu.to_dict(),
+                "tau_ri_exponent": self.tau_ri_exponent.to_dict(),
                 "steps": [s.to_dict() for s in self.steps]}
 
     def plot(self, ax=None):

@@ -1,7 +1,8 @@
 """The control law's Python side: settings packed into the compiled step's arrays.
 
 The step itself, one call per control period (40 us at 25 kHz), is compiled in
-:mod:`artmouth.kernels.law` (re-exported here with its named slots). Settings (:class:`~artmouth.regulate.settings.ControllerSettings`) are packed into a
+:mod:`artmouth.kernels.law` (re-exported here with its named slots). Settings
+(:class:`~artmouth.regulate.settings.ControllerSettings`) are packed into a
 float64 parameter array by :func:`pack_controller`; the controller's memory is a
 float64 state array. Both live with the caller between blocks, so a run can be cut
 into blocks of any size with identical results.
@@ -57,7 +58,8 @@ def pack_controller(settings: ControllerSettings, dt_s: float, v0: float | None 
     missing = [name for name, given, value in (("estimator_offset_v", v0, s.estimator_offset_v),
                                                ("k_ref_kpa_per_v", k_ref, s.k_ref_kpa_per_v),
                                                ("k_floor_kpa_per_v", k_floor, s.k_floor_kpa_per_v),
-                                               ("tau_per_k_s", tau_per_k, s.tau_per_k_s)) if given is None and value is None]
+                                               ("tau_per_k_s", tau_per_k, s.tau_per_k_s))
+               if given is None and value is None]
     if missing:
         raise ValueError(f"pack_controller needs resolved settings (resolve_settings): {', '.join(missing)} unset")
     if v0 is None:

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import control as ct
 import numpy as np
@@ -176,17 +177,19 @@ def controller_gains(settings: ControllerSettings | PIGains, rig: RigParameters,
     if s.gain_schedule == "fixed":
         return PIGains(s.kp_v_per_kpa, s.ki_v_per_kpa_s, **notch)
     s = resolve_settings(s, rig)  # the plant-dependent defaults, as the rig resolves them
-    k = max(sm.k_static_kpa_per_v(rig, pm0_pa), s.k_floor_kpa_per_v)
+    # resolve_settings fills k_floor_kpa_per_v, k_ref_kpa_per_v and tau_per_k_s (never None after it)
+    k = max(sm.k_static_kpa_per_v(rig, pm0_pa), cast(float, s.k_floor_kpa_per_v))
     if s.gain_schedule == "adaptive_ki":
-        ki = s.beta * s.ki_v_per_kpa_s * s.k_ref_kpa_per_v / k
+        ki = s.beta * s.ki_v_per_kpa_s * cast(float, s.k_ref_kpa_per_v) / k
     else:
-        ki = s.kp_v_per_kpa / (s.tau_per_k_s * k)
+        ki = s.kp_v_per_kpa / (cast(float, s.tau_per_k_s) * k)
     return PIGains(s.kp_v_per_kpa, min(ki, s.ki_max_v_per_kpa_s), **notch)
 
 
 def controller_tf(gains: PIGains) -> ct.TransferFunction:
     """C(s) = kp + ki/s (+ kd s / (1 + Tf s)), eq. 21 (V/kPa), times the dither notch if any. Improper C is refused."""
-    for name, v in (("kp", gains.kp), ("ki", gains.ki), ("kd", gains.kd), ("derivative_filter_s", gains.derivative_filter_s)):
+    for name, v in (("kp", gains.kp), ("ki", gains.ki), ("kd", gains.kd),
+                    ("derivative_filter_s", gains.derivative_filter_s)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
             raise ParameterError(f"controller.{name}", v, "a finite number >= 0")
     if gains.kp == 0 and gains.ki == 0 and gains.kd == 0:
@@ -277,7 +280,10 @@ def loop_margins(rig: RigParameters, pm0_pa: float, controller: ControllerSettin
     stable = is_stable(g)
     bw = float(ct.bandwidth(g)) if stable else float("nan")
     h = plant_tf(rig, pm0_pa, windway=windway)
-    to_db = lambda x: 20.0 * math.log10(x) if x is not None and np.isfinite(x) and x > 0 else float("inf")
+
+    def to_db(x: float | None) -> float:
+        return 20.0 * math.log10(x) if x is not None and np.isfinite(x) and x > 0 else float("inf")
+
     return LoopMargins(
         pm0_pa=float(pm0_pa), gain_margin_db=to_db(gm), phase_margin_deg=float(pm) if np.isfinite(pm) else float("inf"),
         phase_crossover_hz=float(wpc) / (2 * math.pi) if np.isfinite(wpc) else float("nan"),
@@ -311,7 +317,8 @@ def low_frequency_gain_difference_db(rig: RigParameters, low_pa: float = 10.0, h
 
 
 __all__ = [
-    "ModelError", "OperatingPoint", "PIGains", "Windway", "with_windway", "LoopMargins", "check_points", "operating_point",
+    "ModelError", "OperatingPoint", "PIGains", "Windway", "with_windway", "LoopMargins", "check_points",
+    "operating_point",
     "armature_tf", "process_tf", "plant_tf", "controller_gains", "controller_tf", "open_loop_tf",
     "closed_loop_tf", "is_stable", "loop_margins", "margins_table", "low_frequency_gain_difference_db",
 ]

@@ -74,7 +74,10 @@ def _meets(h: ct.TransferFunction, gains: lin.PIGains, spec: MarginSpec) -> bool
 
 def _max_ki(rig, pm0, kp, spec, ki_hi=1e6, iters=40) -> float:
     h = lin.plant_tf(rig, pm0)
-    ok = lambda ki: _meets(h, lin.PIGains(kp, ki), spec)
+
+    def ok(ki: float) -> bool:
+        return _meets(h, lin.PIGains(kp, ki), spec)
+
     lo, hi = 0.0, 1.0
     if not ok(1e-6):
         return 0.0
@@ -144,7 +147,10 @@ def choose_beta(rig: RigParameters, points: Sequence[float], settings: Controlle
     top = max(pts)
     base = (settings or ControllerSettings()).with_overrides({"gain_schedule": "adaptive_ki"})
     check = pts if all_points else (top,)
-    met = lambda beta: all(spec.met(lin.loop_margins(rig, p, base.with_overrides({"beta": beta}))) for p in check)
+
+    def met(beta: float) -> bool:
+        return all(spec.met(lin.loop_margins(rig, p, base.with_overrides({"beta": beta}))) for p in check)
+
     if not met(1e-3):
         raise ParameterError("margin spec", f"GM >= {spec.gain_margin_db} dB, PM >= {spec.phase_margin_deg} deg",
                              f"a spec the kp = {base.kp_v_per_kpa:g} V/kPa adaptive PI can meet at {top:g} Pa")

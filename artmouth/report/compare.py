@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -201,7 +202,8 @@ def _differences(run: str, ref: str, a: PairSummary, b: PairSummary) -> list[Dif
                               float(math.hypot(ta.pressure_uncertainty_pa, tb.pressure_uncertainty_pa))))
     if a.width is not None and b.width is not None:
         out.append(Difference(run, ref, a.key, "width", a.width, b.width, a.width - b.width,
-                              float(math.hypot(a.width_uncertainty, b.width_uncertainty))))
+                              # both uncertainties are floats when both widths are
+                              float(math.hypot(cast(float, a.width_uncertainty), cast(float, b.width_uncertainty)))))
     return out
 
 

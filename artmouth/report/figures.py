@@ -8,6 +8,7 @@ from __future__ import annotations
 import base64
 import io
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -85,9 +86,10 @@ def regulation_figure(runs: list[RunAnalysis], max_points: int = 20_000) -> Figu
         axes[0][k].set_title(_title(run), fontsize=9)
         axes[0][k].set_xlabel("")
         ax = axes[1][k]
-        m = min(len(rec.mouth_pa), len(rec.target_pa))
+        target_pa = cast(np.ndarray, rec.target_pa)  # the runs with a regulation analysis have a target
+        m = min(len(rec.mouth_pa), len(target_pa))
         step = max(1, m // max_points)
-        err = rec.mouth_pa[:m] - rec.target_pa[:m]
+        err = rec.mouth_pa[:m] - target_pa[:m]
         t = np.arange(0, m, step) / rec.mouth_rate_hz
         ax.plot(t, err[::step], lw=0.5, color="0.3")
         for tr in run.regulation.transitions:

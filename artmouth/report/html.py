@@ -149,11 +149,11 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
     parts.append("<h2>Whistle tones</h2>")
     rows = []
     for s in cmp.runs:
-        for w in s.run.result.whistle_tones:
-            rows.append(([_e(s.label), _e(w.direction), str(w.mode),
-                          f"{w.theta_min:.2f} &ndash; {w.theta_max:.2f}",
-                          f"{w.pressure_min_pa:.1f} &ndash; {w.pressure_max_pa:.1f}",
-                          _num(w.frequency_hz, 1), _num(w.level_db_re_main, 1)], ""))
+        for tone in s.run.result.whistle_tones:
+            rows.append(([_e(s.label), _e(tone.direction), str(tone.mode),
+                          f"{tone.theta_min:.2f} &ndash; {tone.theta_max:.2f}",
+                          f"{tone.pressure_min_pa:.1f} &ndash; {tone.pressure_max_pa:.1f}",
+                          _num(tone.frequency_hz, 1), _num(tone.level_db_re_main, 1)], ""))
         if not s.run.result.whistle_tones:
             rows.append(([_e(s.label), "none found", "", "", "", "", ""], ""))
     parts.append(_table("whistle-tones", ["run", "sweep", "pipe mode", "&theta; range", "Pm range (Pa)",
@@ -188,11 +188,11 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
     parts.append("<h2>Runs</h2>")
     rows = []
     for s in cmp.runs:
-        d = s.run.describe()
-        rows.append(([_e(d["run"]), _e(d["geometry"]), _e(d["fingering"]), _num(d["f1_hz"], 1),
-                      _num(d["W_m"] * 1e3 if d["W_m"] else None, 2), _e(d["controller"]), _e(d["seed"]),
-                      _e(d["date"]), _e(d["status"]), _num(d["duration_s"], 1), _e(d["protocol"]),
-                      _e(d["artmouth"]), _e(d["file"])], ""))
+        desc = s.run.describe()
+        rows.append(([_e(desc["run"]), _e(desc["geometry"]), _e(desc["fingering"]), _num(desc["f1_hz"], 1),
+                      _num(desc["W_m"] * 1e3 if desc["W_m"] else None, 2), _e(desc["controller"]),
+                      _e(desc["seed"]), _e(desc["date"]), _e(desc["status"]), _num(desc["duration_s"], 1),
+                      _e(desc["protocol"]), _e(desc["artmouth"]), _e(desc["file"])], ""))
     parts.append(_table("metadata", ["run", "geometry", "fingering", "f1 (Hz)", "W (mm)", "controller",
                                      "seed", "date (UTC)", "status", "duration (s)", "protocol",
                                      "artmouth", "file"], rows, text_cols=3))

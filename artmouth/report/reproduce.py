@@ -33,9 +33,10 @@ import json
 import math
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -349,7 +350,8 @@ def step_rows(fig_dir: Path, figures: list[Path]) -> list[ClaimRow]:
            for name in ("fixed", "adaptive")}
     fig = Figure(figsize=(10, 4), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
-    for ax, (name, title) in zip(axes, (("fixed", "fig. 12: fixed PI"), ("adaptive", "fig. 13: adaptive ki")), strict=False):
+    for ax, (name, title) in zip(axes, (("fixed", "fig. 12: fixed PI"), ("adaptive", "fig. 13: adaptive ki")),
+                                 strict=False):
         for s, colour in zip(res[name], ("tab:blue", "tab:green"), strict=False):
             s.plot(ax, color=colour)  # the step response draws itself (one plotting path)
         ax.set_title(title, fontsize=9)
@@ -597,27 +599,28 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
                                  f"± {tol:.3g}", FAIL))
         else:
             rows.append(ClaimRow(f"g4_{geom}_width", "V", claim, f"{width_p:g}",
-                                 f"{rc.width:.3f} ± {_combined(rc.width_budget, rc.width_uncertainty)}",
+                                 # rc.width_uncertainty is a float when rc.width is
+                                 f"{rc.width:.3f} ± {_combined(rc.width_budget, cast(float, rc.width_uncertainty))}",
                                  f"± {tol:.3g} (25 %)", _verdict(abs(rc.width - width_p) <= tol),
                                  _budget_note(rc.width_budget), uncertainty_budget=rc.width_budget))
     # the paper's conclusion: chamfers -> higher threshold (louder), wider hysteresis (safer)
     diffs = {d.quantity: d for d in cmp.regime_change_differences()}  # straight - chamfered
-    for q, claim, paper in (("theta_up", "chamfers raise the 1 -> 2 threshold (plays louder)",
-                             "10.6 vs 8.9: +1.7"),
-                            ("width", "chamfers widen the hysteresis (safer transition)",
-                             "2.0 vs 0.5: +1.5")):
+    for q, claim, paper_text in (("theta_up", "chamfers raise the 1 -> 2 threshold (plays louder)",
+                                  "10.6 vs 8.9: +1.7"),
+                                 ("width", "chamfers widen the hysteresis (safer transition)",
+                                  "2.0 vs 0.5: +1.5")):
         d = diffs.get(q)
         if d is None:
-            rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper, "not found",
+            rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper_text, "not found",
                                  "> 0 by >= 2 u", FAIL))
             continue
         eff = -d.difference  # chamfered - straight
-        rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper,
+        rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper_text,
                              f"{d.reference_value:.3f} vs {d.run_value:.3f}: {eff:+.3f} ± {d.uncertainty:.3f}",
                              "> 0 by >= 2 u", _verdict(eff > 0 and eff >= 2 * d.uncertainty),
                              brief=f"{eff:+.3f} ± {d.uncertainty:.3f}"))
     # whistle tones
-    for geom, (stem, figname) in names.items():
+    for geom, (_stem, figname) in names.items():
         tones = runs[geom].result.whistle_tones
         mode = WHISTLE_MODE[geom]
         lo, hi = WHISTLE_THETA
@@ -714,7 +717,8 @@ def markdown_parameters(res: Reproduction) -> str:
            f"{sm['fitted']} fitted (goal: at most {sm['fitted_goal']}); outside their physical range: "
            f"{', '.join(sm['outside_range']) or 'none'}; ad hoc (no physical meaning): "
            f"{', '.join(sm['ad_hoc']) or 'none'}.",
-           "", "| head | parameter | value | range | in range | fitted | kind | source |", "|---|---|---|---|---|---|---|---|"]
+           "", "| head | parameter | value | range | in range | fitted | kind | source |",
+           "|---|---|---|---|---|---|---|---|"]
     for r in table:
         rng = "-" if r["range"] is None else f"{r['range'][0]:g}-{r['range'][1]:g} {r['unit']}"
         ok = {True: "yes", False: "**no**", None: "-"}[r["in_range"]]
@@ -784,7 +788,7 @@ def summary_line(res: Reproduction) -> str:
 
 
 def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s: float,
-               fitted: list[dict] = ()) -> str:
+               fitted: Sequence[dict] = ()) -> str:
     import html as H
 
     from .html import CSS

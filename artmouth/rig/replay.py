@@ -1,4 +1,5 @@
-"""A rig that plays a recorded run back: the second implementation of the :class:`~artmouth.rig.interface.Rig` interface.
+"""A rig that plays a recorded run back: the second implementation of the
+:class:`~artmouth.rig.interface.Rig` interface.
 
 It proves the engine needs nothing but the interface, and re-runs what consumes a
 run (statistics, a new log, an analysis) on a recording. Each :meth:`run_block`

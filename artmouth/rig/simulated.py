@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import numpy as np
 
@@ -135,7 +136,8 @@ class SimulatedRig:
         params = (params or RigParameters()).validate()
         if instrument is not None:
             if params.load.kind != "recorder":
-                raise ParameterError("rig.load.kind", params.load.kind, "'recorder' when an instrument model is attached")
+                raise ParameterError("rig.load.kind", params.load.kind,
+                                     "'recorder' when an instrument model is attached")
             # the instrument's own flue sets the quasi-static load (controller references, static model)
             params = params.with_overrides({"load": {"recorder_area_m2": instrument.flue_area_m2}})
         self.params = params
@@ -258,8 +260,8 @@ class SimulatedRig:
         code = int(self._x[K.X_FAULT])
         if code == K.FAULT_NONE:
             return None
-        return {"code": code, "reason": K.FAULT_NAMES[code], "t_s": float(self._x[K.X_FAULT_INDEX] / self.control_rate_hz),
-                "value": float(self._x[K.X_FAULT_VALUE])}
+        return {"code": code, "reason": K.FAULT_NAMES[code],
+                "t_s": float(self._x[K.X_FAULT_INDEX] / self.control_rate_hz), "value": float(self._x[K.X_FAULT_VALUE])}
 
     #: Faults the simulated rig can inject, and what ``value`` means for each.
     FAULTS = {
@@ -276,15 +278,15 @@ class SimulatedRig:
         """Start an injected fault (see :data:`FAULTS`)."""
         q, p = self._q, self.params
         if kind == "supply_drop":
-            q[K.Q_P1] = float(value)
+            q[K.Q_P1] = float(cast(float, value))  # these faults have a value (schema); float(None) raises
         elif kind in ("sensor_dropout", "sensor_stuck", "sensor_saturation"):
             q[K.Q_SENS_FAULT] = ("sensor_dropout", "sensor_stuck", "sensor_saturation").index(kind) + 1
         elif kind == "valve_stuck":
             q[K.Q_VALVE_STUCK] = 1.0
         elif kind == "leak":
-            q[K.Q_ALPHA] = p.load_alpha + float(value) * math.sqrt(2.0 / p.rho)
+            q[K.Q_ALPHA] = p.load_alpha + float(cast(float, value)) * math.sqrt(2.0 / p.rho)
         elif kind == "noise_burst":
-            q[K.Q_NOISE_GAIN] = float(value)
+            q[K.Q_NOISE_GAIN] = float(cast(float, value))
         else:
             raise ParameterError("fault.type", kind, "one of " + ", ".join(self.FAULTS))
 

@@ -15,7 +15,8 @@ def test_plots_on_given_axes_and_save(synth, tmp_path):
     assert plotting.plot_spectrogram(r, ax=axes[1]) is axes[1]
     assert plotting.plot_pressure(r.recording, ax=axes[2]) is axes[2]
     labels = [t.get_text() for t in axes[0].texts]
-    assert any("whistle m1" in s for s in labels) and any("1\u21922" in s for s in labels) and any(s.startswith("onset ") for s in labels)
+    assert (any("whistle m1" in s for s in labels) and any("1\u21922" in s for s in labels)
+            and any(s.startswith("onset ") for s in labels))
     assert len(axes[2].lines) == 2  # measured and target
     paths = plotting.save_figures(r, tmp_path / "f")
     assert all(p.stat().st_size > 1000 for p in paths)

@@ -54,7 +54,8 @@ def import_graph() -> dict[str, set[tuple[str, str]]]:
                 else:
                     names = [node.module]
             elif isinstance(node, ast.ImportFrom) and node.level > 0:
-                base = module.split(".")[: len(module.split(".")) - node.level + (1 if path.name == "__init__.py" else 0)]
+                keep = len(module.split(".")) - node.level + (1 if path.name == "__init__.py" else 0)
+                base = module.split(".")[:keep]
                 names = [".".join(base + ([node.module] if node.module else []))]
             elif isinstance(node, ast.Import):
                 names = [a.name for a in node.names if a.name.split(".")[0] == "artmouth"]

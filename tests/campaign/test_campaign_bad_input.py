@@ -68,6 +68,8 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_unreachable_scheduler(tmp_path):
     f = _campaign(tmp_path, "  - {path: seed, values: [1]}\n")
     out = tmp_path / "out"

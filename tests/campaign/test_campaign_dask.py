@@ -19,7 +19,8 @@ ROOT = HERE.parents[1]
 DASK = Path(sys.executable).with_name("dask")
 
 pytestmark = [pytest.mark.slow,
-              pytest.mark.skipif(not DASK.exists(), reason="the `dask` command is missing: pip install 'dask[distributed]'")]
+              pytest.mark.skipif(not DASK.exists(),
+                                 reason="the `dask` command is missing: pip install 'dask[distributed]'")]
 
 
 def _free_port() -> int:
@@ -93,6 +94,7 @@ def _done(out: Path) -> list[dict]:
     return [r for r in recs if r["status"] == "done"]
 
 
+@pytest.mark.subprocess
 def test_campaign_through_an_existing_scheduler_with_a_worker_killed(tmp_path, cluster):
     address, workers = cluster
     f = _campaign(tmp_path, range(1, 7))

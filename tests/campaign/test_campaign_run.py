@@ -49,7 +49,8 @@ def test_run_resume_and_table(tmp_path):
     down = df[df["quantity"] == "theta_down[1<->2]"]
     assert ((down["value"] > 8.0) & (down["value"] < 8.9)).all(), down["value"]
     width = df[df["quantity"] == "width[1<->2]"].set_index("point")["value"]
-    assert width.to_dict() == pytest.approx((up.set_index("point")["value"] - down.set_index("point")["value"]).to_dict())
+    assert width.to_dict() == pytest.approx(
+        (up.set_index("point")["value"] - down.set_index("point")["value"]).to_dict())
     # the table is the points' own result files
     for rec_file in (out / "points").glob("*.json"):
         rec = json.loads(rec_file.read_text())
@@ -73,6 +74,7 @@ def test_run_resume_and_table(tmp_path):
     assert len(csv) == len(pd.read_parquet(out / "results.parquet")) and set(csv["point"]) == {0, 1, 2}
 
 
+@pytest.mark.slow
 def test_damaged_points_are_redone(tmp_path):
     f = _campaign(tmp_path, "  - {path: seed, values: [1, 2, 3]}\n", keep="mcap")
     out = tmp_path / "out"
@@ -123,11 +125,32 @@ def _wait_for(pred, timeout_s, what):
         time.sleep(0.2)
 
 
+#: Loaded by every Python process of the interrupted campaign below (the CLI, Dask's workers): every point
+#: but the first waits for a gate file the test never creates, so exactly one point is done when the
+#: SIGINT lands, whatever the machine's speed.
+GATE_SITECUSTOMIZE = """\
+import os, time
+import artmouth.campaign.task as _task
+_real_run = _task._run
+def _gated_run(spec, *args, **kwargs):
+    if spec["index"] > 0:
+        while not os.path.exists(os.environ["ARTMOUTH_TEST_GATE"]):
+            time.sleep(0.01)
+    return _real_run(spec, *args, **kwargs)
+_task._run = _gated_run
+"""
+
+
 @pytest.mark.slow
+@pytest.mark.subprocess
 def test_ctrl_c_keeps_finished_points(tmp_path):
     f = _campaign(tmp_path, "  - {path: seed, values: [1, 2, 3, 4]}\n")
     out = tmp_path / "out"
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    site = tmp_path / "site"
+    site.mkdir()
+    (site / "sitecustomize.py").write_text(GATE_SITECUSTOMIZE)
+    gate = tmp_path / "gate"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(site), str(ROOT)]), "ARTMOUTH_TEST_GATE": str(gate)}
     proc = subprocess.Popen([sys.executable, "-m", "artmouth.cli", "campaign", "run", str(f), "-o", str(out),
                              "--workers", "1"], env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -144,12 +167,13 @@ def test_ctrl_c_keeps_finished_points(tmp_path):
     assert line, stderr
     finished = sum(json.loads(p.read_text())["status"] == "done" for p in (out / "points").glob("*.json"))
     assert len(list((out / "points").glob("*.json"))) == finished  # an interrupted point leaves no result
-    assert f"{finished} of 4 points done" in line[0] and f"{4 - finished} remain" in line[0], line
-    assert 1 <= finished < 4
+    assert finished == 1  # the gate held the others
+    assert "1 of 4 points done" in line[0] and "3 remain" in line[0], line
     r, _ = _run(f, out, "--workers", "1")
-    assert r.exit_code == 0 and f"4 points: {finished} already done, {4 - finished} run, 0 failed" in r.output, r.output
+    assert r.exit_code == 0 and "4 points: 1 already done, 3 run, 0 failed" in r.output, r.output
 
 
+@pytest.mark.slow
 def test_ramp_rate_extrapolation_report(tmp_path):
     """Three ramp rates: the up threshold is met later and the down threshold earlier the faster the ramp
     (a delayed bifurcation); the report fits both to rate 0 and writes the figure and the fit table."""
@@ -191,7 +215,8 @@ def test_a_retry_after_a_dead_attempt_runs(tmp_path):
     out = tmp_path / "out"
     (out / "points").mkdir(parents=True)
     point = loaded.points[0]
-    dead = [out / "points" / f"{point.hash}.mcap.partial", out / "points" / f"{point.hash}.otherhost-77-abcdef.mcap.partial",
+    dead = [out / "points" / f"{point.hash}.mcap.partial",
+            out / "points" / f"{point.hash}.otherhost-77-abcdef.mcap.partial",
             out / "points" / f"{point.hash}.otherhost-78-abcdef.mcap"]
     for d in dead:
         d.write_bytes(b"\x89MCAP0\r\n half a run")

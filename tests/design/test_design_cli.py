@@ -65,7 +65,7 @@ def test_step_and_nichols_json():
 def test_bad_input_one_line_exit_2(args, needle):
     r = run(args)
     assert r.exit_code == 2, r.output
-    lines = [l for l in r.output.splitlines() if l.strip()]
+    lines = [line for line in r.output.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and needle in lines[0], r.output
 
 
@@ -114,6 +114,7 @@ def test_experiment_profile_is_yaml():
     assert doc["controller"]["type"] == "open-loop" and len(doc["command"]) > 30
 
 
+@pytest.mark.subprocess
 def test_real_process_stderr_one_line():
     code = ("from artmouth.cli import main; from artmouth.commands.design import design, identify; "
             "main.add_command(design); main.add_command(identify); main()")

@@ -100,6 +100,9 @@ def test_a_run_without_a_regime_change_is_refused(tmp_path):
     assert out.read_text() == "kept"  # nothing written
 
 
+@pytest.mark.subprocess
+@pytest.mark.realtime
+@pytest.mark.slow
 @pytest.mark.parametrize("sig_name,code", [("SIGINT", 130), ("SIGTERM", 143)])
 def test_a_signal_during_the_search_ends_it_cleanly(known_run, sig_name, code):
     """Ctrl-C (or SIGTERM) at a random moment of the search: one error line, the signal's exit code, no file."""

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numba as nb
 import numpy as np
-import pytest
+from fixtures.capabilities import require
 
 from artmouth.firmware import build as fwbuild
 from artmouth.regulate import controller_preset
@@ -14,10 +14,9 @@ from artmouth.rig import RigParameters
 
 
 def skip_unless(target: str) -> None:
-    missing = fwbuild.missing_tools(target)
-    if missing:
-        hint = fwbuild.HOST_HINT if target in ("host-lib", "host-tests") else fwbuild.INSTALL_HINT
-        pytest.skip(f"needs {', '.join(missing)}: {hint}")
+    """Skip (under CI=true: fail) unless the tools of the firmware ``target`` are installed."""
+    if fwbuild.missing_tools(target):
+        require("host_cc" if target in fwbuild.HOST_TARGETS else "qemu")
 
 
 @nb.njit(cache=True)

@@ -61,6 +61,7 @@ class Board:
         return np.array(cmds), tm
 
 
+@pytest.mark.host_cc
 def test_stream_needs_settings_and_valid_values(hostlib, rec):
     app = hostlib.HostApp(lockstep=False)
     reader = W.FrameReader()
@@ -74,6 +75,7 @@ def test_stream_needs_settings_and_valid_values(hostlib, rec):
     assert b.ack["capacity"] == 512 and b.ack["per_frame"] == 16
 
 
+@pytest.mark.host_cc
 def test_the_ring_is_indexed_by_entry(hostlib, rec):
     b = Board(hostlib, rec, prefill=4)
     a = b.targets(2, [300.0, 300.0])  # out of order: 2..3 before 0..1
@@ -89,6 +91,7 @@ def test_the_ring_is_indexed_by_entry(hostlib, rec):
     assert a.accepted == 0 and a.head == 3 and a.next == 4
 
 
+@pytest.mark.host_cc
 def test_streamed_periods_equal_the_firmware_period_and_telemetry_reports_them(hostlib, rec):
     """Entries of D periods: the commands are the firmware's control period on the held setpoints, bit for bit;
     one telemetry sample per entry (its last period; float32 of the float64 values), 16 per frame."""
@@ -113,6 +116,7 @@ def test_streamed_periods_equal_the_firmware_period_and_telemetry_reports_them(h
     assert np.all(s["status"] & W.ST_STREAMING) and not np.any(s["status"] & W.ST_UNDERRUN)
 
 
+@pytest.mark.host_cc
 def test_an_underrun_holds_counts_and_latches_after_link_timeout(hostlib, rec):
     """The ring runs dry: the last setpoints are held, each empty entry counted and flagged; heartbeats keep the
     link watchdog quiet, but link_timeout periods of underrun latch fault 7 (fail-safe), reported once."""
@@ -143,6 +147,7 @@ def test_an_underrun_holds_counts_and_latches_after_link_timeout(hostlib, rec):
     assert ftype == W.ERROR and W.decode_error(payload)[:1] == (W.E_LINK_LOST,) and W.decode_error(payload)[2] == 7
 
 
+@pytest.mark.host_cc
 def test_telemetry_carries_the_underrun_flag(hostlib, rec):
     b = Board(hostlib, rec, prefill=1)
     b.targets(0, [100.0])

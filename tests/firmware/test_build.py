@@ -36,6 +36,7 @@ def test_unknown_target():
         fwbuild.build("arduino")
 
 
+@pytest.mark.host_cc
 def test_host_build_id_is_the_makefiles():
     skip_unless("host-lib")
     out = subprocess.run(["make", "-s", "-C", str(fwbuild.firmware_dir()), "build-id"], capture_output=True,
@@ -50,6 +51,7 @@ def _vectors(elf, base):
     return sp, reset
 
 
+@pytest.mark.qemu
 @pytest.mark.parametrize("target,base,stack", [("pil", 0x0, 0x20400000), ("nucleo-h743", 0x08000000, 0x20020000)])
 def test_cross_targets_build(target, base, stack):
     skip_unless("nucleo-h743")
@@ -63,6 +65,7 @@ def test_cross_targets_build(target, base, stack):
     assert text < 64 * 1024
 
 
+@pytest.mark.qemu
 def test_no_fused_multiply_add_in_the_control_code():
     """-ffp-contract=off holds on the target: no vfma/vfms/vfnm in law, safety or the period pipeline."""
     skip_unless("pil")
@@ -91,6 +94,7 @@ def _symbols(elf):
     return {p[2]: int(p[0], 16) for p in (line.split() for line in out.splitlines()) if len(p) == 3}
 
 
+@pytest.mark.qemu
 @pytest.mark.parametrize("target,entries", [
     ("pil", {15: "SysTick_Handler", 16 + 0: "UART0RX_Handler"}),
     ("nucleo-h743", {16 + 39: "USART3_IRQHandler", 16 + 54: "TIM6_DAC_IRQHandler", 1: "Reset_Handler"}),

@@ -91,8 +91,8 @@ FRAMES = [(n, k, f) for n, k, f in VECS if k not in ("crc", "cobs", "bad")]
 
 def test_vectors_cover_every_kind():
     kinds = {k for _, k, _ in VECS}
-    assert kinds >= {"crc", "cobs", "frame", "hello", "banner", "exchange", "reply", "settings", "settings_ack", "stream",
-                     "stream_ack", "targets", "targets_ack", "telemetry",
+    assert kinds >= {"crc", "cobs", "frame", "hello", "banner", "exchange", "reply", "settings", "settings_ack",
+                     "stream", "stream_ack", "targets", "targets_ack", "telemetry",
                      "error", "bad"}
 
 
@@ -114,7 +114,8 @@ def test_python_frames(name, kind, f):
     assert W.decode_frame(wire_bytes) == (t, seq, payload)
     if kind == "exchange":
         got = W.decode_exchange(payload)
-        assert all(_same(a, _f(f[k])) for a, k in zip(got, ("target", "measured", "excitation", "ceiling"), strict=False))
+        assert all(_same(a, _f(f[k]))
+                   for a, k in zip(got, ("target", "measured", "excitation", "ceiling"), strict=False))
     if kind == "targets":
         first, e = W.decode_targets(payload)
         assert first == _int(f["first"])
@@ -160,6 +161,7 @@ def test_python_reader_splits_a_stream():
     assert [W.decode_frame(b) for b in blocks] == [expected_frame(k, f) for _, k, f in FRAMES]
 
 
+@pytest.mark.host_cc
 @pytest.mark.parametrize("name,kind,f", FRAMES + [v for v in VECS if v[1] == "bad"], ids=lambda v: str(v)[:30])
 def test_c_codec_through_the_host_library(hostlib, name, kind, f):
     wire_bytes = bytes.fromhex(f["wire"])

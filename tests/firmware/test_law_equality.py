@@ -40,6 +40,7 @@ def test_reference_replay_is_the_kernel(case):
     assert np.array_equal(bits(cmd), bits(r["command_v"])), name
 
 
+@pytest.mark.host_cc
 def test_c_law_equals_numba(case, hostlib, record_property):
     name, r = case
     u_ref, s_ref = reference(r["cp"], r["cs"], r["target_pa"], r["measured_pa"], r["excitation_v"])
@@ -50,7 +51,8 @@ def test_c_law_equals_numba(case, hostlib, record_property):
     print(f"{name}: {len(u_c)} periods, max |command diff| = {diff_lsb:.3g} LSB")
     assert diff_lsb < 1.0
     # bit for bit: every command and every state variable after every period
-    assert np.array_equal(bits(u_c), bits(u_ref)), f"{name}: first differing period {np.argmax(bits(u_c) != bits(u_ref))}"
+    assert np.array_equal(bits(u_c), bits(u_ref)), (
+        f"{name}: first differing period {np.argmax(bits(u_c) != bits(u_ref))}")
     assert np.array_equal(bits(s_c), bits(s_ref)), f"{name}: state differs"
 
 
@@ -77,6 +79,7 @@ def test_cases_cover_the_start_up_hold():
     assert never == ["hold-500pa-adaptive-dither", "ramp-0-3kpa-adaptive-dither"]
 
 
+@pytest.mark.host_cc
 def test_c_initial_state_equals_python(hostlib):
     from artmouth.regulate import controller_preset
 
@@ -88,6 +91,7 @@ def test_c_initial_state_equals_python(hostlib):
         assert np.array_equal(bits(s_c), bits(s_py)), name
 
 
+@pytest.mark.host_cc
 def test_quantise_equals_kernel(hostlib):
     rng = np.random.default_rng(3)
     lsb = 20.0 / 2**16
@@ -95,6 +99,7 @@ def test_quantise_equals_kernel(hostlib):
         assert hostlib.quantise(float(x), lsb, 10.0) == K._quantise(float(x), lsb, 10.0)
 
 
+@pytest.mark.host_cc
 def test_a_one_ulp_change_is_detected(hostlib):
     """The comparison can fail: one ulp on kp changes the C commands bit-wise (the test above would fail)."""
     r = record(FULL, LAW_CASES["step-3kpa-fixed"][1], LAW_CASES["step-3kpa-fixed"][2])
@@ -105,6 +110,7 @@ def test_a_one_ulp_change_is_detected(hostlib):
     assert not np.array_equal(bits(u_c), bits(u_ref))
 
 
+@pytest.mark.host_cc
 def test_prime_notch_equals_python(hostlib):
     from artmouth.regulate import controller_preset
 

@@ -46,6 +46,7 @@ def test_safety_struct_follows_the_wire_names():
     assert tuple(fields) == W.SAFETY_FIELDS
 
 
+@pytest.mark.host_cc
 def test_protocol_engine_under_sanitizers():
     """Random and mutated frames (wrong lengths, bad CRCs, garbage, any float in any setting) into the
     engine built with ASan + UBSan: no out-of-bounds access, no undefined behaviour, well-formed replies."""

@@ -19,7 +19,9 @@ from artmouth.firmware import wire as W
 N = 3000  # periods per case (0.12 s of control; ~1-2 s over QEMU's UART)
 
 
-@pytest.fixture(scope="module", params=["ramp-0-3kpa-adaptive-dither", "step-10pa-fixed", "step-3kpa-pole-compensating"])
+@pytest.fixture(scope="module", params=["ramp-0-3kpa-adaptive-dither",
+                                        pytest.param("step-10pa-fixed", marks=pytest.mark.slow),
+                                        pytest.param("step-3kpa-pole-compensating", marks=pytest.mark.slow)])
 def rec(request):
     rig, s, t, start = LAW_CASES[request.param]
     r = record(rig, s, t, start_pa=start)
@@ -43,6 +45,8 @@ def _run_pil(transport, rec, n, window=1):
     return pil, out, state, rate
 
 
+@pytest.mark.host_cc
+@pytest.mark.qemu
 def test_pil_uart_lockstep_equals_host_lib(pil_elf, rec, hostlib):
     from artmouth.firmware.qemu import QemuUart
 
@@ -62,6 +66,9 @@ def test_pil_uart_lockstep_equals_host_lib(pil_elf, rec, hostlib):
     assert np.all(out["status"] & W.ST_RUNNING) and not np.any(out["status"] & W.ST_SEQ_GAP)
 
 
+@pytest.mark.host_cc
+@pytest.mark.qemu
+@pytest.mark.slow
 def test_pil_uart_pipelined_window(pil_elf, hostlib):
     """Replay with 8 frames in flight gives the same commands (and is faster)."""
     from artmouth.firmware.qemu import QemuUart
@@ -74,6 +81,7 @@ def test_pil_uart_pipelined_window(pil_elf, hostlib):
     assert np.array_equal(bits(out["command_v"]), bits(r["command_v"][:N]))
 
 
+@pytest.mark.qemu
 def test_pil_closed_loop_on_a_plant(pil_elf):
     """The firmware closes a loop on a first-order plant stepped by the host (the Rig shape)."""
     from artmouth.firmware.pil import FirmwareLink, PilController
@@ -100,6 +108,10 @@ def test_pil_closed_loop_on_a_plant(pil_elf):
     assert abs(np.mean(out["measured_pa"][-500:]) - 500.0) < 5.0
 
 
+@pytest.mark.host_cc
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_pil_link_watchdog_in_qemu(pil_elf, hostlib):
     """No frame for link_timeout periods (SysTick time, 0.5 s): the firmware reports "link lost" and fails safe."""
     from artmouth.firmware.pil import FirmwareLink, PilController
@@ -120,6 +132,7 @@ def test_pil_link_watchdog_in_qemu(pil_elf, hostlib):
         assert rep.command_v == -10.0 and rep.fault == W.FAULT_LINK_LOST
 
 
+@pytest.mark.qemu
 def test_qemu_is_gone_after_close(pil_elf):
     import os
 
@@ -133,6 +146,9 @@ def test_qemu_is_gone_after_close(pil_elf):
         os.killpg(pid, 0)
 
 
+@pytest.mark.host_cc
+@pytest.mark.qemu
+@pytest.mark.slow
 def test_pil_semihosting_a_whole_ramp(hostlib):
     """Over semihosting (two host FIFOs) lockstep is ~15x faster: the whole 3 s ramp (75 000 periods)."""
     from fw_helpers import skip_unless
@@ -196,6 +212,7 @@ def closed_loop_on_the_rig(step, preset="adaptive", target_pa=3000.0, n=5000, se
     return {"cp": cp, "cs": cs, "q": q, "ref": a, "measured": meas, "command": cmd, "rig": rig}
 
 
+@pytest.mark.host_cc
 def test_host_lib_closes_the_loop_like_the_rig(hostlib):
     """Sanity of the harness with the host library as the firmware: the rig's own closed loop, bit for bit."""
     from fw_helpers import safety_params_from_rig
@@ -222,6 +239,7 @@ def test_host_lib_closes_the_loop_like_the_rig(hostlib):
     assert np.array_equal(bits(r["measured"]), bits(r["ref"]["pm_measured_pa"]))
 
 
+@pytest.mark.qemu
 @pytest.mark.parametrize("transport,n", [("semihosting", 5000), ("uart", 1500)])
 def test_qemu_firmware_closes_the_loop_on_the_simulated_plant(transport, n):
     """The Cortex-M7 firmware in QEMU regulates the simulated rig in lockstep (a 3 kPa step, adaptive PI):

@@ -28,6 +28,7 @@ def link(hostlib):
     return lk
 
 
+@pytest.mark.host_cc
 def test_handshake(link, hostlib):
     b = link.hello()
     assert b.protocol_version == W.PROTOCOL_VERSION and b.board == "host"
@@ -63,6 +64,7 @@ def test_invalid_settings_refused(link, rec):
     assert e.value.code == W.E_SETTINGS_INVALID
 
 
+@pytest.mark.host_cc
 def test_exchange_equals_host_control(link, rec, hostlib):
     link.hello()
     link.configure(rec["cp"], rec["sp"])
@@ -159,6 +161,7 @@ def test_link_watchdog_reports_and_fails_safe(link, rec):
     assert r.fault == W.FAULT_LINK_LOST and r.command_v == -10.0 and r.status & W.ST_LINK_LOST
 
 
+@pytest.mark.host_cc
 def test_board_mode_periods_use_the_latest_setpoints(hostlib, rec):
     """Board mode (the Nucleo's): EXCHANGE sets target/excitation/ceiling, the timer's periods use the ADC reading."""
     app = hostlib.HostApp(lockstep=False)

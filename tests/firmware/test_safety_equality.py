@@ -36,6 +36,7 @@ def trip_case(request):
     return request.param, record(rig, controller_preset(preset), target, seed=2, inject=inject), code
 
 
+@pytest.mark.host_cc
 def test_c_safety_trips_like_the_kernel(trip_case, hostlib):
     name, r, code = trip_case
     rig = r["rig"]
@@ -67,6 +68,7 @@ def test_c_safety_trips_like_the_kernel(trip_case, hostlib):
     assert np.array_equal(st["law"], rig._cs, equal_nan=True)
 
 
+@pytest.mark.host_cc
 def test_no_trip_on_a_healthy_run(hostlib):
     r = record(FULL, controller_preset("adaptive-dither"), tg.ramp(0.0, 3000.0, 1.0), seed=5)
     assert r["rig"].fault is None
@@ -78,6 +80,7 @@ def test_no_trip_on_a_healthy_run(hostlib):
     assert np.all(out["status"] & wire.ST_RUNNING)
 
 
+@pytest.mark.host_cc
 def test_interlocks_off_never_trip_nor_cap(hostlib):
     """With the safety layer off (rig.safety.interlocks false) neither side trips or applies the ceiling."""
     rig = CLEAN.with_overrides({"supply": {"p1_rel_bar": 0.3}, "safety": {"interlocks": False}})
@@ -98,6 +101,7 @@ def _control(hostlib, link_timeout=0.0):
     return hostlib.HostControl(r["cp"], safety_params_from_rig(r["q"], link_timeout)), r
 
 
+@pytest.mark.host_cc
 def test_close_latches_the_fail_safe_command(hostlib):
     c, r = _control(hostlib)
     n = 100
@@ -110,6 +114,7 @@ def test_close_latches_the_fail_safe_command(hostlib):
     assert c.state()["fault"] == 0  # a close is not a trip
 
 
+@pytest.mark.host_cc
 def test_link_watchdog(hostlib):
     c, r = _control(hostlib, link_timeout=250)
     meas = np.full(10, 100.0) + np.arange(10) * 0.01
@@ -125,6 +130,7 @@ def test_link_watchdog(hostlib):
     assert np.all(out["command_v"] == -10.0) and np.all(out["status"] & wire.ST_LINK_LOST)
 
 
+@pytest.mark.host_cc
 def test_flow_limit_ceiling_caps_and_lowers_the_clamp(hostlib):
     c, _ = _control(hostlib)
     i0 = c.state()["law"][0]
@@ -138,6 +144,7 @@ def test_flow_limit_ceiling_caps_and_lowers_the_clamp(hostlib):
     assert c.state()["law"][0] <= i0  # no wind-up against the ceiling
 
 
+@pytest.mark.host_cc
 def test_invalid_settings_are_refused(hostlib):
     r = record(FULL, controller_preset("fixed"), tg.constant(300.0, 0.01))
     sp = safety_params_from_rig(r["q"])

@@ -56,9 +56,11 @@ class VBoard:
     def _line(self, timeout_s: float) -> str:
         import select
 
-        r, _, _ = select.select([self.proc.stdout], [], [], timeout_s)
+        stdout = self.proc.stdout
+        assert stdout is not None  # Popen(stdout=PIPE)
+        r, _, _ = select.select([stdout], [], [], timeout_s)
         assert r, "the virtual board did not answer in time"
-        return self.proc.stdout.readline().strip()
+        return stdout.readline().strip()
 
     def wait_running(self, timeout_s: float = 60.0) -> None:
         assert self._line(timeout_s) == "running"
@@ -100,6 +102,7 @@ def _events(run):
     return {k: ev[ev["kind"] == k].to_dict("records") for k in set(ev["kind"])}
 
 
+@pytest.mark.qemu
 def test_a_protocol_run_over_serial_regulates_and_keeps_the_schema(board, tmp_path):
     """The ramp to 500 Pa and the hold on the virtual board: the hold within the simulated rig's own
     noise-limited accuracy (sim: mean 0.1 Pa, rms 1.4 Pa at this seed; the board's record is the float32
@@ -143,6 +146,9 @@ def test_a_protocol_run_over_serial_regulates_and_keeps_the_schema(board, tmp_pa
     assert st["stream"]["state"] == 0  # stopped by the host at the end
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 @pytest.mark.parametrize("fault,what", [("corrupt-rx:60", "error frame"), ("drop-rx:60", "")])
 def test_a_lost_host_frame_is_resent(board, tmp_path, fault, what):
     """A targets frame corrupted on the way (the firmware's CRC check answers an error frame) or lost (the
@@ -161,6 +167,7 @@ def test_a_lost_host_frame_is_resent(board, tmp_path, fault, what):
     assert run.run_end["status"] == "complete" and b.status()["rx_frames"] > 60
 
 
+@pytest.mark.qemu
 def test_a_corrupted_telemetry_frame_ends_the_run_safe(board, tmp_path):
     """A telemetry block cannot be asked again: its loss ends the run (exit 3) with the file finished, the
     CLOSE still heard by the board, which confirms its fail-safe state."""
@@ -179,6 +186,9 @@ def test_a_corrupted_telemetry_frame_ends_the_run_safe(board, tmp_path):
     assert st["last_command_v"] == -10.0 and st["stream"]["closed"] == 1
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_the_board_killed_mid_run_is_a_link_loss(board, tmp_path, monkeypatch):
     """The board process dies mid-run: the host sees the port go away, the run ends aborted (exit 3), the
     file finished with every telemetry sample received before the loss, the valve's state honestly not
@@ -236,6 +246,9 @@ def _cli(target, out, *extra):
                             text=True, env=env)
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_a_stalled_host_trips_the_board(board, tmp_path):
     """The host process stopped (SIGSTOP) for 0.8 s, longer than the link timeout (0.25 s): the ring runs dry
     and the board's watchdog latches "link lost" with the fail-safe command; the host, resumed, reads the trip
@@ -261,6 +274,10 @@ def test_a_stalled_host_trips_the_board(board, tmp_path):
     assert ev["fail_safe"][0]["link"]["underruns"] > 0 or st["stream"]["fault"] == 6
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.subprocess
+@pytest.mark.slow
 def test_ctrl_c_ends_interrupted_with_the_board_at_the_fail_safe_code(board, tmp_path):
     from artmouth.io import open_run
 
@@ -288,17 +305,22 @@ def _one_error(r, needle):
     assert "Traceback" not in r.output
 
 
+@pytest.mark.qemu
 def test_no_such_port(tools, tmp_path):
     _one_error(_run("serial:/dev/no-such-tty", tmp_path / "r.mcap"), "serial:/dev/no-such-tty")
     assert not (tmp_path / "r.mcap").exists()
 
 
+@pytest.mark.qemu
 def test_a_file_that_is_not_a_serial_port(tools, tmp_path):
     f = tmp_path / "plain.txt"
     f.write_text("hello")
     _one_error(_run(f"serial:{f}", tmp_path / "r.mcap"), "cannot open it as a serial port")
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_a_port_that_is_not_an_artmouth_board(tools, tmp_path):
     """A pseudo-terminal where something else sits (it echoes nothing useful): no answer to HELLO."""
     import tty
@@ -316,6 +338,7 @@ def test_a_port_that_is_not_an_artmouth_board(tools, tmp_path):
     assert not (tmp_path / "r.mcap").exists()
 
 
+@pytest.mark.qemu
 def test_a_firmware_of_another_protocol_version(board, tmp_path):
     """A firmware compiled with another protocol version answers HELLO with ERROR VERSION."""
     fw = Path(__file__).parents[2] / "firmware"
@@ -326,6 +349,7 @@ def test_a_firmware_of_another_protocol_version(board, tmp_path):
     _one_error(_run(f"serial:{b.link}", tmp_path / "r.mcap"), "speaks protocol 9")
 
 
+@pytest.mark.qemu
 def test_a_settings_hash_mismatch(board, tmp_path):
     """The settings altered on the way with a valid CRC-16: only the echoed hash tells; nothing runs, the
     board is stopped at the fail-safe command."""
@@ -335,6 +359,7 @@ def test_a_settings_hash_mismatch(board, tmp_path):
     assert st["stream"]["state"] == 0 and st["last_command_v"] == -10.0
 
 
+@pytest.mark.qemu
 def test_a_board_flashed_from_other_sources(board, tmp_path, monkeypatch):
     from artmouth.firmware import build as fwbuild
 
@@ -343,12 +368,14 @@ def test_a_board_flashed_from_other_sources(board, tmp_path, monkeypatch):
     _one_error(_run(f"serial:{b.link}", tmp_path / "r.mcap"), "flash it")
 
 
+@pytest.mark.qemu
 def test_a_protocol_with_injected_faults_is_refused(tools, tmp_path):
     r = CliRunner().invoke(main, ["protocol", "run", str(PROTOCOLS / "trip_overpressure.yaml"), "--target",
                                   "serial:/dev/whatever", "-o", str(tmp_path / "r.mcap"), "--quiet"])
     _one_error(r, "no injected faults on a board")
 
 
+@pytest.mark.qemu
 def test_a_plant_variation_is_refused_on_a_board(tools, tmp_path):
     """A drawn plant is a simulated one: on a board it would only mislabel the run."""
     r = CliRunner().invoke(main, ["protocol", "run", "hold_500Pa.yaml", "--target", "serial:/dev/whatever",

@@ -51,6 +51,7 @@ def _agrees(r):
     assert r["firmware"]["board"] == "mps2-an500-sh" and r["firmware"]["build_id"]
 
 
+@pytest.mark.qemu
 def test_verify_ramp_G4_cli_json(pil_tools):
     """The must-show: ``artmouth firmware verify ramp_G4.yaml --seconds 2 --json`` (the recorder sounding)."""
     r = CliRunner().invoke(main, ["firmware", "verify", "ramp_G4.yaml", "--seconds", "2", "--json"])
@@ -66,12 +67,14 @@ def test_verify_ramp_G4_cli_json(pil_tools):
     assert ins is None or 50 < ins < 19_200  # counted by the TCG plugin when it builds
 
 
+@pytest.mark.qemu
 def test_verify_hold_500Pa(pil_tools):
     r = _verify("hold_500Pa.yaml", 2.0, count_instructions=False)
     _agrees(r)
     assert r["trajectory_samples"] >= 50_000  # the wait_until_settled counts as its window: >= 2 s
 
 
+@pytest.mark.qemu
 def test_verify_a_drawn_plant(pil_tools):
     """The plant's stiction, sensor gain and offset, supply drift and the logged supply pressure: the same in
     the PIL plant (artmouth.kernels.pil_plant) as in the rig kernel, bit for bit."""
@@ -79,6 +82,7 @@ def test_verify_a_drawn_plant(pil_tools):
     _agrees(r)
 
 
+@pytest.mark.qemu
 @pytest.mark.parametrize("name,reason", [("trip_stuck_sensor", "sensor reading stuck"),
                                          ("trip_overpressure", "overpressure")])
 def test_verify_a_trip_in_the_same_period(pil_tools, name, reason):
@@ -89,6 +93,7 @@ def test_verify_a_trip_in_the_same_period(pil_tools, name, reason):
     assert r["sim"]["status"] == r["pil"]["status"] == "aborted"
 
 
+@pytest.mark.qemu
 def test_verify_from_an_equilibrium_start(pil_tools, tmp_path):
     """start.equilibrium_pa: the host plant and the firmware's controller state (SET_STATE) start there."""
     p = tmp_path / "eq.yaml"
@@ -98,6 +103,7 @@ def test_verify_from_an_equilibrium_start(pil_tools, tmp_path):
     _agrees(_verify(p, 0.4, count_instructions=False))
 
 
+@pytest.mark.qemu
 def test_protocol_run_target_pil_writes_the_same_schema(pil_tools, tmp_path):
     from artmouth.io import open_run
 
@@ -190,11 +196,14 @@ def _ended_safe(rig, keep):
     assert np.all(last[-100:] == rig.params.fail_safe_command_v)
 
 
+@pytest.mark.qemu
 @pytest.mark.parametrize("kind,transport,needle", [
     ("corrupt", "semihosting", "CRC mismatch"),              # the firmware's CRC check: ERROR frame
     ("corrupt_reply", "semihosting", "CRC mismatch"),        # the host's CRC check
-    ("drop", "semihosting", "no frame from the firmware"),   # the reply timeout
-    ("stall", "semihosting", "host-side link watchdog"),     # semihosting: the firmware's SysTick cannot see it
+    pytest.param("drop", "semihosting", "no frame from the firmware",  # the reply timeout
+                 marks=[pytest.mark.realtime, pytest.mark.slow]),
+    pytest.param("stall", "semihosting", "host-side link watchdog",  # semihosting: the firmware's SysTick cannot see it
+                 marks=[pytest.mark.realtime, pytest.mark.slow]),
     ("reset", "uart", "restarted"),                          # QMP system_reset: a boot banner mid-run
 ])
 def test_link_fault_is_detected_and_ends_fail_safe(pil_tools, kind, transport, needle):
@@ -217,6 +226,9 @@ def test_link_fault_is_detected_and_ends_fail_safe(pil_tools, kind, transport, n
         os.killpg(proc.pid, 0)
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_stalled_host_trips_the_firmware_link_watchdog(pil_tools):
     """Over UART0 the firmware's SysTick runs while it waits: no frame for 0.3 s -> its fault "link lost"."""
     skip_unless("pil")
@@ -231,6 +243,8 @@ def test_stalled_host_trips_the_firmware_link_watchdog(pil_tools):
     assert proc.poll() is not None  # stopped cleanly at the end
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
 def test_ctrl_c_mid_run_ends_fail_safe(pil_tools):
     """SIGINT (the engine's flag) during a PIL run: interrupted, the firmware's CLOSE, the valve closed."""
     from artmouth.commands.firmware import truncate_plan
@@ -309,6 +323,7 @@ def _connect_and_arm(wrap):
     return rig, qemu
 
 
+@pytest.mark.qemu
 def test_a_settings_hash_mismatch_is_refused(pil_tools):
     """A settings frame altered on the way (its CRC-16 recomputed, so only the hash can tell): the firmware
     echoes the hash of what it received, the host refuses to run."""
@@ -326,6 +341,7 @@ def test_a_settings_hash_mismatch_is_refused(pil_tools):
         _connect_and_arm(lambda t: _Rewrite(t, tx=tx))
 
 
+@pytest.mark.qemu
 def test_a_protocol_version_mismatch_is_refused(pil_tools):
     from artmouth.firmware import wire as W
     from artmouth.firmware.rig import FirmwareMismatch
@@ -339,6 +355,7 @@ def test_a_protocol_version_mismatch_is_refused(pil_tools):
         _connect_and_arm(lambda t: _Rewrite(t, rx=rx))
 
 
+@pytest.mark.qemu
 def test_a_stale_firmware_is_refused(pil_tools, monkeypatch):
     from artmouth.firmware import build as fwbuild
     from artmouth.firmware.rig import FirmwareMismatch
@@ -350,6 +367,7 @@ def test_a_stale_firmware_is_refused(pil_tools, monkeypatch):
         _connect_and_arm(None)
 
 
+@pytest.mark.qemu
 def test_firmware_build_command(pil_tools):
     r = CliRunner().invoke(main, ["firmware", "build", "--board", "pil"])
     assert r.exit_code == 0, r.output
@@ -369,6 +387,9 @@ def test_pil_rig_is_a_rig_and_needs_no_tools_to_exist():
         rig.inject("no_such_fault")
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
+@pytest.mark.slow
 def test_a_link_loss_finishes_the_run_file(pil_tools, tmp_path, monkeypatch):
     """``run_protocol(target="pil")`` with a reply dropped mid-run: LinkLost (exit code 3) reaches the caller
     after the engine finished the MCAP file (status aborted, the reason, the valve measured closed)."""
@@ -397,6 +418,8 @@ def test_a_link_loss_finishes_the_run_file(pil_tools, tmp_path, monkeypatch):
     assert run.metadata["rig"]["kind"] == "pil"
 
 
+@pytest.mark.qemu
+@pytest.mark.realtime
 def test_a_slow_start_re_arms_and_keeps_a_close(pil_tools):
     """A long pause between the settings and the first period (compilation, subscribers) re-sends the
     settings instead of tripping the link watchdog; the run is still the simulated rig's, bit for bit;

@@ -13,7 +13,7 @@ from artmouth.errors import InputFileError, ParameterError
 from artmouth.instruments import RecorderModel
 from artmouth.instruments.datafiles import find
 from artmouth.instruments.jet_response import design_taps, response
-from artmouth.instruments.recorder import jet_length_m, parse_geometry
+from artmouth.instruments.recorder import Geometry, jet_length_m, parse_geometry
 from artmouth.kernels import recorder as K
 from artmouth.yamlio import load_yaml
 
@@ -115,7 +115,7 @@ def _ramp_thresholds(geometry, duration_s=60.0, **overrides):
     return regime_thresholds(*stft_modes(m, pm, p))
 
 
-def _jet_drive(receptivity: str, kappa: float, alpha_i_h: float) -> dict:
+def _jet_drive(receptivity: str, kappa: float, alpha_i_h: float) -> Geometry:
     d = _data(HEADS[1])
     d["jet"] = {"model": "jet-drive", "receptivity": receptivity, "kappa": kappa, "alpha_i_h": alpha_i_h,
                 "y0_over_h": 0.1}

@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import shutil
 import subprocess
 from pathlib import Path
 
 import numpy as np
-import pytest
+from fixtures.capabilities import require
 from fixtures.synthetic_blocks import synthetic_blocks
 
 from artmouth.io import RunWriter, open_run
 
 METADATA = {
-    "protocol": {"name": "ramp_test", "version": 1, "segments": [{"kind": "ramp", "from_pa": 200, "to_pa": 2000, "duration_s": 1.0}]},
+    "protocol": {"name": "ramp_test", "version": 1,
+                 "segments": [{"kind": "ramp", "from_pa": 200, "to_pa": 2000, "duration_s": 1.0}]},
     "rig": {"preset": "sim"},
     "instrument": {
         "fingering": "G4",
@@ -34,14 +33,16 @@ METADATA = {
 START_NS = 1_767_225_600_000_000_000
 
 
-def write_run(path, duration_s=2.0, acoustic_rate_hz=50_000.0, block_s=0.02, seed=0, events=True, finish="complete", **kw):
+def write_run(path, duration_s=2.0, acoustic_rate_hz=50_000.0, block_s=0.02, seed=0, events=True, finish="complete",
+              **kw):
     """Write a synthetic run; return the list of blocks written."""
     blocks = list(synthetic_blocks(duration_s, block_s=block_s, acoustic_rate_hz=acoustic_rate_hz, seed=seed))
     w = RunWriter(path, METADATA, {"protocol.yaml": b"name: ramp_test\nversion: 1\n"}, start_ns=START_NS, **kw)
     for i, b in enumerate(blocks):
         w.write_block(b)
         if events and i % 25 == 0:
-            w.write_event("segment_start", b.start_index / b.control_rate_hz, segment=i // 25, target_pa=float(b.control["target_pa"][0]))
+            w.write_event("segment_start", b.start_index / b.control_rate_hz, segment=i // 25,
+                          target_pa=float(b.control["target_pa"][0]))
     if finish:
         w.finish(finish, "" if finish == "complete" else "test")
     return blocks
@@ -59,11 +60,7 @@ SCRIPT = JS / "read_mcap.js"
 
 
 def _need_node():
-    have = shutil.which("node") is not None and (JS / "node_modules" / "@mcap" / "core").is_dir()
-    if not have and not os.environ.get("CI"):
-        pytest.skip("node / tests/io/js/node_modules missing (npm install --prefix tests/io/js)")
-    assert shutil.which("node"), "CI: node is not installed"
-    assert (JS / "node_modules" / "@mcap" / "core").is_dir(), "CI: run npm install --prefix tests/io/js"
+    require("node")
 
 
 def read_js(path) -> dict:
@@ -95,7 +92,8 @@ def check_same_as_python(path):
         assert js["digests"]["/telemetry"][name]["sha256"] == sha(tel[name].to_numpy(), dt), name
     if "/acoustic" in counts:
         ac = run.acoustic_arrays()
-        assert js["digests"]["/acoustic"]["p_acoustic_pa"] == {"n": len(ac["p_acoustic_pa"]), "sha256": sha(ac["p_acoustic_pa"])}
+        assert js["digests"]["/acoustic"]["p_acoustic_pa"] == {
+            "n": len(ac["p_acoustic_pa"]), "sha256": sha(ac["p_acoustic_pa"])}
     ev = run.events()
     assert [e["kind"] for e in js["events"]] == ev["kind"].tolist()
     assert {k: json.loads(v) for k, v in js["metadata"]["run"].items()} == run.metadata

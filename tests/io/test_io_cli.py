@@ -35,14 +35,16 @@ def test_inspect_text_and_json(run2s):
     assert "instrument:" in out and "protocol.yaml" in out
     d = json.loads(run_cli(inspect_command, path, "--json").stdout)
     assert d["status"] == "complete" and d["duration_s"] == 2.0
-    assert {c["topic"]: c["messages"] for c in d["channels"]} == {"/control": 100, "/acoustic": 100, "/telemetry": 2000, "/events": 4}
+    assert {c["topic"]: c["messages"] for c in d["channels"]} == {
+        "/control": 100, "/acoustic": 100, "/telemetry": 2000, "/events": 4}
     assert d["metadata"]["instrument"]["W_m"] == 0.0043 and d["run_end"]["status"] == "complete"
 
 
 def test_export_csv_parquet_window(run2s, tmp_path):
     path, blocks = run2s
     out = tmp_path / "w.csv"
-    res = run_cli(export_command, path, "--to", "csv", "--signals", "target_pa,pm_measured_pa", "--start", "0.5", "--end", "1", "-o", out)
+    res = run_cli(export_command, path, "--to", "csv", "--signals", "target_pa,pm_measured_pa",
+                  "--start", "0.5", "--end", "1", "-o", out)
     assert res.exit_code == 0 and "12500 rows" in res.stdout
     df = pd.read_csv(out)
     assert list(df.columns) == ["t_s", "target_pa", "pm_measured_pa"] and len(df) == 12500
@@ -90,12 +92,17 @@ def test_user_errors_are_one_line(run2s, tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"junk" * 10)
     assert_user_error(run_cli(inspect_command, junk), "junk.mcap", "not an MCAP file")
-    assert_user_error(run_cli(export_command, path, "--to", "csv", "--signals", "nope", "-o", tmp_path / "x.csv"), "'nope'")
-    assert_user_error(run_cli(export_command, path, "--to", "csv", "--start", "2", "--end", "1", "-o", tmp_path / "x.csv"), "start = 2.0", "end")
+    assert_user_error(run_cli(export_command, path, "--to", "csv", "--signals", "nope", "-o", tmp_path / "x.csv"),
+                      "'nope'")
+    assert_user_error(run_cli(export_command, path, "--to", "csv", "--start", "2", "--end", "1",
+                              "-o", tmp_path / "x.csv"), "start = 2.0", "end")
     assert_user_error(run_cli(export_command, path, "--to", "xls", "-o", tmp_path / "x"), "'xls'")
-    assert_user_error(run_cli(export_command, path, "--to", "csv", "-o", tmp_path / "no" / "dir" / "x.csv"), "no/dir/x.csv")
-    assert_user_error(run_cli(export_command, path, "--to", "csv", "--start", "50", "-o", tmp_path / "x.csv"), "start = 50.0", "duration")
-    assert_user_error(run_cli(export_command, path, "--to", "wav", "--signals", "target_pa,opening", "-o", tmp_path / "x.wav"), "one signal")
+    assert_user_error(run_cli(export_command, path, "--to", "csv", "-o", tmp_path / "no" / "dir" / "x.csv"),
+                      "no/dir/x.csv")
+    assert_user_error(run_cli(export_command, path, "--to", "csv", "--start", "50", "-o", tmp_path / "x.csv"),
+                      "start = 50.0", "duration")
+    assert_user_error(run_cli(export_command, path, "--to", "wav", "--signals", "target_pa,opening",
+                              "-o", tmp_path / "x.wav"), "one signal")
     assert_user_error(run_cli(export_command, path, "--to", "csv"), "-o")
     assert_user_error(run_cli(recover_command, tmp_path / "gone.mcap", tmp_path / "f.mcap"), "gone.mcap")
     assert not list(tmp_path.glob("*.part"))

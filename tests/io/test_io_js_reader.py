@@ -17,6 +17,9 @@ from io_helpers import METADATA, _need_node, check_same_as_python, sha, write_ru
 
 from artmouth.io import recover
 
+#: every test here reads files with the TypeScript @mcap/core reader
+pytestmark = pytest.mark.node
+
 
 def test_js_reads_a_complete_run(run2s):
     path, blocks = run2s
@@ -60,6 +63,7 @@ print(n, flush=True)
 """
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("delay_blocks", [0, 1])
 def test_sigint_gives_a_valid_interrupted_file(tmp_path, delay_blocks):
     _need_node()

@@ -95,6 +95,7 @@ def test_recover_errors(tmp_path):
     assert not (tmp_path / "x.mcap").exists() and not (tmp_path / "x.mcap.partial").exists()
 
 
+@pytest.mark.subprocess
 def test_sigkill_loses_at_most_the_unflushed_second(tmp_path):
     """A writer killed with SIGKILL: everything up to its last flush comes back."""
     path = tmp_path / "killed.mcap"

@@ -87,7 +87,8 @@ def test_log_time_and_sequence_seen_by_the_mcap_package(run2s):
     path, blocks = run2s
     with open(path, "rb") as f:
         reader = make_reader(f)
-        msgs = [(ch.topic, m.log_time, m.sequence) for _, ch, m in reader.iter_messages(topics=["/control", "/acoustic"])]
+        msgs = [(ch.topic, m.log_time, m.sequence)
+                for _, ch, m in reader.iter_messages(topics=["/control", "/acoustic"])]
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
     ctrl = [(t, s) for topic, t, s in msgs if topic == "/control"]
     assert [s for _, s in ctrl] == list(range(len(blocks)))
@@ -173,6 +174,7 @@ def test_interrupted_finish(tmp_path):
     assert len(run.control()) == sum(b.n for b in blocks)
 
 
+@pytest.mark.subprocess
 def test_forgotten_finish_at_program_end_leaves_a_valid_file(tmp_path):
     path = tmp_path / "forgot.mcap"
     code = (

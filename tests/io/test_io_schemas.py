@@ -51,7 +51,8 @@ def test_decoder_accepts_unpacked_elements_and_skips_unknown_fields():
 
 
 def test_float64_field_supported():
-    spec = S.MessageSpec("X", (S.Field("start_index", 1, "uint64"), S.Field("sample_rate_hz", 2, "double"), S.Field("v", 3, "repeated double")))
+    spec = S.MessageSpec("X", (S.Field("start_index", 1, "uint64"), S.Field("sample_rate_hz", 2, "double"),
+                               S.Field("v", 3, "repeated double")))
     spec = S.MessageSpec.from_descriptor_set(spec.descriptor_set(), "artmouth.X")
     codec = S.BlockCodec(spec)
     v = np.array([1e-300, np.pi])

@@ -68,6 +68,7 @@ async def _client(url, got, subscribed, done):
                     got.setdefault(ch["topic"], []).append((log_ns, bytes(raw[13:]), ch))
 
 
+@pytest.mark.realtime
 def test_client_receives_pressure_regime_and_events_during_a_run(tmp_path):
     from artmouth.engine.live import LiveServer
     from artmouth.io import schemas as S
@@ -184,6 +185,7 @@ def test_layout_plots_what_the_live_server_publishes():
             assert field in fields[topic], r
 
 
+@pytest.mark.realtime
 def test_protocol_run_live_option(tmp_path):
     from click.testing import CliRunner
 

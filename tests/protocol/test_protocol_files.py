@@ -37,6 +37,7 @@ def test_ramp_G4_is_the_paper_experiment():
     assert theta[0] < 3.0 and theta[1] > 11.5  # whistle tones and both regimes
 
 
+@pytest.mark.subprocess
 def test_bare_name_found_from_any_directory(tmp_path, short_protocol):
     """`artmouth protocol validate ramp_G4.yaml` outside the checkout; an existing path wins."""
     env = dict(os.environ)

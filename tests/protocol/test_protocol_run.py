@@ -30,6 +30,7 @@ def _run_short(tmp_path, short_protocol, **kw):
     return result, blocks
 
 
+@pytest.mark.node
 def test_round_trip_bit_exact_and_self_describing(tmp_path, short_protocol):
     result, blocks = _run_short(tmp_path, short_protocol)
     assert result.status == "complete"
@@ -115,6 +116,7 @@ def _start(tmp_path, name):
     return p, partial
 
 
+@pytest.mark.subprocess
 def test_sigkill_then_recover(tmp_path):
     p, out = _start(tmp_path, "killed")
     time.sleep(1.0)  # inside the stall: 5 s of the run are in the writer, most of them on disk

@@ -32,5 +32,6 @@ def test_replay_rig_runs_a_shipped_protocol_through_the_unchanged_engine(tmp_pat
     assert n == a["t_s"].size  # the trajectory, then the closing log replayed from the recording's own
     for name in ("target_pa", "pm_measured_pa", "command_v", "opening"):
         np.testing.assert_array_equal(a[name], b[name], err_msg=name)
-    acoustic_a, acoustic_b = open_run(original.output).acoustic_arrays(), open_run(tmp_path / "replayed.mcap").acoustic_arrays()
+    acoustic_a = open_run(original.output).acoustic_arrays()
+    acoustic_b = open_run(tmp_path / "replayed.mcap").acoustic_arrays()
     np.testing.assert_array_equal(acoustic_a["p_acoustic_pa"], acoustic_b["p_acoustic_pa"])

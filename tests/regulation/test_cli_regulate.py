@@ -72,6 +72,7 @@ def test_missing_rig_file(tmp_path):
     _one_line_error(run(["regulate", "--target", "100", "--rig", str(tmp_path / "nope.yaml")]), "nope.yaml")
 
 
+@pytest.mark.subprocess
 def test_console_script_exit_code_and_stderr():
     """The installed entry point: exit 2, one line on stderr, nothing on stdout."""
     p = subprocess.run([sys.executable, "-m", "artmouth.cli", "regulate", "--target", "-1"],

@@ -52,7 +52,8 @@ def test_estimator_converges_to_k(clean_rig):
 
 
 def test_estimator_floor_bounds_ki(clean_rig):
-    d = _run(clean_rig, controller_preset("adaptive"), tg.constant(0.0, 0.2), signals=["k_hat_kpa_per_v", "ki_v_per_kpa_s"])
+    d = _run(clean_rig, controller_preset("adaptive"), tg.constant(0.0, 0.2),
+             signals=["k_hat_kpa_per_v", "ki_v_per_kpa_s"])
     floor = sm.k_static_kpa_per_v(clean_rig, 10.0)
     assert d["k_hat_kpa_per_v"].min() >= floor - 1e-12
     assert d["ki_v_per_kpa_s"].max() <= 700.0 * sm.k_static_kpa_per_v(clean_rig, 3000.0) / floor + 1e-6

@@ -92,7 +92,8 @@ def test_variation_is_logged_and_the_controller_keeps_the_nominal_model(short_pr
 
 
 def test_supply_pressure_is_a_logged_signal(short_protocol, tmp_path):
-    text = short_protocol.read_text().replace("seed: 3", "seed: 3\nfaults:\n  - {type: supply_drop, at_s: 0.1, value: 1.2}")
+    text = short_protocol.read_text().replace(
+        "seed: 3", "seed: 3\nfaults:\n  - {type: supply_drop, at_s: 0.1, value: 1.2}")
     short_protocol.write_text(text)
     out = tmp_path / "s.mcap"
     assert run(["protocol", "run", str(short_protocol), "-o", str(out), "--quiet"]).exit_code == 0
@@ -153,7 +154,8 @@ def test_identification_recovers_the_drawn_plant(identified):
         assert abs(value - truth[key]) <= 3 * se, (key, value, truth[key], se)
     quarter = {"kv": 0.025, "ksv_m3s_per_v": 0.025,  # kv's ±10 %
                "hysteresis_ma": 0.125,  # the play's ±50 %
-               "nu_m3_per_pa": 0.0275, "tau_per_k_s_v_per_kpa": 0.0275, "k_10pa_kpa_per_v": 0.0275,  # volume ±10 %, sensor ±1 %
+               # volume ±10 %, sensor ±1 %
+               "nu_m3_per_pa": 0.0275, "tau_per_k_s_v_per_kpa": 0.0275, "k_10pa_kpa_per_v": 0.0275,
                "gain_ma_per_v": 1e-6}
     for key, rel in quarter.items():
         assert abs(fit[key][0] / truth[key] - 1) <= rel, (key, fit[key], truth[key])
@@ -258,7 +260,8 @@ def test_protocol_fields(tmp_path):
     assert meta["rig"]["plant_variation"]["seed"] == 11
     assert meta["controller"]["model"]["source"] == "calibration"
     assert meta["controller"]["estimator_offset_v"] == 2.4
-    p.write_text(SHORT.replace("controller: {type: adaptive}", "rig: {plant_variation: -2}\ncontroller: {type: adaptive}"))
+    p.write_text(SHORT.replace("controller: {type: adaptive}",
+                               "rig: {plant_variation: -2}\ncontroller: {type: adaptive}"))
     one_line_error(run(["protocol", "run", str(p), "-o", str(tmp_path / "g.mcap")]), "plant_variation")
 
 

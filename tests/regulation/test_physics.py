@@ -19,7 +19,8 @@ from artmouth.rig import RigParameters, SimulatedRig
 def test_equilibrium_flow_balance(clean_rig, load):
     """At rest the valve flow equals the load flow alpha sqrt(Pm) (eq. 12, 14)."""
     params = clean_rig.with_overrides({"load": {"kind": load, "leak_area_m2": 4e-6 if load == "leak" else 0.0}})
-    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(500.0, 2.0), signals=["flow_m3s", "pm_true_pa"], seed=0, track_error_pa=1e9)
+    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(500.0, 2.0),
+                          signals=["flow_m3s", "pm_true_pa"], seed=0, track_error_pa=1e9)
     tail = slice(-12_500, None)
     pm = d["pm_true_pa"][tail].mean()
     assert pm == pytest.approx(500.0, abs=0.5)
@@ -74,7 +75,8 @@ def test_flow_law_regimes_meet_and_differ():
 def test_subcritical_supply_in_the_loop(clean_rig):
     """With P1 = 0.5 bar the valve is subcritical: the held flow follows eq. 3, not eq. 4."""
     params = clean_rig.with_overrides({"supply": {"p1_rel_bar": 0.5}})
-    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(2000.0, 1.0), signals=["flow_m3s", "opening", "pm_true_pa"], seed=0, track_error_pa=1e9)
+    d = ex.run_experiment(params, controller_preset("fixed"), tg.constant(2000.0, 1.0),
+                          signals=["flow_m3s", "opening", "pm_true_pa"], seed=0, track_error_pa=1e9)
     x, q, pm = d["opening"][-1], d["flow_m3s"][-1], d["pm_true_pa"][-1]
     p1_abs = 0.5 * PA_PER_BAR + PATM_PA
     sub = valve_flow_m3s(params.valve.kv, x, p1_abs, pm + PATM_PA, params.supply.temperature_k, params.rho)
@@ -107,7 +109,8 @@ def test_sensor_quantisation_and_noise_grow_with_flow(full_rig):
     lsb = full_rig.sensor.lsb_pa
     rms = []
     for p in (50.0, 3000.0):
-        d = ex.run_experiment(full_rig, controller_preset("fixed"), tg.constant(p, 1.0), signals=["pm_measured_pa", "pm_true_pa"], seed=3, track_error_pa=1e9)
+        d = ex.run_experiment(full_rig, controller_preset("fixed"), tg.constant(p, 1.0),
+                              signals=["pm_measured_pa", "pm_true_pa"], seed=3, track_error_pa=1e9)
         m = d["pm_measured_pa"][-10_000:]
         np.testing.assert_allclose(m / lsb, np.round(m / lsb), atol=1e-6)
         rms.append(np.std(m - d["pm_true_pa"][-10_000:]))

@@ -10,6 +10,7 @@ silent below ``onset``, plays pipe mode 1 (f1) until ``up`` on the way up (until
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -62,7 +63,7 @@ def write_synthetic_run(path, *, up=10.6, down=8.6, onset=4.5, geometry="chamfer
             ctrl = {k: np.zeros(n) for k in CONTROL_SIGNALS}
             ctrl.update(target_pa=target, pm_measured_pa=target + offset_pa + noise_pa * rng.standard_normal(n),
                         pm_true_pa=target + offset_pa)
-            blk_kw = {}
+            blk_kw: dict[str, Any] = {}
             if acoustic:
                 pa, rising = target_of(ta)
                 th = np.sqrt(2 * pa / RHO) / (F1 * W)

@@ -1,33 +1,25 @@
 """The HTML report in headless Chromium: every figure loads, the threshold table is there.
 
-Needs Debian's ``chromium`` and ``chromium-driver`` and the ``selenium`` package. Under
-CI=true the test runs or fails; elsewhere it is skipped when they are missing.
+Needs Debian's ``chromium`` and ``chromium-driver`` and the ``selenium`` package (marker
+``browser``). Under CI=true the test runs or fails; elsewhere it is skipped when they are missing.
 """
 
 from __future__ import annotations
 
-import os
 import shutil
 import tempfile
 
 import pytest
+from fixtures.capabilities import require
+
+pytestmark = pytest.mark.browser
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 DRIVER = shutil.which("chromedriver")
-IN_CI = os.environ.get("CI", "").lower() in ("1", "true", "yes")
 
 
 def _browser():
-    missing = [name for name, ok in (("chromium", CHROMIUM), ("chromedriver (chromium-driver)", DRIVER)) if not ok]
-    try:
-        import selenium  # noqa: F401
-    except ImportError:
-        missing.append("selenium (pip)")
-    if missing:
-        msg = "headless Chromium test needs " + ", ".join(missing)
-        if IN_CI:
-            pytest.fail(msg + " (CI=true: required)")
-        pytest.skip(msg)
+    require("browser")
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 

@@ -333,7 +333,8 @@ def test_the_calibrated_chamfered_head_marks_its_targets_fitted():
     # the shipped head's record: two fields, the chamfer size on the chamfered head only
     fitted = R.fitted_parameters()
     assert [(f["parameter"], f["heads"]) for f in fitted] == [
-        ("flue.chamfer_m", ["jetdrive_chamfered"]), ("jet.half_width_over_h", ["jetdrive_chamfered", "jetdrive_straight"])]
+        ("flue.chamfer_m", ["jetdrive_chamfered"]),
+        ("jet.half_width_over_h", ["jetdrive_chamfered", "jetdrive_straight"])]
     assert all(f["target"].startswith("θ up 10.6, θ down 8.6") for f in fitted)
     assert "flue.chamfer_m = 0.0008" in rows[0].kind_reason
     assert len(fitted) <= R.FITTED_GOAL == 3

@@ -1,10 +1,13 @@
 """Shared machinery of the bad-input corpora (``test_bad_input_*.py``).
 
-A case runs the real command line (``python -m artmouth.cli ...``) in a fresh
-process. ``{dir}`` in arguments is the case's scratch directory; ``files`` are
-written there first (``@run`` is a valid 1 s run, ``@truncated`` its first half,
-``@wav`` a two-channel WAV). The contract: one ``error:`` line on stderr, the
-expected exit code, no traceback, and every file that existed before unchanged.
+A case runs the command line either in this process (click's ``CliRunner`` on the
+``artmouth`` group: the default tier) or as the real program in a fresh process
+(``python -m artmouth.cli ...``: every case in the slow tier, a sample of
+:data:`PROCESS_SAMPLE_EVERY` in the default one; see :func:`both_ways`).
+``{dir}`` in arguments is the case's scratch directory; ``files`` are written there
+first (``@run`` is a valid 1 s run, ``@truncated`` its first half, ``@wav`` a
+two-channel WAV). The contract: one ``error:`` line on stderr, the expected exit
+code, no traceback, and every file that existed before unchanged.
 """
 
 import hashlib
@@ -12,6 +15,8 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
+from click.testing import CliRunner
 from fixtures.synthetic_blocks import synthetic_blocks
 from scipy.io import wavfile
 
@@ -48,17 +53,51 @@ def _snapshot(directory):
     return {p: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(directory.rglob("*")) if p.is_file()}
 
 
-def run_bad_input_case(tmp_path, good_run, args, files, code, needles, timeout=120):
-    """Run one case and check the one-line error contract; returns the error line."""
+#: every this many cases of a corpus, the real program runs in the default tier too (the rest: slow tier)
+PROCESS_SAMPLE_EVERY = 10
+
+
+def both_ways(cases: list, ids: list[str]) -> list:
+    """``pytest.param``s of every case twice: ``in-process`` (default tier) and ``process`` (a fresh
+    interpreter; marked ``subprocess``, and ``slow`` except one case in :data:`PROCESS_SAMPLE_EVERY`)."""
+    params = []
+    for k, (case, name) in enumerate(zip(cases, ids, strict=True)):
+        params.append(pytest.param(*case, "in-process", id=f"{name}-in-process"))
+        marks = [pytest.mark.subprocess] + ([] if k % PROCESS_SAMPLE_EVERY == 0 else [pytest.mark.slow])
+        params.append(pytest.param(*case, "process", id=f"{name}-process", marks=marks))
+    return params
+
+
+def _run_in_process(argv: list[str]) -> tuple[int, str, str]:
+    """(exit code, stdout, stderr) of the ``artmouth`` group called in this process."""
+    from artmouth.cli import main
+
+    result = CliRunner().invoke(main, argv)
+    if result.exception is not None and not isinstance(result.exception, SystemExit):
+        import traceback
+
+        assert result.exc_info is not None  # set whenever result.exception is
+        tb = "".join(traceback.format_exception(*result.exc_info))
+        raise AssertionError(f"the command raised instead of printing one error line:\n{tb}")
+    return result.exit_code, result.stdout, result.stderr
+
+
+def run_bad_input_case(tmp_path, good_run, args, files, code, needles, timeout=120, how="process"):
+    """Run one case (``how``: ``process`` or ``in-process``) and check the one-line error contract;
+    returns the error line."""
     materialise(tmp_path, files, good_run)
     before = _snapshot(tmp_path)
     argv = [a.replace("{dir}", str(tmp_path)) for a in args]
-    p = subprocess.run([sys.executable, "-m", "artmouth.cli", *argv], capture_output=True, text=True,
-                       timeout=timeout)
-    assert "Traceback" not in p.stderr and "Traceback" not in p.stdout, p.stderr
-    assert p.returncode == code, (p.returncode, p.stderr)
-    lines = [ln for ln in p.stderr.splitlines() if ln.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), p.stderr
+    if how == "in-process":
+        returncode, stdout, stderr = _run_in_process(argv)
+    else:
+        p = subprocess.run([sys.executable, "-m", "artmouth.cli", *argv], capture_output=True, text=True,
+                           timeout=timeout)
+        returncode, stdout, stderr = p.returncode, p.stdout, p.stderr
+    assert "Traceback" not in stderr and "Traceback" not in stdout, stderr
+    assert returncode == code, (returncode, stderr)
+    lines = [ln for ln in stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), stderr
     for needle in needles:
         assert needle.replace("{dir}", str(tmp_path)) in lines[0], lines[0]
     after = _snapshot(tmp_path)

@@ -1,7 +1,8 @@
 """The bad-input corpus: every user error ends with one line naming it, a known exit code, no traceback.
 
-Each case runs the real command line (`python -m artmouth.cli ...`) in a fresh
-process. ``{dir}`` in arguments is the case's scratch directory; ``files`` are
+Each case runs the command line in this process and, as a fresh process, the real
+program (``corpus.both_ways``: every case in the slow tier, a sample in the default one).
+``{dir}`` in arguments is the case's scratch directory; ``files`` are
 written there first (``@run`` is a valid 1 s run, ``@truncated`` its first half).
 """
 
@@ -9,7 +10,7 @@ import textwrap
 
 import numpy as np
 import pytest
-from corpus import run_bad_input_case
+from corpus import both_ways, run_bad_input_case
 
 GOOD_PROTOCOL = textwrap.dedent("""\
     version: 1
@@ -108,6 +109,6 @@ def test_corpus_is_large_enough():
     assert len(CASES) >= 30
 
 
-@pytest.mark.parametrize("name,args,files,code,needles", CASES, ids=[c[0] for c in CASES])
-def test_bad_input(tmp_path, good_run, name, args, files, code, needles):
-    run_bad_input_case(tmp_path, good_run, args, files, code, needles)
+@pytest.mark.parametrize("name,args,files,code,needles,how", both_ways(CASES, [c[0] for c in CASES]))
+def test_bad_input(tmp_path, good_run, name, args, files, code, needles, how):
+    run_bad_input_case(tmp_path, good_run, args, files, code, needles, how=how)

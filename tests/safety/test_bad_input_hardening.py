@@ -1,7 +1,7 @@
 """Bad-input corpus, input hardening (issue 11 point 5): hostile YAML, NaN/inf, unbounded durations, seeds,
 output templates.
 
-Each case runs the real command line in a fresh process (see ``corpus.py``) and must end with one
+Each case runs the command line in this process and as a fresh process (see ``corpus.py``) and must end with one
 ``error:`` line naming the field and the offending value, exit code 2, no traceback, no file changed
 and no file written.
 """
@@ -9,7 +9,7 @@ and no file written.
 import textwrap
 
 import pytest
-from corpus import run_bad_input_case
+from corpus import both_ways, run_bad_input_case
 
 GOOD = textwrap.dedent("""\
     version: 1
@@ -147,8 +147,9 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("name,args,files,code,needles", CASES, ids=[c[0] for c in CASES])
-def test_bad_input(tmp_path, good_run, name, args, files, code, needles):
-    run_bad_input_case(tmp_path, good_run, args, files, code, needles, timeout=20 if name == "alias bomb" else 120)
+@pytest.mark.parametrize("name,args,files,code,needles,how", both_ways(CASES, [c[0] for c in CASES]))
+def test_bad_input(tmp_path, good_run, name, args, files, code, needles, how):
+    run_bad_input_case(tmp_path, good_run, args, files, code, needles, timeout=20 if name == "alias bomb" else 120,
+                       how=how)
     written = sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*") if p.is_file())
     assert written == sorted(files), f"a failing command wrote {written}"

@@ -8,7 +8,7 @@ import os
 import struct
 
 import pytest
-from corpus import run_bad_input_case
+from corpus import both_ways, run_bad_input_case
 
 from artmouth.errors import InputFileError
 from artmouth.io import open_run
@@ -86,23 +86,26 @@ CASES = [
 ]
 
 
-@pytest.mark.parametrize("name,args,files,needles", CASES, ids=[c[0] for c in CASES])
-def test_bad_output(tmp_path, good_run, name, args, files, needles):
-    run_bad_input_case(tmp_path, good_run, args, files, 2, needles)
+@pytest.mark.parametrize("name,args,files,needles,how", both_ways(CASES, [c[0] for c in CASES]))
+def test_bad_output(tmp_path, good_run, name, args, files, needles, how):
+    run_bad_input_case(tmp_path, good_run, args, files, 2, needles, how=how)
 
 
+@pytest.mark.subprocess
 def test_export_onto_a_hard_link_of_its_input(tmp_path, good_run):
     (tmp_path / "r.mcap").write_bytes(good_run)
     os.link(tmp_path / "r.mcap", tmp_path / "h.csv")
     run_bad_input_case(tmp_path, good_run, _export("{dir}/h.csv", "--force"), {}, 2, ["{dir}/h.csv", "input"])
 
 
+@pytest.mark.subprocess
 def test_export_onto_a_symlink_to_its_input(tmp_path, good_run):
     (tmp_path / "r.mcap").write_bytes(good_run)
     (tmp_path / "l.csv").symlink_to(tmp_path / "r.mcap")
     run_bad_input_case(tmp_path, good_run, _export("{dir}/l.csv", "--force"), {}, 2, ["{dir}/l.csv", "input"])
 
 
+@pytest.mark.subprocess
 def test_export_through_a_symlink_is_refused_without_force(tmp_path, good_run):
     (tmp_path / "r.mcap").write_bytes(good_run)
     (tmp_path / "target.csv").write_text("keep me\n")
@@ -128,6 +131,7 @@ def _damaged(tmp_path, good_run: bytes) -> bytes:
     raise AssertionError("no parseable damage")
 
 
+@pytest.mark.subprocess
 def test_export_of_a_corrupted_summary(tmp_path, good_run):
     files = {"bad.mcap": _damaged(tmp_path, good_run)}
     run_bad_input_case(tmp_path, good_run, ["export", "{dir}/bad.mcap", "--to", "csv", "-o", "{dir}/x.csv"], files,
@@ -176,6 +180,7 @@ FULL_CASES = [
 ]
 
 
+@pytest.mark.subprocess
 @pytest.mark.parametrize("name,limit,args,files,needles", FULL_CASES, ids=[c[0] for c in FULL_CASES])
 def test_full_disk_at_any_stage(tmp_path, good_run, monkeypatch, name, limit, args, files, needles):
     hook = tmp_path / "hook"

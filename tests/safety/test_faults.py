@@ -60,12 +60,13 @@ CASES = [
     ("noise burst near the limit trips", "- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n"
      "- {type: hold, duration_s: 2.0}", "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 400}", "aborted",
      "overpressure", ["fault_injected", "safety_trip"]),
-    ("stalled loop", HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted", "watchdog",
-     ["fault_injected", "watchdog"]),
+    pytest.param("stalled loop", HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted", "watchdog",
+                 ["fault_injected", "watchdog"], marks=[pytest.mark.realtime, pytest.mark.slow], id="stalled loop"),
 ]
 
 
-@pytest.mark.parametrize("name,trajectory,faults,status,reason,events", CASES, ids=[c[0] for c in CASES])
+@pytest.mark.parametrize("name,trajectory,faults,status,reason,events", CASES,
+                         ids=[getattr(c, "id", None) or c[0] for c in CASES])
 def test_fault(tmp_path, name, trajectory, faults, status, reason, events):
     loaded = load_protocol_text(protocol(trajectory, faults), name.replace(" ", "_"))
     result = run_protocol(loaded, output=tmp_path / "run.mcap")
@@ -124,6 +125,7 @@ def _first_open_instant(tmp_path, trajectory: str, after_s: float) -> float:
     seeded run without the fault (identical up to the fault's instant)."""
     result = run_protocol(load_protocol_text(high_supply(protocol(trajectory, "[]")), "probe"),
                           output=tmp_path / "probe.mcap")
+    assert result.output is not None  # run_protocol was given an output path
     opening = open_run(result.output).control_arrays()["opening"]
     k0 = int(round(after_s * 25_000))
     k = k0 + int(np.argmax(opening[k0:] >= 0.01))

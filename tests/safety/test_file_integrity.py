@@ -189,7 +189,8 @@ PROGRESS_HOOK = textwrap.dedent("""\
 MAX_LOSS_S = 2.0
 
 
-@pytest.mark.parametrize("kill_at_s", [20.0, 40.0])
+@pytest.mark.subprocess
+@pytest.mark.parametrize("kill_at_s", [20.0, pytest.param(40.0, marks=pytest.mark.slow)])
 def test_sigkill_of_a_run_loses_at_most_two_seconds(tmp_path, kill_at_s):
     (tmp_path / "hook").mkdir()
     (tmp_path / "hook" / "sitecustomize.py").write_text(PROGRESS_HOOK)

@@ -43,7 +43,13 @@ faults:
 """ + "".join(f"  - {{type: stall, at_s: {0.2 + 0.35 * k:.2f}, duration_s: 0.1}}\n" for k in range(10))
 
 N_CASES = 50
-SEEDS = list(range(N_CASES))
+#: the default tier signals the first few seeds; the slow tier all of them
+DEFAULT_TIER_SEEDS = 5
+SEEDS = [pytest.param(k, marks=[] if k < DEFAULT_TIER_SEEDS else [pytest.mark.slow]) for k in range(N_CASES)]
+
+#: every test here runs the command line in a fresh process, signals it at a moment, and reads its file with
+#: the TypeScript reader
+pytestmark = [pytest.mark.subprocess, pytest.mark.realtime, pytest.mark.node]
 
 
 def _caught(pid: int) -> int:
@@ -59,6 +65,7 @@ def _wait_for_handlers(p: subprocess.Popen, timeout: float = 60.0) -> None:
     bit = 1 << (signal.SIGTERM - 1)
     while time.monotonic() - t0 < timeout:
         if p.poll() is not None:
+            assert p.stderr is not None  # both callers pass stderr=PIPE
             raise AssertionError(f"exited early: {p.returncode} {p.stderr.read()}")
         if _caught(p.pid) & bit:
             return
@@ -142,8 +149,9 @@ sys.exit(r.exit_code)
 """
 
 
-@pytest.mark.parametrize("count", [1, 2])
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("signame,count", [("SIGINT", 2), ("SIGTERM", 1),
+                                           pytest.param("SIGINT", 1, marks=pytest.mark.slow),
+                                           pytest.param("SIGTERM", 2, marks=pytest.mark.slow)])
 def test_signal_during_clean_up(tmp_path, count, signame):
     """A signal (or two) while the valve is being closed and the closing log written, after the loop."""
     proto = tmp_path / "p.yaml"
@@ -161,6 +169,7 @@ def test_signal_during_clean_up(tmp_path, count, signame):
     check_same_as_python(out)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_regulate_is_interruptible(sig):
     """`artmouth regulate` drives the valve too: guarded, it stops at its next block with the valve closed."""
