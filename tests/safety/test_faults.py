@@ -66,7 +66,7 @@ CASES = [
 
 
 @pytest.mark.parametrize("name,trajectory,faults,status,reason,events", CASES,
-                         ids=[getattr(c, "id", None) or c[0] for c in CASES])
+                         ids=[str(getattr(c, "id", None) or c[0]) for c in CASES])
 def test_fault(tmp_path, name, trajectory, faults, status, reason, events):
     loaded = load_protocol_text(protocol(trajectory, faults), name.replace(" ", "_"))
     result = run_protocol(loaded, output=tmp_path / "run.mcap")
