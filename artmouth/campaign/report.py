@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import math
+import numbers
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +43,13 @@ def _mean_u(values: np.ndarray, uncs: np.ndarray) -> tuple[float, float]:
 
 
 def _numeric(values) -> bool:
-    return all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+    # numbers.Real: numpy's integers too (a table's int64 axis values are no ``int``); bool is no number here
+    return all(isinstance(v, numbers.Real) and not isinstance(v, bool) for v in values)
+
+
+def _axis_key(v):
+    """Numbers first, in numeric order, then the rest as text."""
+    return (False, v, "") if _numeric([v]) else (True, 0, str(v))
 
 
 def _sort_key(q: str):
@@ -95,10 +102,8 @@ def quantity_figure(df, quantity: str, axes: list[str]) -> Figure:
 def map_figure(df, quantity: str, ax_x: str, ax_y: str) -> Figure:
     """2-D map of ``quantity`` over two axes (the mean over the other axes in each cell)."""
     sub = df[df["quantity"] == quantity]
-    xs = sorted(sub[ax_x].unique(),
-                key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
-    ys = sorted(sub[ax_y].unique(),
-                key=lambda v: (not isinstance(v, (int, float)), v if isinstance(v, (int, float)) else str(v)))
+    xs = sorted(sub[ax_x].unique(), key=_axis_key)
+    ys = sorted(sub[ax_y].unique(), key=_axis_key)
     grid = np.full((len(ys), len(xs)), np.nan)
     for (vx, vy), part in sub.groupby([ax_x, ax_y]):
         grid[ys.index(vy), xs.index(vx)] = np.nanmean(part["value"].to_numpy(float))
