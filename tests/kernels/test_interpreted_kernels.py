@@ -31,7 +31,12 @@ RECORDER_RTOL = 1e-6
 @pytest.fixture(scope="module")
 def both(tmp_path_factory):
     out = tmp_path_factory.mktemp("interpreted") / "scenarios.npz"
-    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    import artmouth
+
+    # the child interprets the very sources this process compiled (the tree under test, not an installed copy)
+    root = str(Path(artmouth.__file__).resolve().parents[1])
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1",
+           "PYTHONPATH": os.pathsep.join([root, *filter(None, [os.environ.get("PYTHONPATH")])])}
     p = subprocess.run([sys.executable, str(HERE / "kernel_scenarios.py"), str(out)], capture_output=True, text=True,
                        env=env, timeout=600)
     assert p.returncode == 0, p.stderr
