@@ -11,7 +11,7 @@ import hashlib
 import itertools
 import json
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import yaml
@@ -27,6 +27,9 @@ from .fieldpath import check_path, set_path
 from .schema import Campaign, Zip
 
 POINT_FORMAT = 1  #: version of a point's hashed content and result file
+#: Version of the simulation's numbers: bump it when a change of the model (plant, instrument, engine,
+#: analyses) changes a point's results for the same protocol and input files; every point then reruns.
+MODEL_VERSION = 1
 
 
 @dataclass(frozen=True)
@@ -40,6 +43,9 @@ class Point:
     duration_s: float  #: longest simulated duration (s)
     rates_pa_s: dict  #: {"up": r, "down": r} of the extrapolation segment (Pa/s), when the campaign has one
     span_pa: float | None = None  #: pressure span of that segment (Pa)
+    #: the files the point reads, by the field naming them: {"instrument.geometry": {"path", "sha256"}, ...}
+    inputs: dict = field(default_factory=dict)
+    interlocks: bool = True  #: the rig's run-time interlocks are on (safety.interlocks)
 
     def label(self) -> str:
         return ", ".join(f"{k}={v}" for k, v in self.values.items())
@@ -55,6 +61,7 @@ class LoadedCampaign:
     campaign: Campaign
     base_name: str  #: the base protocol's name (its file stem)
     points: list[Point]
+    warnings: list[str] = field(default_factory=list)  #: what planning noticed (duplicates, interlocks off)
 
 
 def resolve_campaign_path(name_or_path: str | Path) -> Path:
@@ -72,9 +79,61 @@ def resolve_campaign_path(name_or_path: str | Path) -> Path:
     raise InputFileError(f"{name_or_path}: campaign file not found (shipped campaigns: {known})")
 
 
-def content_hash(protocol: dict, campaign: Campaign) -> str:
-    """sha256 (first 16 hex digits) of the resolved protocol, what is kept and which analyses run."""
-    text = json.dumps({"format": POINT_FORMAT, "protocol": protocol, "keep": campaign.keep,
+def versions() -> dict:
+    """What computed a point besides its inputs: the artmouth version and :data:`MODEL_VERSION`."""
+    import artmouth
+
+    return {"artmouth": artmouth.__version__, "model": MODEL_VERSION}
+
+
+def file_sha256(path: Path, role: str) -> str:
+    """sha256 of a file's bytes (hex); an unreadable file is one error naming the field that names it."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot read the {role} file ({exc.strerror or exc})") from None
+
+
+def input_files(protocol: Protocol) -> dict[str, Path]:
+    """The files a run of ``protocol`` reads, by the field that names them (the instrument's fingering and
+    geometry, the jet table of a stability jet, a rig preset, a controller calibration)."""
+    from artmouth.instruments.datafiles import find
+    from artmouth.paths import data_dir
+
+    files: dict[str, Path] = {}
+    inst = protocol.instrument
+    if inst.model == "recorder":
+        files["instrument.fingering"] = find("fingerings", inst.fingering, "instrument.fingering")
+        files["instrument.geometry"] = find("geometries", inst.geometry, "instrument.geometry")
+        if "stability" in _jet_model(files["instrument.geometry"]):
+            from artmouth.instruments.jet_stability import TABLE
+
+            files["jet table"] = data_dir() / TABLE
+    if protocol.rig.preset != "default":
+        files["rig.preset"] = data_dir() / "rigs" / f"{protocol.rig.preset}.yaml"
+    if protocol.controller.calibration is not None:
+        files["controller.calibration"] = Path(protocol.controller.calibration)
+    return files
+
+
+def _jet_model(geometry: Path) -> str:
+    data = load_yaml(geometry)
+    jet = data.get("jet") if isinstance(data, dict) else None
+    return str(jet.get("model", "filters")) if isinstance(jet, dict) else "filters"
+
+
+def content_hash(protocol: dict, campaign: Campaign, inputs: dict | None = None) -> str:
+    """sha256 (first 16 hex digits) of the resolved protocol, the content of every file it reads (``inputs``:
+    field -> {"sha256"}; the fields naming them hashed by content, not by name), the artmouth and model
+    versions, what is kept and which analyses run."""
+    inputs = inputs or {}
+    hashed = protocol
+    for role, info in inputs.items():  # a field naming a file stands for the file's content
+        parts = role.split(".")
+        if len(parts) == 2 and isinstance(hashed.get(parts[0]), dict):
+            hashed = {**hashed, parts[0]: {**hashed[parts[0]], parts[1]: f"sha256:{info['sha256']}"}}
+    text = json.dumps({"format": POINT_FORMAT, "versions": versions(), "protocol": hashed,
+                       "inputs": {r: i["sha256"] for r, i in sorted(inputs.items())}, "keep": campaign.keep,
                        "analyses": sorted(campaign.analyses)}, sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
@@ -113,6 +172,7 @@ def expand(loaded_path: Path, campaign: Campaign, base: Protocol, base_data: dic
             except ArtmouthError as exc:
                 raise InputFileError(f"{source}: {exc}") from None
     points = []
+    digests: dict[tuple, dict] = {}  #: the fields naming files -> their inputs
     for index, combo in enumerate(
         itertools.product(*[list(zip(*[v for _, v in entry], strict=False)) for entry in columns])
     ):
@@ -134,8 +194,44 @@ def expand(loaded_path: Path, campaign: Campaign, base: Protocol, base_data: dic
         rates, span = (segment_rates(protocol, campaign.extrapolate.segment, source)
                        if campaign.extrapolate is not None else ({}, None))
         dumped = protocol.model_dump(mode="json")
-        points.append(Point(index, values, dumped, content_hash(dumped, campaign), plan.duration_s, rates, span))
+        names = (protocol.instrument.model, protocol.instrument.fingering, protocol.instrument.geometry,
+                 protocol.rig.preset, protocol.controller.calibration)
+        if names not in digests:  # each set of files found and read once
+            digests[names] = {role: {"path": str(file), "sha256": file_sha256(file, role)}
+                              for role, file in input_files(protocol).items()}
+        inputs = digests[names]
+        points.append(Point(index, values, dumped, content_hash(dumped, campaign, inputs), plan.duration_s, rates,
+                            span, inputs, bool(plan.rig.safety.interlocks)))
     return points
+
+
+def merge_duplicates(points: list[Point]) -> tuple[list[Point], list[str]]:
+    """The points with distinct hashes (the first of each, renumbered in order), and one warning line
+    naming the duplicates when there are any."""
+    import dataclasses
+
+    first: dict[str, Point] = {}
+    repeats: list[tuple[Point, Point]] = []
+    for p in points:
+        if p.hash in first:
+            repeats.append((p, first[p.hash]))
+        else:
+            first[p.hash] = p
+    if not repeats:
+        return points, []
+    unique = [dataclasses.replace(p, index=k) for k, p in enumerate(first.values())]
+    shown = "; ".join(f"({a.label()}) = ({b.label()})" for a, b in repeats[:3]) + ("; ..." if len(repeats) > 3 else "")
+    return unique, [f"{len(repeats)} duplicate point(s) merged, each run once: {shown}"]
+
+
+def interlock_warning(points: list[Point]) -> list[str]:
+    """One warning line when the interlocks are off in any point (the table's ``interlocks`` column)."""
+    off = [p.index for p in points if not p.interlocks]
+    if not off:
+        return []
+    shown = ", ".join(map(str, off[:10])) + (", ..." if len(off) > 10 else "")
+    return [f"safety.interlocks is false in {len(off)} of {len(points)} point(s) (point {shown}): the rig's "
+            "run-time interlocks are off there (the table's interlocks column records it)"]
 
 
 def load_campaign(name_or_path: str | Path) -> LoadedCampaign:
@@ -153,8 +249,9 @@ def load_campaign(name_or_path: str | Path) -> LoadedCampaign:
     base_path = relative if relative.is_file() else resolve_protocol_path(campaign.protocol)
     base = load_protocol(base_path)
     base_data = load_yaml(base_path)
-    return LoadedCampaign(path.stem, path, path.read_text(), campaign, base.name,
-                          expand(path, campaign, base.protocol, base_data))
+    points, warnings = merge_duplicates(expand(path, campaign, base.protocol, base_data))
+    return LoadedCampaign(path.stem, path, path.read_text(), campaign, base.name, points,
+                          warnings + interlock_warning(points))
 
 
 def protocol_text(point: Point) -> str:

@@ -20,7 +20,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import artmouth
-from artmouth.errors import ArtmouthError
+from artmouth.errors import ArtmouthError, OutputFileError
 from artmouth.report.html import CSS, _e, _figure, _pm, _table
 
 from . import store
@@ -267,21 +267,26 @@ def write_report(directory: str | Path, output: str | Path, *, force: bool = Fal
     fits = extrapolate_table(df, manifest)
     html_path = Path(output)
     csv_path = html_path.with_suffix(".csv")
+    own = store.own_files(out_dir)  # refused as outputs, --force or not
+    for path in (html_path, csv_path):
+        if path.resolve().parent == (out_dir / "points").resolve():
+            raise OutputFileError(f"cannot write -o {str(output)!r}: {out_dir / 'points'} holds the campaign's "
+                                  "point files only (write the report elsewhere)")
     figures = []
-    with atomic_output(html_path, force=force, what="-o") as tmp:
+    with atomic_output(html_path, inputs=own, force=force, what="-o") as tmp:
         tmp.write_text(build_html(df, manifest, fits, dpi), encoding="utf-8")
-    with atomic_output(csv_path, force=force, what="the CSV table") as tmp:
+    with atomic_output(csv_path, inputs=own, force=force, what="the CSV table") as tmp:
         df.to_csv(tmp, index=False)
     if fits:
         png = html_path.with_name(html_path.stem + "_extrapolation.png")
         fig = extrapolation_figure(df, fits, manifest["extrapolate"].get("group_by") or [])
-        with atomic_output(png, force=force, what="the extrapolation figure", keep_suffix=True) as tmp:
+        with atomic_output(png, inputs=own, force=force, what="the extrapolation figure", keep_suffix=True) as tmp:
             fig.savefig(tmp, dpi=120)
         figures.append(png)
         csv_fits = html_path.with_name(html_path.stem + "_extrapolation.csv")
         import pandas as pd
 
-        with atomic_output(csv_fits, force=force, what="the extrapolation table") as tmp:
+        with atomic_output(csv_fits, inputs=own, force=force, what="the extrapolation table") as tmp:
             pd.DataFrame([f.to_dict() for f in fits]).to_csv(tmp, index=False)
         figures.append(csv_fits)
     return html_path, csv_path, figures

@@ -46,9 +46,12 @@ class Range(_Strict):
             if self.start <= 0 or self.stop <= 0:
                 raise ValueError(f"a log range needs start and stop > 0, got {self.start:g} .. {self.stop:g}")
         if self.step is not None:
-            n = math.floor(abs(self.stop - self.start) / self.step + 1e-9) + 1
-            if n > MAX_POINTS:
-                raise ValueError(f"{n} values, at most {MAX_POINTS}")
+            ratio = abs(self.stop - self.start) / self.step  # inf for a tiny step: no integer from it
+            n = math.floor(ratio + 1e-9) + 1 if ratio < MAX_POINTS else None
+            if n is None or n > MAX_POINTS:
+                many = f"{math.floor(ratio) + 1}" if math.isfinite(ratio) else "too many"
+                raise ValueError(f"step {self.step:g} from {self.start:g} to {self.stop:g} makes {many} values, "
+                                 f"at most {MAX_POINTS}")
         return self
 
     def values(self) -> list:

@@ -99,11 +99,17 @@ def write_result(out_dir: str | Path, record: dict) -> None:
 def failure_record(spec: dict, reason: str, **extra) -> dict:
     return {"format": POINT_FORMAT, "hash": spec["hash"], "index": spec["index"], "values": spec["values"],
             "status": "failed", "reason": " ".join(str(reason).split()), "quantities": [],
-            "host": socket.gethostname(), "pid": os.getpid(), **extra}
+            "host": socket.gethostname(), "pid": os.getpid(), **extra, **provenance(spec)}
+
+
+def provenance(spec: dict) -> dict:
+    """What a result file repeats of the manifest (its header and the point's entry), to rebuild it."""
+    return {k: spec[k] for k in ("campaign", "entry") if k in spec}
 
 
 def run_point(spec: dict) -> dict:
-    """Run one point (``spec``: index, hash, values, name, protocol, out_dir, keep, analyses); returns its record.
+    """Run one point (``spec``: index, hash, values, name, protocol, out_dir, keep, analyses, and the manifest's
+    campaign header and entry the result repeats); returns its record.
 
     Never raises for a failure of the point itself: the record says ``failed`` and why. A run stopped by
     a signal (Ctrl-C reaching the worker) writes no result: the point is left for a rerun.
@@ -185,7 +191,7 @@ def _run(spec: dict, attempt: Path, mcap: Path, t0: float) -> dict:
             "status": "done", "reason": "", "quantities": qs,
             "run": {**run_info, "mcap": mcap.name if keep_mcap else None},
             "wall_s": t1 - t0, "run_wall_s": t_run - t0, "analysis_wall_s": t1 - t_run,
-            "host": socket.gethostname(), "pid": os.getpid(), "rss_mb": _rss_mb()}
+            "host": socket.gethostname(), "pid": os.getpid(), "rss_mb": _rss_mb(), **provenance(spec)}
 
 
 def _rss_mb() -> float:

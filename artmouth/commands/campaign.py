@@ -30,6 +30,8 @@ def validate(file: str) -> None:
     from artmouth.campaign.points import load_campaign
 
     loaded = load_campaign(file)
+    for w in loaded.warnings:
+        click.echo(f"warning: {w}", err=True)
     total = sum(p.duration_s for p in loaded.points)
     click.echo(f"{loaded.path}: valid ({len(loaded.points)} points over {', '.join(loaded.campaign.axis_paths())}; "
                f"up to {total:g} s simulated in all)")
@@ -47,15 +49,22 @@ def _default_dir(name: str) -> str:
               help="Worker processes of the local cluster (default: one per core).")
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler (tcp://HOST:8786), "
               "used unchanged; the workers must see the output directory.")
+@click.option("--dashboard", default=None, metavar="HOST:PORT",
+              help="Open the local cluster's Dask dashboard there (default: none; 127.0.0.1:8787 keeps it local).")
+@click.option("--force", is_flag=True, help="Run into a directory that holds another campaign (its files stay).")
+@click.option("--break-lock", is_flag=True,
+              help="Take the directory's lock from another run (one on another host that is gone).")
 @click.option("--quiet", is_flag=True, help="No progress line.")
-def run(file, out_dir, workers, scheduler, quiet):
+def run(file, out_dir, workers, scheduler, dashboard, force, break_lock, quiet):
     """Run every point of a campaign on Dask and write its tidy table (results.parquet).
 
     FILE is a path or the name of a shipped campaign (`artmouth campaign list`). Points
-    already done in the output directory are skipped, damaged or failed ones redone.
-    Ctrl-C cancels the pending points; the finished ones stay. Exit code: 0 when every
-    point is done, 10 + the number of failed points (at most 110) when some failed, 2 for bad
-    input, 130/143 when interrupted.
+    already done in the output directory are skipped, damaged or failed ones redone, and
+    those whose input files (geometry, fingering, rig, calibration) or artmouth version
+    changed are run again. One run at a time per directory. Ctrl-C cancels the pending
+    points; the finished ones stay. Exit code: 0 when every point is done, 10 + the
+    number of failed points (at most 110) when some failed, 2 for bad input (or a
+    directory another run holds), 130/143 when interrupted.
     """
     from artmouth.engine.interrupts import STOP, exit_code
 
@@ -69,6 +78,8 @@ def run(file, out_dir, workers, scheduler, quiet):
     if workers is not None and scheduler is not None:
         raise ParameterError("--workers", workers, "no --workers with --scheduler (the cluster has its own)")
     loaded = load_campaign(file)
+    for w in loaded.warnings:
+        click.echo(f"warning: {w}", err=True)
     out = Path(out_dir or _default_dir(loaded.name))
     bar = _Progress(loaded.name, quiet)
 
@@ -76,8 +87,9 @@ def run(file, out_dir, workers, scheduler, quiet):
         click.echo(f"campaign {loaded.name}: {pending} of {len(loaded.points)} points to run on {n_workers} "
                    f"worker(s)" + (f"; dashboard {dashboard}" if dashboard else ""), err=True)
 
-    summary = run_campaign(loaded, out, workers=workers, scheduler=scheduler, stop=STOP, on_start=started,
-                           on_point=bar)
+    summary = run_campaign(loaded, out, workers=workers, scheduler=scheduler, stop=STOP, force=force,
+                           break_lock=break_lock, dashboard=dashboard, on_start=started, on_point=bar,
+                           on_warning=lambda line: click.echo(f"warning: {line}", err=True))
     bar.close()
     for index, reason in summary.failures:
         click.echo(f"failed: point {index}: {reason}", err=True)
@@ -129,10 +141,40 @@ class _Progress:
 @click.option("--force", is_flag=True, help="Replace existing output files.")
 def report(directory, output, force):
     """Maps of each quantity against each axis (with uncertainty bars), the table as CSV."""
+    from pathlib import Path
+
+    from artmouth.campaign import store
     from artmouth.campaign.report import write_report
 
+    stale = store.stale_inputs(store.read_manifest(Path(directory)))
+    if stale:
+        shown = "; ".join(f"point {i}: {why}" for i, why in stale[:3]) + ("; ..." if len(stale) > 3 else "")
+        click.echo(f"warning: {len(stale)} point(s) are stale, their inputs changed since the run ({shown}): "
+                   f"`artmouth campaign run` into {directory} reruns them", err=True)
     html_path, csv_path, figures = write_report(directory, output, force=force)
     click.echo(f"report: {html_path}")
     click.echo(f"table: {csv_path}")
     for f in figures:
         click.echo(f"figure: {f}")
+
+
+@campaign.command()
+@click.argument("directory", type=click.Path(file_okay=False))
+def repair(directory):
+    """Rebuild a missing or damaged campaign.json from the point files (an intact one is left alone)."""
+    from pathlib import Path
+
+    from artmouth.campaign import store
+    from artmouth.campaign.lock import acquire
+    from artmouth.errors import ArtmouthError
+
+    if not Path(directory).is_dir():
+        raise ArtmouthError(f"{directory}: no such campaign directory")
+    with acquire(Path(directory)):
+        n, name = store.repair(Path(directory))
+    if n == 0:
+        click.echo(f"{directory}: {store.MANIFEST} is intact: nothing to repair")
+    else:
+        click.echo(f"{directory}: {store.MANIFEST} rebuilt from {n} point file(s) of campaign {name!r} "
+                   "(points never run are listed again by the next run)")
+

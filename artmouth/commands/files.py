@@ -13,6 +13,7 @@ import click
 
 from artmouth.commands.oneline import OneLineCommand
 from artmouth.io.export import FORMATS, WAV_FORMATS, export
+from artmouth.io.gaps import gap_text
 from artmouth.io.reader import open_run
 from artmouth.io.recover import recover
 
@@ -34,24 +35,40 @@ def _short(value, width: int = 100) -> str:
 @click.argument("run", metavar="RUN.mcap")
 @click.option("--json", "as_json", is_flag=True, help="Print everything as one JSON object.")
 def inspect_command(run: str, as_json: bool):
-    """Show channels, message counts, sample rates, duration, metadata and run status."""
+    """Show channels, message counts, sample rates, duration, metadata and run status.
+
+    Every chunk is read and checked (decompression, CRC): a corrupt one is flagged.
+    """
     r = open_run(run)
     d = r.describe()
+    d["corrupt_chunks"] = bad = r.corrupt_chunks()
     if d["integrity"]:
         click.echo(f"warning: {r.path}: damaged summary section ({'; '.join(d['integrity'])}); its counts may be "
                    f"wrong: `artmouth recover {r.path} FIXED.mcap` rebuilds it from the data", err=True)
+    if bad:
+        where = "; ".join(f"corrupt chunk at offset {c['offset']} ({c['start_s']:.3f}-{c['end_s']:.3f} s: "
+                          f"{c['error']})" for c in bad[:3]) + (f"; and {len(bad) - 3} more" if len(bad) > 3 else "")
+        click.echo(f"warning: {r.path}: {where}; its data cannot be read: `artmouth recover {r.path} FIXED.mcap` "
+                   "keeps the rest and marks the gap", err=True)
     if as_json:
         click.echo(json.dumps(d, indent=2, ensure_ascii=False))
         return
     status = d["status"]
     if d["run_end"] and d["run_end"].get("reason"):
         status += f" ({d['run_end']['reason']})"
-    if d["run_end"] and d["run_end"].get("recovered"):
+    if d["run_end"] and d["run_end"].get("recovered") and d["status"] != "recovered":
         status += " [recovered]"
     if d["integrity"]:
         status += " [summary damaged]"
+    if bad:
+        status += f" [{len(bad)} corrupt chunk{'s' if len(bad) > 1 else ''}]"
     click.echo(f"file      {d['path']} ({_size(d['size_bytes'])})")
     click.echo(f"status    {status}")
+    for g in d["gaps"][:10]:
+        click.echo(f"gaps      {g['start_s']:.3f}-{g['end_s']:.3f} s ({g['duration_s']:.3f} s, "
+                   f"{g['control_samples']} control samples; {g['cause']})")
+    if len(d["gaps"]) > 10:
+        click.echo(f"gaps      ... and {len(d['gaps']) - 10} more (--json lists them all)")
     click.echo(f"duration  {d['duration_s']:.3f} s")
     if d["start_time_utc"]:
         click.echo(f"start     {d['start_time_utc']}")
@@ -96,6 +113,9 @@ def export_command(run, to, signals, start_s, end_s, out, wav_format, force):
     if res.get("pa_full_scale"):
         line += f"; full scale = {res['pa_full_scale']:.4g} Pa"
     click.echo(line)
+    if res["gaps"]:
+        how = "filled with silence in the WAV" if to == "wav" else "t_s jumps there"
+        click.echo(f"warning: {run}: the exported data have {gap_text(res['gaps'])}: {how}", err=True)
 
 
 @click.command("recover", cls=OneLineCommand)
@@ -109,10 +129,14 @@ def recover_command(broken, fixed, force):
     how = "file was complete" if res["complete"] else (
         f"cut at byte {res['truncated_at']}" if res["truncated_at"] is not None else "no footer"
     )
+    gaps = f", {gap_text(res['gaps'])}" if res["gaps"] else ""
     click.echo(
         f"recovered {res['chunks']} chunks ({res['chunks_corrupt']} corrupt skipped; {how}): {msgs}; "
-        f"status {res['status']} -> {res['fixed']} ({_size(res['size_bytes'])})"
+        f"status {res['status']}{gaps} -> {res['fixed']} ({_size(res['size_bytes'])})"
     )
+    if res["gaps"]:
+        click.echo(f"warning: {broken}: the recovered data have {gap_text(res['gaps'])}; each is a data_gap "
+                   f"event in {res['fixed']}", err=True)
 
 
 #: The commands to register on the main group.

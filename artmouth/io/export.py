@@ -18,6 +18,13 @@ half-written file; an existing output is refused unless ``force`` (see
 indexes may hide part of the data: ``artmouth recover`` rebuilds them), and a
 whole-run export whose row count differs from the run's ``run_end`` count is
 refused too, so a partial table is never written silently.
+
+Holes (a run rebuilt by ``artmouth recover`` from a damaged file, or blocks the
+writer dropped): the exported samples keep their times, so ``t_s`` jumps over a
+hole in a table, and a WAV gets silence (zeros) there so that its timeline stays
+the run's.  Every hole in the window is returned in ``gaps`` (``start_s``,
+``end_s``, ``duration_s``, ``samples`` missing at the exported rate), with the
+holes the recovery recorded past the data's end.
 """
 
 from __future__ import annotations
@@ -32,6 +39,7 @@ from artmouth import outputs
 from artmouth.errors import InputFileError, ParameterError
 
 from . import schemas as S
+from .gaps import jumps
 from .reader import Run, _check_window, open_run
 
 FORMATS = ("parquet", "csv", "wav")
@@ -49,9 +57,9 @@ def export(
     wav_format: str = "pcm16",
     force: bool = False,
 ) -> dict:
-    """Export ``run_path``; returns ``output``, ``format``, ``rows``, ``signals``,
-    ``rate_hz``, ``start_s``, ``end_s``, ``size_bytes`` (and ``pa_full_scale`` for
-    PCM WAV)."""
+    """Export ``run_path``; returns ``output``, ``format``, ``rows`` (samples read), ``signals``,
+    ``rate_hz``, ``start_s``, ``end_s``, ``size_bytes``, ``gaps`` (and ``pa_full_scale`` for
+    PCM WAV, ``silence_samples`` for WAV)."""
     if to not in FORMATS:
         raise ParameterError("to", to, " | ".join(FORMATS))
     if wav_format not in WAV_FORMATS:
@@ -74,16 +82,17 @@ def export(
     t1 = end_s if end_s is not None else max(duration, 0.0) + 1.0  # +1 s: whatever follows
 
     out = Path(out)
-    windows = lambda: _windows(run, topic, names, t0, t1)  # noqa: E731
+    holes: list[tuple[float, float]] = []
+    windows = lambda holes=None: _windows(run, topic, names, t0, t1, rate, holes)  # noqa: E731
     with outputs.atomic_output(out, inputs=(src,), force=force) as tmp:
         if to == "csv":
-            rows = _csv(tmp, windows(), names)
+            rows = _csv(tmp, windows(holes), names)
             extra: dict[str, float | None] = {}
         elif to == "parquet":
-            rows = _parquet(tmp, windows(), names)
+            rows = _parquet(tmp, windows(holes), names)
             extra = {}
         else:
-            rows, extra = _wav(tmp, windows, names[0], rate, wav_format)
+            rows, extra = _wav(tmp, windows, names[0], rate, wav_format, t0, holes)
         if start_s is None and end_s is None:
             _check_rows(run, topic, rows)
     return {
@@ -95,8 +104,21 @@ def export(
         "start_s": t0,
         "end_s": end_s,
         "size_bytes": out.stat().st_size,
+        "gaps": _gaps(run, holes, rate, t0, t1),
         **extra,
     }
+
+
+def _gaps(run: Run, holes: list[tuple[float, float]], rate: float, t0: float, t1: float) -> list[dict]:
+    """The holes seen in the exported samples, plus the recorded gaps in ``[t0, t1)`` none of them covers
+    (a lost end of the run: no sample follows it)."""
+    spans = list(holes)
+    for g in run.gaps:
+        a, b = float(g["start_s"]), float(g["end_s"])
+        if a < t1 and b > t0 and not any(a < hb and b > ha for ha, hb in holes):
+            spans.append((max(a, t0), min(b, t1)))
+    return [{"start_s": a, "end_s": b, "duration_s": b - a, "samples": round((b - a) * rate)}
+            for a, b in sorted(spans)]
 
 
 def _check_rows(run: Run, topic: str, rows: int) -> None:
@@ -139,9 +161,11 @@ def _rate(run: Run, topic: str) -> float:
     raise InputFileError(f"{run.path}: {topic} has no sample rate")
 
 
-def _windows(run: Run, topic: str, names, t0: float, t1: float):
-    """Yield ``(t_s, {name: array})`` over successive 10 s windows."""
+def _windows(run: Run, topic: str, names, t0: float, t1: float, rate: float, holes: list | None = None):
+    """Yield ``(t_s, {name: array})`` over successive 10 s windows; append the ``(start_s, end_s)`` of
+    each hole in the samples (from ``t0`` on) to ``holes``."""
     a = t0
+    last = t0 - 1.0 / rate  # a sample at t0 follows it without a hole
     while a < t1:
         b = min(a + _WINDOW_S, t1)
         ts: list[np.ndarray] = []
@@ -151,7 +175,11 @@ def _windows(run: Run, topic: str, names, t0: float, t1: float):
             for k in names:
                 parts[k].append(arrays[k])
         if ts:
-            yield np.concatenate(ts), {k: np.concatenate(v) for k, v in parts.items()}
+            t = np.concatenate(ts)
+            if holes is not None:
+                holes.extend(jumps(t, rate, before=last))
+            last = float(t[-1])
+            yield t, {k: np.concatenate(v) for k, v in parts.items()}
         a = b
 
 
@@ -183,7 +211,9 @@ def _parquet(path: Path, windows, names) -> int:
     return rows
 
 
-def _wav(path: Path, windows, name: str, rate: float, fmt: str):
+def _wav(path: Path, windows, name: str, rate: float, fmt: str, t0: float, holes: list):
+    """Write the WAV; returns ``(samples read, extra)``.  Holes become silence: frame ``k`` always
+    holds the sample of index ``ceil(t0 * fs) + k``, so the WAV keeps the run's timeline."""
     fs = int(round(rate))
     if abs(fs - rate) > 1e-9 * rate or fs <= 0:
         raise ParameterError("sample rate", rate, "an integer number of Hz for WAV")
@@ -199,23 +229,30 @@ def _wav(path: Path, windows, name: str, rate: float, fmt: str):
         scale = 0.99 * 32767.0 / peak if peak > 0 else 1.0
         extra = {"pa_full_scale": (32767.0 / scale) if peak > 0 else None, "peak_pa": peak}
     width = 2 if fmt == "pcm16" else 4
-    n = 0
+    n = read = 0
+    first = int(np.ceil(t0 * fs - 1e-6))  # the index of frame 0
     with open(path, "wb") as f:
         f.write(_wav_header(fs, width, fmt, 0))
-        for _, arrays in windows():
+        for t, arrays in windows(holes):
             a = np.asarray(arrays[name], np.float64)
             a = np.where(np.isfinite(a), a, 0.0)
             if fmt == "pcm16":
                 data = np.clip(np.round(a * scale), -32768, 32767).astype("<i2")
             else:
                 data = a.astype("<f4")
+            read += len(data)
+            frames = np.rint(t * fs).astype(np.int64) - first - n  # where each sample goes from here on
+            if len(frames) and (frames[0] != 0 or frames[-1] != len(frames) - 1):  # a hole: silence in it
+                padded = np.zeros(int(frames[-1]) + 1, data.dtype)
+                padded[frames] = data
+                data = padded
             n += len(data)
             if n * width > 0xFFFFFFFF - 64:
                 raise ParameterError("window", f"{n / fs:g} s", "less than 4 GiB of WAV data: export a shorter window")
             f.write(data.tobytes())
         f.seek(0)
         f.write(_wav_header(fs, width, fmt, n))
-    return n, extra
+    return read, {**extra, "silence_samples": n - read}
 
 
 def _wav_header(fs: int, width: int, fmt: str, n: int) -> bytes:

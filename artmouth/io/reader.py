@@ -89,6 +89,8 @@ def check_mcap(path: Path) -> int:
             tail = f.read(8)
     except OSError as e:
         raise InputFileError(f"{name}: cannot read: {e.strerror or one_line(e)}") from None
+    if size == 0:
+        raise InputFileError(f"{name}: empty file (0 bytes), not an MCAP file")
     if head != MAGIC:
         raise InputFileError(f"{name}: not an MCAP file (bad magic bytes)")
     if size < 16 or tail != MAGIC:
@@ -154,10 +156,34 @@ class Run:
     # ------------------------------------------------------------------ summary
     @property
     def status(self) -> str:
-        """``complete`` / ``interrupted`` / ``aborted`` / ``crashed`` (recovered file)."""
+        """``complete`` / ``interrupted`` / ``aborted`` as the run ended; for a file rebuilt by
+        ``artmouth recover``: ``crashed`` (the writer died, the data are whole up to where they stop)
+        or ``recovered`` (the data have a hole: see :attr:`gaps`)."""
         if self.run_end is None:
             return "crashed"
         return str(self.run_end.get("status", "unknown"))
+
+    @property
+    def gaps(self) -> list[dict]:
+        """Holes ``artmouth recover`` found in the data (``start_s``, ``end_s``, ``duration_s``,
+        ``control_samples``, ``cause``); empty for a file as its writer finished it."""
+        gaps = (self.run_end or {}).get("gaps")
+        return list(gaps) if isinstance(gaps, list) else []
+
+    def corrupt_chunks(self) -> list[dict]:
+        """Read every chunk (decompress, CRC): one dict per unreadable one, ``offset`` (byte),
+        ``start_s`` / ``end_s`` (the span of its messages, s since the run start) and ``error``."""
+        bad = []
+        with open(self.path, "rb") as f:
+            for ci in sorted(self._summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+                try:
+                    _chunk_data(f, ci.chunk_start_offset)
+                except Exception as e:  # noqa: BLE001 - any failure means a damaged chunk
+                    bad.append({"offset": ci.chunk_start_offset,
+                                "start_s": (ci.message_start_time - self.start_ns) / 1e9,
+                                "end_s": (ci.message_end_time - self.start_ns) / 1e9,
+                                "error": _chunk_problem(e)})
+        return bad
 
     @property
     def duration_s(self) -> float:
@@ -388,6 +414,7 @@ class Run:
             "size_bytes": self.size_bytes,
             "integrity": list(self.integrity),
             "status": self.status,
+            "gaps": self.gaps,
             "duration_s": self.duration_s,
             "start_ns": self.start_ns,
             "start_time_utc": self.recording.get("start_time_utc"),
@@ -474,30 +501,40 @@ def _cross_check(f, summary, size: int) -> list[str]:
     return problems
 
 
+def _chunk_data(f, offset: int) -> bytes:
+    """The records of the chunk at ``offset``, decompressed and checked (size, CRC); raises on damage."""
+    f.seek(offset)
+    op, length = _REC_HEAD.unpack(f.read(9))
+    if op != 0x06:
+        raise ValueError(f"expected a chunk record, found opcode {op:#x}")
+    chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
+    if chunk.compression == "zstd":
+        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+    elif chunk.compression == "":
+        data = chunk.data
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.decompress(chunk.data)
+    else:
+        raise ValueError(f"unsupported compression {chunk.compression!r}")
+    if len(data) != chunk.uncompressed_size:
+        raise ValueError("uncompressed size mismatch")
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise ValueError("CRC mismatch")
+    return data
+
+
+def _chunk_problem(e: Exception) -> str:
+    return f"{type(e).__name__}: {one_line(e)}"
+
+
 def _read_chunk(f, offset: int, name: str) -> bytes:
     try:
-        f.seek(offset)
-        op, length = _REC_HEAD.unpack(f.read(9))
-        if op != 0x06:
-            raise ValueError(f"expected a chunk record, found opcode {op:#x}")
-        chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
-        if chunk.compression == "zstd":
-            data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-        elif chunk.compression == "":
-            data = chunk.data
-        elif chunk.compression == "lz4":
-            import lz4.frame
-
-            data = lz4.frame.decompress(chunk.data)
-        else:
-            raise ValueError(f"unsupported compression {chunk.compression!r}")
-        if len(data) != chunk.uncompressed_size:
-            raise ValueError("uncompressed size mismatch")
-        if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-            raise ValueError("CRC mismatch")
-        return data
-    except Exception as e:  # noqa: BLE001
-        raise InputFileError(f"{name}: corrupt chunk at offset {offset} ({type(e).__name__}: {one_line(e)})") from None
+        return _chunk_data(f, offset)
+    except Exception as e:  # noqa: BLE001 - any failure means a damaged chunk
+        raise InputFileError(f"{name}: corrupt chunk at offset {offset} ({_chunk_problem(e)}); "
+                             f"`artmouth recover {name} FIXED.mcap` keeps the rest and marks the gap") from None
 
 
 def _read_message_index(f, offset: int, cid: int, name: str):

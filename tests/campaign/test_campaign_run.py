@@ -89,6 +89,9 @@ def test_damaged_points_are_redone(tmp_path):
     before = {p.name: p.stat().st_mtime_ns for p in jsons}
     r, _ = _run(f, out, "--workers", "1")
     assert r.exit_code == 0 and "3 points: 1 already done, 2 run, 0 failed" in r.output, r.output
+    said = [ln for ln in r.output.splitlines() if ln.startswith("warning: point ")]  # each damaged point said so
+    assert len(said) == 2 and any("integrity check" in ln for ln in said) \
+        and any("does not read back" in ln for ln in said) and all("run again" in ln for ln in said), r.output
     after = {p.name: p.stat().st_mtime_ns for p in (out / "points").glob("*.json")}
     assert sum(before[k] != after[k] for k in before) == 2
     df = pd.read_parquet(out / "results.parquet")

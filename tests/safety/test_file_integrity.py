@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 import pytest
-from corpus import make_good_run
+from corpus import make_good_run, run_bad_input_case
 from fixtures.synthetic_blocks import synthetic_blocks
+from mcap.reader import make_reader
 
 from artmouth.errors import InputFileError
 from artmouth.io import RunWriter, export, open_run, recover
@@ -122,6 +123,53 @@ def test_a_whole_run_export_never_writes_part_of_the_run(tmp_path, good):
     with pytest.raises(InputFileError, match="read 25000 of the 25500 samples"):
         export(run, "csv", out=tmp_path / "x.csv")
     assert not (tmp_path / "x.csv").exists()
+
+
+# ------------------------------------------------------------------ bad run files: one error line, nothing lost
+def _corrupt_chunk(data: bytes, tmp_path) -> bytes:
+    """``data`` with one byte flipped inside the compressed bytes of its first chunk."""
+    probe = tmp_path / "probe.mcap"
+    probe.write_bytes(data)
+    with open(probe, "rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    c = min(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+    probe.unlink()
+    bad = bytearray(data)
+    bad[c.chunk_start_offset + c.chunk_length - 50] ^= 0xFF
+    return bytes(bad)
+
+
+BAD_RUN_FILES = [
+    # id, args, files ("@corrupt": the good run with a corrupt chunk), substrings of the one error line
+    ("recover a sound file", ["recover", "{dir}/r.mcap", "{dir}/f.mcap"], {"r.mcap": "@run"},
+     ["{dir}/r.mcap", "nothing to recover", "complete and sound"]),
+    ("recover an empty file", ["recover", "{dir}/e.mcap", "{dir}/f.mcap"], {"e.mcap": b""},
+     ["{dir}/e.mcap", "empty file"]),
+    ("recover a header without data", ["recover", "{dir}/h.mcap", "{dir}/f.mcap"], {"h.mcap": "@header"},
+     ["{dir}/h.mcap", "nothing to recover"]),
+    ("recover a directory", ["recover", "{dir}/d", "{dir}/f.mcap"], {"d/keep": "x"}, ["{dir}/d", "directory"]),
+    ("recover with nothing to recover over a file (--force)", ["recover", "{dir}/h.mcap", "{dir}/f.mcap", "--force"],
+     {"h.mcap": "@header", "f.mcap": "@run"}, ["{dir}/h.mcap", "nothing to recover"]),
+    ("inspect an empty file", ["inspect", "{dir}/e.mcap"], {"e.mcap": b""}, ["{dir}/e.mcap", "empty file"]),
+    ("export an empty file", ["export", "{dir}/e.mcap", "--to", "csv", "-o", "{dir}/o.csv"], {"e.mcap": b""},
+     ["{dir}/e.mcap", "empty file"]),
+    ("export a run with a corrupt chunk", ["export", "{dir}/c.mcap", "--to", "csv", "-o", "{dir}/o.csv"],
+     {"c.mcap": "@corrupt"}, ["{dir}/c.mcap", "corrupt chunk at offset", "artmouth recover"]),
+    ("export wav of a run with a corrupt chunk", ["export", "{dir}/c.mcap", "--to", "wav", "-o", "{dir}/o.wav"],
+     {"c.mcap": "@corrupt"}, ["{dir}/c.mcap", "corrupt chunk at offset", "artmouth recover"]),
+]
+
+
+@pytest.mark.parametrize("name,args,files,needles", BAD_RUN_FILES, ids=[c[0] for c in BAD_RUN_FILES])
+def test_bad_run_files_give_one_error_line(tmp_path, good, name, args, files, needles):
+    """Exit 2, one ``error:`` line naming the file, no traceback, inputs unchanged, no output left."""
+    _, data = good
+    special = {"@corrupt": _corrupt_chunk(data, tmp_path), "@header": data[:200]}
+    files = {k: special.get(v, v) if isinstance(v, str) else v for k, v in files.items()}
+    run_bad_input_case(tmp_path, data, args, files, 2, needles, how="in-process")  # checks the old files kept
+    assert not list(tmp_path.glob("*.partial")) and not list(tmp_path.glob("o.*"))
+    assert (tmp_path / "f.mcap").exists() == ("f.mcap" in files)
 
 
 # ------------------------------------------------------------------ the writer's backlog and SIGKILL
