@@ -9,6 +9,7 @@ time or time_s) and one column per channel.
 from __future__ import annotations
 
 import re
+import struct
 import wave
 from pathlib import Path
 
@@ -49,11 +50,58 @@ def _scale(value: float, option: str) -> float:
     return v
 
 
+def check_wav_length(path: str | Path) -> None:
+    """Refuse a WAV whose header declares more sample data than the file holds (a recording or copy cut
+    short): the RIFF (or RIFX, RF64 with its ``ds64`` sizes) ``data`` chunk size against the file size.
+    scipy warns and libsndfile clamps silently: either would analyse the part as if it were the whole."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as f:
+            size = f.seek(0, 2)
+            f.seek(0)
+            head = f.read(12)
+            if len(head) < 12 or head[8:12] != b"WAVE" or head[:4] not in (b"RIFF", b"RIFX", b"RF64"):
+                return  # not a RIFF WAV: the reader says what it is
+            end = "<" if head[:4] != b"RIFX" else ">"
+            pos, ds64_data, block_align, rate = 12, None, 0, 0
+            while pos + 8 <= size:
+                f.seek(pos)
+                cid, n = struct.unpack(end + "4sI", f.read(8))
+                body = f.read(min(n, 28))
+                if cid == b"ds64" and len(body) >= 16:
+                    ds64_data = struct.unpack("<Q", body[8:16])[0]
+                elif cid == b"fmt " and len(body) >= 14:
+                    rate = struct.unpack(end + "I", body[4:8])[0]
+                    block_align = struct.unpack(end + "H", body[12:14])[0]
+                elif cid == b"data":
+                    declared = ds64_data if head[:4] == b"RF64" and n == 0xFFFFFFFF and ds64_data else n
+                    held = size - (pos + 8)
+                    if held < declared:
+                        raise InputFileError(f"truncated WAV file {p.name}: its header declares "
+                                             f"{_wav_amount(declared, block_align, rate)} of samples, the file "
+                                             f"holds {_wav_amount(held, block_align, rate)} (a recording or copy "
+                                             "cut short?)")
+                    return
+                pos += 8 + n + (n & 1)
+    except FileNotFoundError:
+        raise InputFileError(f"recording not found: {p}") from None
+    except OSError as e:
+        raise InputFileError(f"cannot read {p}: {e.strerror or e}") from None
+
+
+def _wav_amount(n_bytes: int, block_align: int, rate: int) -> str:
+    if block_align and rate:
+        return f"{n_bytes // block_align} frames ({n_bytes // block_align / rate:.4g} s)"
+    return f"{n_bytes} bytes"
+
+
 def read_wav(path: str | Path) -> tuple[float, np.ndarray]:
-    """``(rate_hz, samples[n, channels])`` normalised to full scale (float64)."""
+    """``(rate_hz, samples[n, channels])`` normalised to full scale (float64); a WAV cut short is refused
+    (:func:`check_wav_length`)."""
     from scipy.io import wavfile
 
     p = Path(path)
+    check_wav_length(p)
     try:
         rate, data = wavfile.read(p, mmap=False)
     except FileNotFoundError:
@@ -79,6 +127,12 @@ def read_wav(path: str | Path) -> tuple[float, np.ndarray]:
 
 def read_csv(path: str | Path) -> tuple[float, np.ndarray, list[str]]:
     """``(rate_hz, samples[n, channels], channel_names)`` of a CSV with a time column."""
+    rate, values, names, _ = read_csv_timed(path)
+    return rate, values, names
+
+
+def read_csv_timed(path: str | Path) -> tuple[float, np.ndarray, list[str], float]:
+    """:func:`read_csv` and the time of the first sample (s, the file's clock)."""
     import pandas as pd
 
     p = Path(path)
@@ -105,7 +159,7 @@ def read_csv(path: str | Path) -> tuple[float, np.ndarray, list[str]]:
     step = float(np.median(dt))
     if step <= 0 or np.max(np.abs(dt - step)) > 0.01 * step:
         raise InputFileError(f"CSV {p.name}: times are not evenly spaced (median step {step:g} s)")
-    return 1.0 / step, values[:, 1:], cols[1:]
+    return 1.0 / step, values[:, 1:], cols[1:], float(t[0])
 
 
 def load_recording(path: str | Path, *, acoustic_channel: int = 0, mouth_channel: int = 1,

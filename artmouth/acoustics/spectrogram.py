@@ -40,7 +40,8 @@ def spectrogram(x: np.ndarray, rate_hz: float, f1_hz: float, fmax_hz: float,
                 window_periods: float = 16.0, hop_periods: float = 4.0,
                 window: str = "blackmanharris") -> Spectrogram:
     """Amplitude spectrogram of ``x`` (Pa) up to ``fmax_hz``, computed in float32."""
-    sft = make_stft(rate_hz, f1_hz, window_periods, hop_periods, window, fast_len=True)
+    sft = make_stft(rate_hz, f1_hz, window_periods, hop_periods, window, fast_len=True,
+                    option="detect_window_periods")
     n_bins = min(sft.f_pts, int(np.ceil(fmax_hz / sft.delta_f)) + 2)
     t, amp = amplitude_frames(sft, x, slice(0, n_bins), dtype=np.float32)
     w = np.asarray(sft.win).real

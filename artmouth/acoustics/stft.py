@@ -16,19 +16,32 @@ import scipy.fft
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy.signal import ShortTimeFFT, get_window
 
-from artmouth.errors import ArtmouthError
+from artmouth.errors import ArtmouthError, ParameterError
 
 #: Reference pressure for dB levels (Pa).
 P_REF_PA = 20e-6
 _CHUNK_SAMPLES = 4_000_000  # samples per FFT chunk (bounds memory)
+#: The longest FFT an analysis window may need (window samples times the zero padding): 2^22 points, i.e.
+#: 32 MiB per transformed frame (complex128 half spectrum) and a window of at most 2^22 samples held.
+MAX_FFT_POINTS = 1 << 22
 
 
 def make_stft(rate_hz: float, f1_hz: float, window_periods: float, hop_periods: float,
-              window: str, oversample: int = 1, fast_len: bool = False) -> ShortTimeFFT:
+              window: str, oversample: int = 1, fast_len: bool = False,
+              option: str = "window_periods") -> ShortTimeFFT:
     """A ShortTimeFFT whose window spans ``window_periods`` periods of f1 and whose
     hop is ``hop_periods`` periods (both rounded to whole samples); the FFT length is
-    ``oversample`` times the window (rounded up to a fast length if ``fast_len``)."""
+    ``oversample`` times the window (rounded up to a fast length if ``fast_len``).
+
+    The FFT length is at most :data:`MAX_FFT_POINTS` (the memory bound); a longer window
+    raises :class:`ParameterError` naming ``option`` and the largest window allowed."""
     period = rate_hz / f1_hz
+    longest = MAX_FFT_POINTS // oversample  # samples; a power of two: next_fast_len keeps it
+    if not window_periods * period <= longest - 0.5:
+        raise ParameterError(option, window_periods,
+                             f"at most {int((longest - 0.5) / period)} periods of f1 = {f1_hz:g} Hz at "
+                             f"{rate_hz:g} Hz: a window of at most {longest} samples (zero-padded "
+                             f"{oversample}x to 2^22 FFT points, the memory bound)")
     n = max(4, int(round(window_periods * period)))
     hop = max(1, int(round(hop_periods * period)))
     mfft = n * oversample

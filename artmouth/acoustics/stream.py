@@ -396,7 +396,7 @@ class StreamAnalyzer:
         if fmax >= fs / 2:
             fmax = fs / 2
         sd = make_stft(fs, f1, s.detect_window_periods, s.detect_hop_periods, s.detect_window,
-                       fast_len=True)
+                       fast_len=True, option="detect_window_periods")
         self.n_bins = min(sd.f_pts, int(np.ceil(fmax / sd.delta_f)) + 2)
         w = np.asarray(sd.win).real
         self.enbw = float(len(w) * np.sum(w**2) / np.sum(w) ** 2 * (sd.mfft / len(w)))
@@ -651,12 +651,14 @@ def _jet(t, pm, f1, W, rho) -> JetFrames:
 def iter_wav_blocks(path: str | Path, block_frames: int = 1 << 18):
     """``(rate_hz, samples[n, channels])`` blocks of a WAV file, normalised as
     :func:`.readers.read_wav` does (integer full scale to [-1, 1), floats as they
-    are). 24-bit files, which cannot be mapped, are read whole."""
+    are). 24-bit files, which cannot be mapped, are read whole; a file shorter than its
+    header says is refused (:func:`.readers.check_wav_length`)."""
     from scipy.io import wavfile
 
-    from .readers import read_wav
+    from .readers import check_wav_length, read_wav
 
     p = Path(path)
+    check_wav_length(p)  # a file cut short is refused, not analysed as if whole
     try:
         rate, mm = wavfile.read(p, mmap=True)
     except ValueError:

@@ -91,7 +91,8 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
               help="Pa per unit (per full scale for integer WAV).")
 @click.option("--pm-from", "pm_from", type=click.Path(dir_okay=False, path_type=Path), default=None,
               help="For a WAV/CSV of the acoustic pressure only (e.g. from `export --to wav`): the MCAP run "
-                   "that gives the mouth pressure, f1, W and rho.")
+                   "that gives the mouth pressure, f1, W and rho. A WAV starts at the run's t = 0, a CSV's times "
+                   "are the run's clock; they must overlap the run (the shared span is analysed).")
 @click.option("--f1", "f1_hz", type=float, help="First pipe-mode frequency (Hz).")
 @click.option("--fingering", help="Fingering note (e.g. G4) giving f1 when --f1 is absent.")
 @click.option("--W", "--w", "W_m", type=float, help="Flue exit to labium distance (m).")
@@ -99,7 +100,8 @@ def _save_figures(result, figures: Path, force: bool, inputs) -> list[Path]:
 @click.option("--modes", "modes_text", help="Mode frequencies (Hz), comma separated, for "
               "inharmonic fingerings; default k*f1.")
 @click.option("--window-periods", type=float, default=1.0, show_default=True,
-              help="Amplitude STFT window in periods of f1.")
+              help="Amplitude STFT window in periods of f1. At most 2^20 samples (zero-padded 4x to 2^22 FFT "
+                   "points: the memory bound), e.g. 8220 periods at 50 kHz with f1 = 392 Hz.")
 @click.option("--json", "json_out", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the results as JSON to this file ('-' for stdout).")
 @click.option("--figures", type=click.Path(file_okay=False, path_type=Path),
@@ -130,7 +132,8 @@ def analyze(recording, acoustic_channel, mouth_channel, acoustic_scale, mouth_sc
             rec = recording_with_mouth_from_run(recording, pm_from, acoustic_channel=acoustic_channel,
                                                 acoustic_scale=acoustic_scale, f1_hz=f1_hz, W_m=W_m,
                                                 rho_kg_m3=rho, fingering=fingering,
-                                                mode_frequencies_hz=_modes(modes_text))
+                                                mode_frequencies_hz=_modes(modes_text),
+                                                on_warning=lambda m: click.echo(f"warning: {m}", err=True))
             result = analyze_recording(rec, settings)
         else:
             result = analyze_any(recording, settings, acoustic_channel=acoustic_channel,

@@ -20,7 +20,7 @@ import click
 import numpy as np
 
 from artmouth.commands.oneline import OneLineGroup
-from artmouth.errors import ArtmouthError
+from artmouth.errors import ArtmouthError, ParameterError
 
 CYCLES_480 = 480e6 / 25e3  #: cycles of a 480 MHz M7 per 40 us control period
 BOARDS = {"pil": ("pil-sh", "pil"), "nucleo-h743": ("nucleo-h743",)}
@@ -54,8 +54,10 @@ def truncate_plan(plan, seconds: float):
     left): the run lasts at least ``seconds`` unless it ends early (a trip)."""
     from artmouth.regulate.targets import PiecewiseLinear
 
-    if not seconds > 0:
-        raise ArtmouthError(f"--seconds must be > 0, got {seconds:g}")
+    period = 1.0 / plan.rig.loop.control_rate_hz
+    if not seconds >= period:
+        raise ParameterError("--seconds", seconds, f"at least one control period, {period:g} s (a comparison "
+                             "needs a sample of each run)")
     out, t = [], 0.0
     for seg in plan.segments:
         left = seconds - t
@@ -135,10 +137,10 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
     from artmouth.rig.factory import make_rig
 
     make_target = TRANSPORTS[transport][0]
-    fwbuild.require_tools(make_target)  # one error line naming what to install
     loaded = load_protocol(protocol)
     full = make_plan(loaded.protocol)
-    plan = truncate_plan(full, seconds)
+    plan = truncate_plan(full, seconds)  # the arguments are checked before the tools
+    fwbuild.require_tools(make_target)  # one error line naming what to install
     seed = loaded.protocol.seed if seed is None else seed
     notes = []
     stalls = [f for f in loaded.protocol.faults if f.type == "stall" and f.at_s < seconds]
@@ -232,6 +234,19 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
     return out
 
 
+def _json_ready(x):
+    """``x`` as strict JSON values: numpy scalars as numbers, a NaN or infinity (not measured) as null."""
+    if isinstance(x, dict):
+        return {k: _json_ready(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_json_ready(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
+
+
 @firmware.command("virtual-board")
 @click.option("--link", type=click.Path(dir_okay=False), default=None,
               help="Create a symlink to the board's pseudo-terminal here (then --target serial:LINK).")
@@ -270,7 +285,9 @@ def virtual_board_command(link, protocol, seed, speed, lib, fault, status):
 
 @firmware.command("verify")
 @click.argument("protocol")
-@click.option("--seconds", type=float, default=2.0, show_default=True, help="Run the protocol's first S seconds.")
+@click.option("--seconds", type=float, default=2.0, show_default=True,
+              help="Run the protocol's first S seconds: at least one control period (40 us at 25 kHz), so that "
+                   "both runs have a sample to compare; at most the protocol's length is run.")
 @click.option("--transport", type=click.Choice(["semihosting", "uart"]), default="semihosting", show_default=True)
 @click.option("--no-count", is_flag=True, help="Do not count the firmware's instructions (TCG plugin).")
 @click.option("--json", "as_json", is_flag=True, help="Print the result as JSON.")
@@ -282,7 +299,7 @@ def verify_command(protocol, seconds, transport, no_count, as_json):
     r = verify(protocol, seconds, transport=transport, count_instructions=not no_count)
     ok = r["max_command_diff_lsb"] <= 1.0 and abs(r["mean_error_diff_pa"]) <= 0.05 and r["same_trip"]
     if as_json:
-        click.echo(json.dumps(r, indent=2, default=float))
+        click.echo(json.dumps(_json_ready(r), indent=2, allow_nan=False))
     else:
         click.echo(f"{r['protocol']}: first {seconds:g} s, {r['samples']} samples; "
                    f"firmware {r['firmware'].get('board')} "

@@ -8,6 +8,7 @@ import sys
 import click
 
 from artmouth.commands.oneline import OneLineGroup
+from artmouth.errors import ArtmouthError
 
 
 @click.group(cls=OneLineGroup)
@@ -113,10 +114,21 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
         server = LiveServer(host=host, port=port)
         click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket)", err=True)
     bar = None if quiet else ProgressBar(loaded.name)
+    end = _run_end()
     try:
         result = run_protocol(loaded, output=output, seed=seed, force=force, target=target, on_progress=bar,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True),
-                              subscribers=(server,) if server is not None else ())
+                              subscribers=(server, end) if server is not None else (end,))
+    except ArtmouthError as exc:
+        if end.doc is None or end.doc.status != "aborted":
+            raise
+        if bar is not None:
+            bar.close()
+            bar = None
+        # the engine ended the run (valve in its fail-safe state, file finished) and re-raised: a run that
+        # ended aborted, as its file says, not a bad input
+        click.echo(f"aborted: {' '.join(str(exc).split())}")
+        sys.exit(end.doc.exit_code)
     finally:
         if bar is not None:
             bar.close()
@@ -144,6 +156,20 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
                    f"exit code {result.exit_code} as the file says", err=True)
     if result.exit_code:
         sys.exit(result.exit_code)
+
+
+def _run_end():
+    """A subscriber keeping the run's last document (``.doc``): how the engine ended the run, also when
+    an error is re-raised after it."""
+    from artmouth.engine.core import Stop, Subscriber
+
+    class RunEnd(Subscriber):
+        doc: Stop | None = None
+
+        def stop(self, doc: Stop) -> None:
+            self.doc = doc
+
+    return RunEnd()
 
 
 def _model_line(plan) -> str:

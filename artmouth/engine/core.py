@@ -220,7 +220,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
     if not safety.interlocks:
         out.event("warning", 0.0, interlocks=False,
                   message=("interlocks are off (safety.interlocks: false): no trip will close the valve; a run "
-                           f"that exceeds max_pressure_pa = {safety.max_pressure_pa:g} Pa ends aborted"))
+                           f"that exceeds safety.max_pressure_pa = {safety.max_pressure_pa:g} Pa ends aborted"))
     faults = FaultSchedule(list(plan.protocol.faults), rate)
     tracking = TrackingMonitor(safety.track_error_pa, safety.track_time_s, rate)
     abort: list[str] = []
@@ -302,7 +302,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
             out.event("valve_not_closed", t_end, **valve)
             status, reason = ("aborted", message) if status != "aborted" else (status, f"{reason}; {message}")
         if not safety.interlocks and peak[0] > safety.max_pressure_pa and status == "complete":
-            status, reason = "aborted", (f"max_pressure_pa = {safety.max_pressure_pa:g} Pa exceeded with the "
+            status, reason = "aborted", (f"safety.max_pressure_pa = {safety.max_pressure_pa:g} Pa exceeded with the "
                                          f"interlocks off ({peak[0]:.1f} Pa at t = {peak[1]:.3f} s)")
         if status == "complete" and stop.set:  # a signal before the Stop makes the run interrupted
             name = signal.Signals(cast(int, stop.signum)).name  # stop.set: a signal number is recorded
@@ -352,8 +352,9 @@ def _at_flow_limit(rig: EngineRig, block: SignalBlock) -> str:
     ceiling = rig.flow_limit_command_v()
     if ceiling is None or block.control["command_v"][-1] < ceiling - 1e-3:
         return ""
-    return (f"; the command is at the flow-limit interlock ({ceiling:.3f} V: the flow that holds max_pressure_pa "
-            f"through the declared load): declare a leak (rig.load.leak_area_m2) or raise max_pressure_pa")
+    return (f"; the command is at the flow-limit interlock ({ceiling:.3f} V: the flow that holds "
+            f"safety.max_pressure_pa through the declared load): declare a leak (rig.load.leak_area_m2) or raise "
+            f"safety.max_pressure_pa")
 
 
 def _apply_fault(rig: EngineRig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:

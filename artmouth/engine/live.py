@@ -36,7 +36,10 @@ host is given explicitly.
 from __future__ import annotations
 
 import json
+import logging
 import queue
+import re
+import sys
 import threading
 import time
 from types import ModuleType
@@ -85,7 +88,43 @@ def _foxglove() -> ModuleType:
         import foxglove
     except ImportError:
         raise ArtmouthError("--live needs the Foxglove SDK: pip install foxglove-sdk") from None
+    _quiet_sdk_log()
     return foxglove
+
+
+class _OneLinePerClient(logging.Handler):
+    """The Foxglove SDK's log (Python ``logging``, logger ``foxglove``) on stderr as ``warning: live view: ...``,
+    one line per client at most: a viewer that leaves while messages go out to it makes the SDK log every
+    failed send ("Broken pipe"), thousands of lines."""
+
+    _CLIENT = re.compile(r"client (\[[^\]]*\]:\d+|[^\s\[\]:]+:\d+)")
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.reported: set[str] = set()
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            message = " ".join(record.getMessage().split())
+            m = self._CLIENT.search(message)
+            if m is not None:
+                if m.group(1) in self.reported:
+                    return
+                self.reported.add(m.group(1))
+            sys.stderr.write(f"warning: live view: {message}\n")
+        except Exception:  # noqa: BLE001 - logging must never fail the server's thread
+            self.handleError(record)
+
+
+_SDK_LOG = _OneLinePerClient()
+
+
+def _quiet_sdk_log() -> None:
+    """Route the SDK's log through :class:`_OneLinePerClient` (once per process)."""
+    logger = logging.getLogger("foxglove")
+    if _SDK_LOG not in logger.handlers:
+        logger.addHandler(_SDK_LOG)
+        logger.propagate = False  # not also through the root logger's handlers (or Python's last resort)
 
 
 class LiveServer(Subscriber):

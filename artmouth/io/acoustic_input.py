@@ -12,6 +12,7 @@ signals are cut to their common start; ``meta["t0_s"]`` keeps that start.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 from typing import cast
 
@@ -262,31 +263,57 @@ _MCAP_KEYS = ("f1_hz", "W_m", "rho_kg_m3", "fingering", "mode_frequencies_hz")
 
 
 def recording_with_mouth_from_run(path: str | Path, run_path: str | Path, *, acoustic_channel: int = 0,
-                                  acoustic_scale: float = 1.0, **overrides) -> Recording:
+                                  acoustic_scale: float = 1.0, on_warning: Callable[[str], None] | None = None,
+                                  **overrides) -> Recording:
     """The acoustic pressure of a WAV or CSV (``artmouth export --to wav`` writes one, or a separate
     recorder) with the mouth pressure, f1, W and rho of the MCAP run it was recorded with.
 
-    Both start at the run's t = 0; an integer WAV is normalised to full scale, so give
-    ``acoustic_scale`` (Pa at full scale: ``export`` prints it), or export ``--wav-format float32``.
+    A WAV starts at the run's t = 0; a CSV's time column is read on the run's clock (s). Both signals
+    are cut to the time span they share; spans that do not overlap are refused, and a WAV (or a CSV
+    starting at 0) whose duration differs from the run's by more than 1 % is reported through
+    ``on_warning``. Each keeps its own sample rate. An integer WAV is normalised to full scale, so
+    give ``acoustic_scale`` (Pa at full scale: ``export`` prints it), or export ``--wav-format float32``.
     """
     import dataclasses
 
-    from artmouth.acoustics.readers import _scale, read_csv, read_wav
+    from artmouth.acoustics.readers import _scale, read_csv_timed, read_wav
 
     p = Path(path)
     if not p.exists():
         raise InputFileError(f"recording not found: {p}")
     if p.suffix.lower() == ".wav":
         rate, data = read_wav(p)
+        start = 0.0
     elif p.suffix.lower() in (".csv", ".txt"):
-        rate, data, _ = read_csv(p)
+        rate, data, _, start = read_csv_timed(p)
     else:
         raise InputFileError(f"{p}: --pm-from takes a WAV or CSV recording, got {p.suffix or 'no suffix'}")
     if not 0 <= acoustic_channel < data.shape[1]:
         raise InputFileError(f"{p}: --acoustic-channel {acoustic_channel} does not exist "
                              f"(the file has {data.shape[1]} channel(s))")
     run = _open(Path(run_path))
-    base = recording_from_run(run, source=str(run_path), **overrides)
+    try:
+        base = recording_from_run(run, source=str(run_path), **overrides)
+    finally:
+        close = getattr(run, "close", None)
+        if callable(close):
+            close()
     acoustic = data[:, acoustic_channel] * _scale(acoustic_scale, "--acoustic-scale")
-    return dataclasses.replace(base, acoustic_pa=np.ascontiguousarray(acoustic, dtype=np.float64),
-                               acoustic_rate_hz=float(rate), source=f"{p} (mouth pressure from {run_path})")
+    t0 = float(base.meta["t0_s"])
+    run_s, rec_s = len(base.mouth_pa) / base.mouth_rate_hz, len(acoustic) / rate
+    lo, hi = max(start, t0), min(start + rec_s, t0 + run_s)
+    if not hi > lo:
+        raise InputFileError(f"--pm-from {run_path}: the run spans {t0:.6g}..{t0 + run_s:.6g} s, {p.name} "
+                             f"{start:.6g}..{start + rec_s:.6g} s: they do not overlap (allowed: a recording "
+                             "during the run; a CSV's times are the run's clock, a WAV starts at its t = 0)")
+    if start == 0.0 and abs(rec_s - run_s) > 0.01 * run_s and on_warning is not None:
+        on_warning(f"{p.name} lasts {rec_s:.6g} s, the run {Path(run_path).name} {run_s:.6g} s "
+                   f"({100 * abs(rec_s - run_s) / run_s:.0f} % apart) and it has no time offset: both taken to "
+                   f"start at the run's t = 0, analysing the {hi - lo:.6g} s they share")
+    ia, ib = int(round((lo - start) * rate)), int(round((hi - start) * rate))
+    ma, mb = int(round((lo - t0) * base.mouth_rate_hz)), int(round((hi - t0) * base.mouth_rate_hz))
+    target = None if base.target_pa is None else base.target_pa[ma:mb]
+    return dataclasses.replace(base, acoustic_pa=np.ascontiguousarray(acoustic[ia:ib], dtype=np.float64),
+                               acoustic_rate_hz=float(rate), mouth_pa=base.mouth_pa[ma:mb], target_pa=target,
+                               meta={**base.meta, "t0_s": lo},
+                               source=f"{p} (mouth pressure from {run_path})")

@@ -176,7 +176,7 @@ def test_a_corrupted_telemetry_frame_ends_the_run_safe(board, tmp_path):
     b = board("--fault", "corrupt-telemetry:50")
     r = _run(f"serial:{b.link}", tmp_path / "r.mcap")
     assert r.exit_code == 3, r.output
-    assert "telemetry of entries" in r.output and r.output.count("error:") == 1
+    assert "telemetry of entries" in r.output and r.output.count("aborted:") == 1 and "error:" not in r.output
     run = open_run(tmp_path / "r.mcap")
     assert run.run_end["status"] == "aborted" and "telemetry" in run.run_end["reason"]
     fs = _events(run)["fail_safe"][0]

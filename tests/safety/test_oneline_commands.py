@@ -101,7 +101,7 @@ def test_command_list_shows_each_first_paragraph_on_one_line_and_hides_hidden():
     assert len(fit_line) <= 78
     r = CliRunner().invoke(campaign, ["--help"], terminal_width=80)  # a real group run on its own
     listed = r.output.split("Commands:\n")[1].splitlines()
-    assert [ln.split()[0] for ln in listed] == ["list", "report", "run", "validate"]
+    assert [ln.split()[0] for ln in listed] == sorted(campaign.commands)  # every sub-command, in order
     report_line = next(ln for ln in listed if ln.split()[0] == "report")
     assert report_line.split(None, 1)[1] == short_help(campaign.commands["report"], 78 - 6 - len("validate"))
 
