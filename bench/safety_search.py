@@ -288,8 +288,12 @@ def run_case(case: DrawnCase) -> CaseResult:
                               refusal_class=refusal_class(exc), tags=case.tags)
         return CaseResult(case.index, case.description, "error", line, wall, case.max_pressure_pa, tags=case.tags)
     wall = time.perf_counter() - t0
+    if not math.isfinite(peak.pm_max):  # no sample at all: nothing measured (reported as an error)
+        return CaseResult(case.index, case.description, "error", f"no sample ({result.status}: {result.reason})",
+                          wall, case.max_pressure_pa, tags=case.tags)
+    opening = peak.opening if math.isfinite(peak.opening) else None
     return CaseResult(case.index, case.description, result.status, result.reason, wall, case.max_pressure_pa,
-                      peak.pm_max, peak.pm_max / case.max_pressure_pa, peak.opening, tags=case.tags)
+                      peak.pm_max, peak.pm_max / case.max_pressure_pa, opening, tags=case.tags)
 
 
 def run_search(seed: int, n: int, level_bar: float, on_case=None) -> list[CaseResult]:
