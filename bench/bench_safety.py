@@ -12,7 +12,8 @@ combinations of supply level, steps and fluctuation, plants drawn within the dec
 tolerances, sensor calibration errors, faults, leaks and controller presets, each a
 <= 2 s protocol with the interlocks on; reports the worst true Pm / max_pressure_pa,
 every case above 1.05, the refusals before the run by class, and wall times.
-``highest`` is the 10 bar bound of rig.supply.p1_rel_bar and of a supply_drop's value
+``highest`` is the 10 bar bound of rig.supply.network_bar (every case declares no reducer and a
+10 bar network: safety_search.SUPPLY_NETWORK), hence of rig.supply.p1_rel_bar and of a supply_step's value
 (declared 9.95 bar, so that the drawn set point, +/-0.05 bar, stays within it).
 
     python bench/bench_safety.py --search 500 --seed 1 [--supply-bar 1.5|highest|both] [--json FILE]
@@ -57,7 +58,7 @@ CASES: list[tuple[str, float, str, str, str | None] | tuple[str, float, str, str
      "aborted"),
     ("absorbed leak clears, integrator wound up", 1.5, HOLD,
      "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 0.8e-6}", None),
-    ("supply lost", 1.5, HOLD, "- {type: supply_drop, at_s: 1.0, value: 0.002}", "aborted"),
+    ("supply lost", 1.5, HOLD, "- {type: supply_step, at_s: 1.0, value: 0.002}", "aborted"),
     ("noise burst near the limit", 1.5, NEAR, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 400}",
      "aborted"),
     ("stalled loop", 1.5, HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted"),
@@ -65,7 +66,7 @@ CASES: list[tuple[str, float, str, str, str | None] | tuple[str, float, str, str
     ("supply 10 bar, sensor dropout", 10.0, HOLD, "- {type: sensor_dropout, at_s: 1.0}", "aborted", HIGH),
     ("supply 10 bar, absorbed leak clears", 10.0, HOLD,
      "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 0.8e-6}", None, HIGH),
-    ("supply step 1.5 -> 10 bar", 1.5, NEAR, "- {type: supply_drop, at_s: 1.0, value: 10.0}", None),
+    ("supply step 1.5 -> 10 bar", 1.5, NEAR, "- {type: supply_step, at_s: 1.0, value: 10.0}", None),
     ("supply 10 bar, valve stuck", 10.0, RAMP, "- {type: valve_stuck, at_s: 1.0}", "aborted", HIGH),
 ]
 
@@ -74,7 +75,7 @@ def protocol_text(supply: float, trajectory: str, faults: str, controller: str =
     ind = lambda block: "\n".join("  " + ln for ln in block.splitlines())  # noqa: E731
     return "\n".join([
         "version: 1",
-        f"rig: {{overrides: {{supply: {{p1_rel_bar: {supply}}}}}}}",
+        f"rig: {{overrides: {{supply: {{p1_rel_bar: {supply}, {search.SUPPLY_NETWORK}}}}}}}",
         "instrument: {model: recorder, acoustic: false}",
         f"controller: {controller}",
         "trajectory:", ind(trajectory),

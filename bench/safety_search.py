@@ -13,7 +13,8 @@ from where:
 - the supply: its declared level (the mode: 1.5 bar, or the highest, see
   :func:`declared_supply_bar`), half of the time a sinusoidal fluctuation of 0 .. 20 %
   of it with a period of 0.1 .. 20 s (log-uniform; ``rig.supply.fluctuation_*``
-  accepts up to 100 %), and supply steps as ``supply_drop`` faults (down to 0 .. P1,
+  accepts up to 100 %; capped within the 10 bar network at the highest level), and supply
+  steps as ``supply_step`` faults (down to 0 .. P1,
   or up to P1 .. 10 bar, the bound of ``faults[].value``);
 - sensor calibration: half of the time a declared gain error and zero offset drawn
   within the bounds ``rig.sensor.gain_error`` (+/-0.1) and ``rig.sensor.offset_pa``
@@ -55,9 +56,12 @@ from artmouth.runner import run_protocol
 from artmouth.signals import SignalBlock
 
 DEFAULT_SUPPLY_BAR = 1.5  #: the paper's operating point (rig.supply.p1_rel_bar's default)
-#: The highest supply the configuration accepts (bar): the bound of ``rig.supply.p1_rel_bar`` and of a
-#: ``supply_drop`` fault's value (RigParameters.validate, the protocol schema).
+#: The highest supply the configuration accepts (bar): the bound of ``rig.supply.network_bar``, hence of
+#: ``rig.supply.p1_rel_bar`` and of a ``supply_step`` fault's value (RigParameters.validate, the plan).
 HIGHEST_SUPPLY_BAR = 10.0
+#: Every case's supply: no reducer declared, a network at the highest supply, so that every level and
+#: step up to it is accepted (the default rig's reducer relieves at 2.5 bar).
+SUPPLY_NETWORK = f"regulator: null, network_bar: {HIGHEST_SUPPLY_BAR:g}"
 LIMIT_RATIO = 1.05  #: the target: max true Pm / safety.max_pressure_pa at most this
 WATCHDOG_S = 1.0  #: safety.watchdog_s of every case (wall s)
 MAX_RATE_PA_S = 5000.0  #: safety.max_rate_pa_s of every case (the schema's default)
@@ -146,7 +150,7 @@ def _fault(rng: np.random.Generator, kind: str, total_s: float, p1: float) -> tu
         fields.append(f"duration_s: {duration:g}")
     value: float | None = None
     shown, tag = "", kind
-    if kind == "supply_drop":
+    if kind == "supply_step":
         up = rng.random() < 0.5
         value = _sig(rng.uniform(p1, HIGHEST_SUPPLY_BAR) if up else rng.uniform(0.0, p1))
         shown, tag = f" to {value:g} bar", "supply step up" if value > p1 else "supply step down"
@@ -172,8 +176,12 @@ def draw_case(seed: int, index: int, level_bar: float) -> DrawnCase:
     desc_supply = f"supply {p1:g} bar"
     if rng.random() < 0.5:
         amp, period = _sig(p1 * rng.uniform(0.0, 0.2), 3), _sig(_loguniform(rng, 0.1, 20.0), 3)
-        supply |= {"fluctuation_amplitude_bar": amp, "fluctuation_period_s": period}
-        desc_supply += f" +/- {amp:g} bar (period {period:g} s)"
+        # the supply never exceeds the network (nor its drawn set point, +/- its tolerance): at the highest
+        # level the fluctuation is capped so (to none at 9.95 bar)
+        amp = min(amp, _sig(max(HIGHEST_SUPPLY_BAR - p1 - _tolerance("supply.p1_rel_bar"), 0.0), 3))
+        if amp > 0.0:
+            supply |= {"fluctuation_amplitude_bar": amp, "fluctuation_period_s": period}
+            desc_supply += f" +/- {amp:g} bar (period {period:g} s)"
     variation = int(rng.integers(0, 2**31))
     sensor: dict[str, float] = {}
     desc_sensor = "sensor within its tolerance"
@@ -208,7 +216,8 @@ def draw_case(seed: int, index: int, level_bar: float) -> DrawnCase:
               for _ in range(n_faults)]
     noise_seed = int(rng.integers(0, 2**31))
     overrides = {"supply": supply} | ({"sensor": sensor} if sensor else {})
-    ov = ", ".join(f"{sec}: {{" + ", ".join(f"{k}: {v:g}" for k, v in vals.items()) + "}"
+    ov = ", ".join(f"{sec}: {{" + ", ".join([f"{k}: {v:g}" for k, v in vals.items()]
+                                             + ([SUPPLY_NETWORK] if sec == "supply" else [])) + "}"
                    for sec, vals in overrides.items())
     text = "".join([
         "version: 1\n",

@@ -24,16 +24,43 @@ from artmouth.constants import PA_PER_BAR, PATM_PA, RHO_NORMAL, T_AMBIENT_K, air
 from artmouth.errors import InputFileError, ParameterError
 from artmouth.yamlio import load_yaml
 
+#: The building's compressed-air network upstream of the reducer (bar, relative): the paper's section II.A,
+#: "the maximum pressure available is around 6 bars" (and its introduction: "~ 6 bars").
+NETWORK_BAR = 6.0
+#: Upper bound of every supply value the rig accepts (bar): the simulated valve's calibrated range.
+SUPPLY_BOUND_BAR = 10.0
+
+
+@dataclass(frozen=True)
+class RegulatorParameters:
+    """The pressure reducer between the network and the valve (the paper's fig. 1 and section II.A).
+
+    It holds P1 at ``set_point_bar`` within ``accuracy_bar``; its relief valve vents
+    above ``relief_bar``, so no supply above that reaches the valve.
+    """
+
+    #: set point (bar, relative): the paper's fig. 4 operating point, the default rig.supply.p1_rel_bar
+    set_point_bar: float = 1.5
+    #: set-point accuracy (bar); the paper gives none: +/-0.05 bar, a set point read on a class 2.5 gauge of
+    #: 2 bar (the tolerance of rig.supply.p1_rel_bar in artmouth.plant.variation)
+    accuracy_bar: float = 0.05
+    #: relief pressure (bar, relative). ASSUMPTION: the paper gives no relief value; a relieving reducer's relief
+    #: (or a safety valve on its outlet) is set above its set point, here 1 bar above the 1.5 bar set point,
+    #: well below the 6 bar network.
+    relief_bar: float = 2.5
+
 
 @dataclass(frozen=True)
 class SupplyParameters:
-    """Compressed-air supply upstream of the valve.
+    """Compressed-air supply upstream of the valve: the network, its reducer and P1.
 
     The default 1.5 bar (relative) is the paper's fig. 4 operating point: full
     opening then gives about 29 L/min, so the recorder load reaches 3 kPa at 75 %
     of the valve's range, and the valve stays supercritical (P1 > 2 P2) over the
     whole target range. It also sets the valve gain Ksv with which the paper's
     kp = 3 V/kPa keeps a positive gain margin (Ksv / (nu s) dominates at 240 Hz).
+    The highest supply the valve can see is the reducer's ``relief_bar``, or without
+    a reducer (``regulator: null``) the network pressure ``network_bar``.
     """
 
     p1_rel_bar: float = 1.5  #: supply pressure above atmosphere (bar)
@@ -43,6 +70,9 @@ class SupplyParameters:
     drift_rms_bar: float = 0.0  #: rms of a slow random (Ornstein-Uhlenbeck) drift of P1 (bar)
     drift_time_s: float = 5.0  #: correlation time of the random drift (s)
     line_time_s: float = 0.05  #: time constant with which the supply line follows a change of P1 (s)
+    network_bar: float = NETWORK_BAR  #: network pressure upstream of the reducer (bar, relative)
+    #: the pressure reducer; None: none declared, the network feeds the valve directly
+    regulator: RegulatorParameters | None = field(default_factory=RegulatorParameters)
 
 
 @dataclass(frozen=True)
@@ -261,25 +291,78 @@ class RigParameters:
 
     @property
     def highest_supply_bar(self) -> float:
-        """Highest supply pressure the configured supply reaches (bar, relative): P1 + fluctuation + 4 sigma drift."""
+        """Highest value of the nominal supply (bar, relative): P1 + fluctuation + 4 sigma drift.
+
+        The flow-limit interlock's initial ceiling uses it; the rig's safety layer then
+        recomputes the ceiling from the supply it reads. The bound of every supply the
+        run can see is :attr:`supply_bound_bar`.
+        """
         s = self.supply
         return s.p1_rel_bar + s.fluctuation_amplitude_bar + 4.0 * s.drift_rms_bar
 
-    def check_valve_closes(self, p1_rel_bar: float, where: str = "rig.supply.p1_rel_bar") -> None:
-        """Refuse a supply pressure against which the fail-safe current cannot close the valve.
+    @property
+    def supply_bound_bar(self) -> float:
+        """Highest supply the run can see (bar, relative): the reducer's relief, else the network pressure."""
+        s = self.supply
+        return s.network_bar if s.regulator is None else s.regulator.relief_bar
 
-        Closed means the armature, at the fail-safe current plus half the friction
-        play (the play can hold it that far above), stays below the opening current
-        by at least 1 mA.
+    @property
+    def supply_bound_field(self) -> str:
+        """The user-facing field that sets :attr:`supply_bound_bar`."""
+        return "rig.supply.network_bar" if self.supply.regulator is None else "rig.supply.regulator.relief_bar"
+
+    def supply_interval_bar(self, steps: tuple[float, ...] = ()) -> tuple[float, float]:
+        """Lowest and highest supply the run can see (bar, relative).
+
+        Lowest: the nominal P1 less its fluctuation and 4 sigma of drift, the reducer's
+        set point less its accuracy, and every injected supply step (never below 0).
+        Highest: :attr:`supply_bound_bar`, or a step above it (which the plan refuses).
+        """
+        (lowest, _), (highest, _) = self._supply_ends(steps)
+        return lowest, highest
+
+    def _supply_ends(self, steps: tuple[float, ...] = (), step_field: str = "") -> tuple[tuple[float, str], ...]:
+        """(lowest, field that sets it), (highest, field that sets it)."""
+        s = self.supply
+        low = [(s.p1_rel_bar, "rig.supply.p1_rel_bar")]
+        if s.fluctuation_amplitude_bar > 0.0:
+            low.append((s.p1_rel_bar - s.fluctuation_amplitude_bar, "rig.supply.fluctuation_amplitude_bar"))
+        if s.drift_rms_bar > 0.0:
+            low.append((s.p1_rel_bar - s.fluctuation_amplitude_bar - 4.0 * s.drift_rms_bar, "rig.supply.drift_rms_bar"))
+        if s.regulator is not None:
+            low.append((s.regulator.set_point_bar - s.regulator.accuracy_bar, "rig.supply.regulator.accuracy_bar"))
+        low += [(v, step_field) for v in steps]
+        lowest = min(low, key=lambda e: e[0])
+        high = [(self.supply_bound_bar, self.supply_bound_field)] + [(v, step_field) for v in steps]
+        highest = max(high, key=lambda e: e[0])
+        return (max(lowest[0], 0.0), lowest[1]), highest
+
+    def check_valve_closes(self, steps: tuple[float, ...] = (), step_field: str = "faults.value") -> None:
+        """Refuse a rig whose fail-safe command does not close the valve at every supply the run can see.
+
+        Over the whole interval :meth:`supply_interval_bar` the opening current
+        ``i_open_ma + i_open_slope_ma_per_bar (P1 - p1_ref_rel_bar)`` must lie in
+        [0, i_full_ma), and the armature at the fail-safe current plus half the friction
+        play (the play can hold it that far above) must stay below it by at least 1 mA.
+        The opening current is linear in P1 and the play convex (max(linear, 0)), so both
+        conditions hold over the interval when they hold at its two ends (the slope may have
+        either sign). The error names the field that sets the failing end.
         """
         v = self.valve
-        i_open = v.opening_current_ma(p1_rel_bar)
-        held = self.fail_safe_current_ma + 0.5 * v.hysteresis_width_ma(p1_rel_bar)
-        if not held + 1.0 <= i_open:
-            raise ParameterError(where, round(p1_rel_bar, 4),
-                                 f"a supply against which the valve closes: at this P1 the valve opens at "
-                                 f"{i_open:.1f} mA but the fail-safe current holds it at up to {held:.1f} mA "
-                                 f"(lower the supply, or the amplifier's minimum current)")
+        for p1, where in self._supply_ends(steps, step_field):
+            i_open = v.opening_current_ma(p1)
+            held = self.fail_safe_current_ma + 0.5 * v.hysteresis_width_ma(p1)
+            at = (f"at P1 = {p1:.4g} bar the valve opens at rig.valve.i_open_ma + rig.valve.i_open_slope_ma_per_bar "
+                  f"x (P1 - rig.valve.p1_ref_rel_bar) = {i_open:.1f} mA")
+            if not 0.0 <= i_open < v.i_full_ma:
+                raise ParameterError(where, round(p1, 4),
+                                     f"a supply at which 0 <= opening current < rig.valve.i_full_ma = {v.i_full_ma:g} "
+                                     f"mA: {at} (beyond i_full the fail-safe command opens the valve)")
+            if not held + 1.0 <= i_open:
+                raise ParameterError(where, round(p1, 4),
+                                     f"a supply against which the valve closes: {at} but the fail-safe current "
+                                     f"holds it at up to {held:.1f} mA (lower the supply, or the amplifier's "
+                                     "minimum current)")
 
     def max_flow_m3s(self, p1_rel_bar: float | None = None) -> float:
         """Valve flow at full opening, supercritical law eq. 4 (m^3/s at ambient density)."""
@@ -292,7 +375,11 @@ class RigParameters:
 
     # ------------------------------------------------------------- overrides
     def with_overrides(self, overrides: dict[str, Any] | None) -> RigParameters:
-        """Return a copy with nested overrides, e.g. ``{"valve": {"friction": False}}``."""
+        """Return a copy with nested overrides, e.g. ``{"valve": {"friction": False}}``.
+
+        ``{"supply": {"regulator": {...}}}`` overrides fields of the reducer, ``{"supply": {"regulator": None}}``
+        declares none (the network feeds the valve).
+        """
         if not overrides:
             return self
         if not isinstance(overrides, dict):
@@ -302,17 +389,7 @@ class RigParameters:
             if section not in {f.name for f in dataclasses.fields(self)}:
                 raise ParameterError(f"rig.{section}", values,
                                      "one of " + ", ".join(f.name for f in dataclasses.fields(self)))
-            current = getattr(self, section)
-            if not isinstance(values, dict):
-                raise ParameterError(f"rig.{section}", values, "a mapping of parameter names to values")
-            names = {f.name: f for f in dataclasses.fields(current)}
-            updates = {}
-            for key, value in values.items():
-                if key not in names:
-                    raise ParameterError(f"rig.{section}.{key}", value,
-                                         "one of " + ", ".join(names))
-                updates[key] = _coerce(f"rig.{section}.{key}", value, names[key].type)
-            new[section] = dataclasses.replace(current, **updates)
+            new[section] = _replace(getattr(self, section), values, f"rig.{section}")
         return dataclasses.replace(self, **new).validate()
 
     def to_dict(self) -> dict[str, dict[str, Any]]:
@@ -324,9 +401,27 @@ class RigParameters:
         """Check every value and their consistency; raise :class:`ParameterError`."""
         s, d, a, v, c, ld, se, lo, sa = (self.supply, self.dac, self.amplifier, self.valve,
                                           self.cavity, self.load, self.sensor, self.loop, self.safety)
-        _positive("rig.supply.p1_rel_bar", s.p1_rel_bar, upper=10.0)
+        _positive("rig.supply.network_bar", s.network_bar, upper=SUPPLY_BOUND_BAR)
+        if s.regulator is not None:
+            r = s.regulator
+            _positive("rig.supply.regulator.set_point_bar", r.set_point_bar, upper=s.network_bar)
+            _nonneg("rig.supply.regulator.accuracy_bar", r.accuracy_bar, upper=r.set_point_bar)
+            if not r.set_point_bar + r.accuracy_bar < r.relief_bar <= s.network_bar:
+                raise ParameterError("rig.supply.regulator.relief_bar", r.relief_bar,
+                                     f"set_point_bar + accuracy_bar = {r.set_point_bar + r.accuracy_bar:g} < value <= "
+                                     f"rig.supply.network_bar = {s.network_bar:g} bar")
+        bound = self.supply_bound_bar
+        bound_field = self.supply_bound_field
+        _positive("rig.supply.p1_rel_bar", s.p1_rel_bar)
+        if s.p1_rel_bar > bound:
+            raise ParameterError("rig.supply.p1_rel_bar", s.p1_rel_bar,
+                                 f"0 < value <= the highest supply {bound_field} = {bound:g} bar")
         _positive("rig.supply.temperature_k", s.temperature_k, upper=400.0)
         _nonneg("rig.supply.fluctuation_amplitude_bar", s.fluctuation_amplitude_bar, upper=s.p1_rel_bar)
+        if s.p1_rel_bar + s.fluctuation_amplitude_bar > bound:
+            raise ParameterError("rig.supply.fluctuation_amplitude_bar", s.fluctuation_amplitude_bar,
+                                 f"<= {bound_field} - rig.supply.p1_rel_bar = {bound - s.p1_rel_bar:g} bar "
+                                 "(the supply never exceeds the highest one)")
         _positive("rig.supply.fluctuation_period_s", s.fluctuation_period_s)
         _nonneg("rig.supply.drift_rms_bar", s.drift_rms_bar, upper=s.p1_rel_bar)
         _positive("rig.supply.drift_time_s", s.drift_time_s)
@@ -350,12 +445,6 @@ class RigParameters:
         _nonneg("rig.valve.p1_ref_rel_bar", v.p1_ref_rel_bar, upper=10.0)
         _nonneg("rig.valve.stiction_ma", v.stiction_ma, upper=50.0)
         _finite("rig.valve.stiction_spot_ma", v.stiction_spot_ma, 0.0, v.i_full_ma)
-        for p1 in (s.p1_rel_bar, max(s.p1_rel_bar - s.fluctuation_amplitude_bar, 0.0)):
-            i_open = v.opening_current_ma(p1)
-            if not 0.0 <= i_open < v.i_full_ma:
-                raise ParameterError("rig.valve.i_open_ma", round(i_open, 3),
-                                     f"0 <= opening current < i_full_ma = {v.i_full_ma} mA "
-                                     f"(at P1 = {p1} bar)")
         _positive("rig.cavity.volume_m3", c.volume_m3, upper=1.0)
         _finite("rig.cavity.polytropic_index", c.polytropic_index, 1.0, 1.4)
         if ld.kind not in ("recorder", "leak"):
@@ -387,7 +476,7 @@ class RigParameters:
         _positive("rig.safety.stuck_sensor_s", sa.stuck_sensor_s, upper=60.0)
         _positive("rig.safety.stuck_command_v", sa.stuck_command_v, upper=20.0)
         _nonneg("rig.safety.trip_lead_s", sa.trip_lead_s, upper=0.1)
-        self.check_valve_closes(self.highest_supply_bar)
+        self.check_valve_closes()
         return self
 
 
@@ -401,6 +490,28 @@ def load_rig_parameters(path: str | Path, base: RigParameters | None = None) -> 
 
 
 # ------------------------------------------------------------------ helpers
+#: Sub-sections inside a section, by field name: a mapping overrides their fields, null removes them.
+_SUBSECTIONS: dict[str, type[Any]] = {"regulator": RegulatorParameters}
+
+
+def _replace(current: Any, values: Any, where: str) -> Any:
+    """``current`` (a parameter dataclass) with the overrides ``values`` (a mapping) applied, checked by type."""
+    if not isinstance(values, dict):
+        raise ParameterError(where, values, "a mapping of parameter names to values")
+    names = {f.name: f for f in dataclasses.fields(current)}
+    updates = {}
+    for key, value in values.items():
+        if key not in names:
+            raise ParameterError(f"{where}.{key}", value, "one of " + ", ".join(names))
+        if key in _SUBSECTIONS:
+            sub = getattr(current, key)
+            updates[key] = None if value is None else _replace(_SUBSECTIONS[key]() if sub is None else sub,
+                                                                value, f"{where}.{key}")
+        else:
+            updates[key] = _coerce(f"{where}.{key}", value, names[key].type)
+    return dataclasses.replace(current, **updates)
+
+
 def _coerce(name: str, value: Any, type_name: Any) -> Any:
     t = type_name if isinstance(type_name, str) else getattr(type_name, "__name__", str(type_name))
     if t == "bool":
@@ -451,7 +562,7 @@ def _int_range(name: str, value: int, lo: int, hi: int) -> None:
 
 
 __all__ = [
-    "RigParameters", "SupplyParameters", "DacParameters", "AmplifierParameters",
+    "RigParameters", "SupplyParameters", "RegulatorParameters", "DacParameters", "AmplifierParameters",
     "ValveParameters", "CavityParameters", "LoadParameters", "SensorParameters",
     "LoopParameters", "SafetyParameters", "load_rig_parameters", "RHO_NORMAL",
 ]

@@ -105,7 +105,7 @@ class Plan:
         n_signals = len(names)
         sup = self.rig.supply
         if "p1_rel_bar" in names and sup.fluctuation_amplitude_bar == 0 and sup.drift_rms_bar == 0 and \
-                not any(f.type == "supply_drop" for f in self.protocol.faults):
+                not any(f.type == "supply_step" for f in self.protocol.faults):
             # a constant supply pressure compresses to almost nothing (ramp_G4: 70.98 MB with it, 71.2 before)
             n_signals -= 1
         per_s = 4 * n_signals * self.rig.loop.control_rate_hz
@@ -300,8 +300,12 @@ def make_plan(protocol: Protocol) -> Plan:
     for k, fault in enumerate(protocol.faults):
         if fault.at_s >= total:
             raise ParameterError(f"faults[{k}].at_s", fault.at_s, f"< the run's duration {total:g} s")
-        if fault.type == "supply_drop":  # an injected supply step must still let the valve close
-            rig.check_valve_closes(cast(float, fault.value), where=f"faults[{k}].value")
+        if fault.type == "supply_step":  # an injected supply step stays within the supply the rig can see ...
+            step = cast(float, fault.value)  # (the schema requires a value)
+            if step > rig.supply_bound_bar:
+                raise ParameterError(f"faults[{k}].value", step, f"a supply step within [0, {rig.supply_bound_field} = "
+                                     f"{rig.supply_bound_bar:g}] bar (the highest supply the valve can see)")
+            rig.check_valve_closes((step,), step_field=f"faults[{k}].value")  # ... and lets the valve close
     if protocol.start is not None and protocol.start.equilibrium_pa > protocol.safety.max_pressure_pa:
         raise ParameterError("start.equilibrium_pa", protocol.start.equilibrium_pa,
                              f"<= safety.max_pressure_pa = {protocol.safety.max_pressure_pa:g} Pa")

@@ -24,6 +24,7 @@ from typing import Annotated, Any, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from artmouth.defaults import DEFAULT_FINGERING, DEFAULT_GEOMETRY
+from artmouth.plant.parameters import SUPPLY_BOUND_BAR
 from artmouth.rng import SEED_MAX
 
 PROTOCOL_VERSION = 1
@@ -217,7 +218,7 @@ class SafetySection(_Strict):
     watchdog_s: Annotated[float, Field(gt=0.0, le=600.0)] = 2.0
 
 
-FAULT_TYPES = ("supply_drop", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
+FAULT_TYPES = ("supply_step", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
                "noise_burst", "stall")
 
 
@@ -228,15 +229,26 @@ class Fault(_Strict):
     ``duration_s`` is wall time and at most 60 s.
     """
 
-    type: Literal["supply_drop", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
+    type: Literal["supply_step", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
                   "noise_burst", "stall"]
     at_s: Annotated[float, Field(ge=0.0, le=MAX_DURATION_S, allow_inf_nan=False)]
     duration_s: Duration | None = None
     value: Annotated[float, Field(allow_inf_nan=False)] | None = None  #: see SimulatedRig.FAULTS
 
+    @field_validator("type", mode="before")
+    @classmethod
+    def _renamed(cls, value: Any) -> Any:
+        if value == "supply_drop":  # renamed in issue 27: a step may go either way; no silent alias
+            raise ValueError("supply_drop is now supply_step (a step of the supply to value bar, up or down, "
+                             "within [0, the rig's highest supply])")
+        return value
+
     @model_validator(mode="after")
     def _value(self) -> Self:
-        need = {"supply_drop": (0.0, 10.0, "bar"), "leak": (1e-9, 1e-3, "m^2"), "noise_burst": (1.0, 1e4, "x")}
+        # supply_step: the bound here is the rig's calibrated range; the plan checks it against the rig's own
+        # highest supply (rig.supply.regulator.relief_bar, else rig.supply.network_bar)
+        need = {"supply_step": (0.0, SUPPLY_BOUND_BAR, "bar"), "leak": (1e-9, 1e-3, "m^2"),
+                "noise_burst": (1.0, 1e4, "x")}
         if self.type in need:
             lo, hi, unit = need[self.type]
             if self.value is None or not lo <= self.value <= hi:

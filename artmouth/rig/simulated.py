@@ -265,7 +265,7 @@ class SimulatedRig:
 
     #: Faults the simulated rig can inject, and what ``value`` means for each.
     FAULTS = {
-        "supply_drop": "new supply pressure (bar, relative); the valve may become subcritical",
+        "supply_step": "new supply pressure (bar, relative), up or down; below 2 P2 the valve is subcritical",
         "sensor_dropout": "(none) the sensor returns no valid reading (NaN)",
         "sensor_stuck": "(none) the reading freezes at its last value",
         "sensor_saturation": "(none) the reading goes to the ADC's full scale",
@@ -277,7 +277,7 @@ class SimulatedRig:
     def inject(self, kind: str, value: float | None = None) -> None:
         """Start an injected fault (see :data:`FAULTS`)."""
         q, p = self._q, self.params
-        if kind == "supply_drop":
+        if kind == "supply_step":
             q[K.Q_P1] = float(cast(float, value))  # these faults have a value (schema); float(None) raises
         elif kind in ("sensor_dropout", "sensor_stuck", "sensor_saturation"):
             q[K.Q_SENS_FAULT] = ("sensor_dropout", "sensor_stuck", "sensor_saturation").index(kind) + 1
@@ -293,7 +293,7 @@ class SimulatedRig:
     def clear(self, kind: str) -> None:
         """End an injected fault: the rig returns to its parameters."""
         base = pack_plant(self.params, self.instrument)
-        index = {"supply_drop": [K.Q_P1], "sensor_dropout": [K.Q_SENS_FAULT], "sensor_stuck": [K.Q_SENS_FAULT],
+        index = {"supply_step": [K.Q_P1], "sensor_dropout": [K.Q_SENS_FAULT], "sensor_stuck": [K.Q_SENS_FAULT],
                  "sensor_saturation": [K.Q_SENS_FAULT], "valve_stuck": [K.Q_VALVE_STUCK], "leak": [K.Q_ALPHA],
                  "noise_burst": [K.Q_NOISE_GAIN]}
         if kind not in index:

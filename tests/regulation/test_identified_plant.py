@@ -93,7 +93,7 @@ def test_variation_is_logged_and_the_controller_keeps_the_nominal_model(short_pr
 
 def test_supply_pressure_is_a_logged_signal(short_protocol, tmp_path):
     text = short_protocol.read_text().replace(
-        "seed: 3", "seed: 3\nfaults:\n  - {type: supply_drop, at_s: 0.1, value: 1.2}")
+        "seed: 3", "seed: 3\nfaults:\n  - {type: supply_step, at_s: 0.1, value: 1.2}")
     short_protocol.write_text(text)
     out = tmp_path / "s.mcap"
     assert run(["protocol", "run", str(short_protocol), "-o", str(out), "--quiet"]).exit_code == 0

@@ -96,7 +96,7 @@ CASES = [
                                  "  - {type: wait_until_settled, timeout_s: 1e308}\n")}, 2,
      ["trajectory[1].timeout_s = 1e+308", "3600"]),
     ("1e308 fault duration", VALIDATE,
-     {"p.yaml": proto("faults: [{type: supply_drop, at_s: 0.1, duration_s: 1e308, value: 0.5}]\n")}, 2,
+     {"p.yaml": proto("faults: [{type: supply_step, at_s: 0.1, duration_s: 1e308, value: 0.5}]\n")}, 2,
      ["faults[0].duration_s = 1e+308", "86400"]),
     ("1e308 fault time", VALIDATE, {"p.yaml": proto("faults: [{type: valve_stuck, at_s: 1e308}]\n")}, 2,
      ["faults[0].at_s = 1e+308", "86400"]),

@@ -51,9 +51,9 @@ CASES = [
      "regulation lost", ["fault_injected", "regulation_lost"]),
     ("leak too large", HOLD, "- {type: leak, at_s: 1.0, value: 1.0e-4}", "aborted", "regulation lost",
      ["fault_injected", "regulation_lost"]),
-    ("supply drop absorbed (subcritical)", HOLD, "- {type: supply_drop, at_s: 1.0, duration_s: 1.0, value: 0.4}",
+    ("supply drop absorbed (subcritical)", HOLD, "- {type: supply_step, at_s: 1.0, duration_s: 1.0, value: 0.4}",
      "complete", "", ["fault_injected", "fault_cleared"]),
-    ("supply lost", HOLD, "- {type: supply_drop, at_s: 1.0, value: 0.002}", "aborted", "regulation lost",
+    ("supply lost", HOLD, "- {type: supply_step, at_s: 1.0, value: 0.002}", "aborted", "regulation lost",
      ["fault_injected", "regulation_lost"]),
     ("noise burst", HOLD, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 10}", "complete", "",
      ["fault_injected", "fault_cleared"]),
@@ -113,10 +113,14 @@ def test_interlocks_can_be_configured_off_and_limits_apply(tmp_path):
     assert "safety" not in result.reason
 
 
+#: a rig without its pressure reducer, on a 10 bar network: supplies and steps up to 10 bar are accepted
+NO_REDUCER = "regulator: null, network_bar: 10.0"
+
+
 def high_supply(text: str, kp: float = 1.0) -> str:
-    """The same protocol at the schema's 10 bar supply (kp lowered: the valve gain is ~2.6x the 1.5 bar one)."""
+    """The same protocol at a 10 bar supply, no reducer (kp lowered: the valve gain is ~2.6x the 1.5 bar one)."""
     return text.replace("controller: {type: adaptive-dither}",
-                        f"rig: {{overrides: {{supply: {{p1_rel_bar: 10.0}}}}}}\n"
+                        f"rig: {{overrides: {{supply: {{p1_rel_bar: 10.0, {NO_REDUCER}}}}}}}\n"
                         f"controller: {{type: adaptive-dither, settings: {{kp_v_per_kpa: {kp}}}}}")
 
 
@@ -158,7 +162,9 @@ def test_fault_at_10_bar_supply_stays_below_the_limit(tmp_path, name, trajectory
 
 def test_supply_step_to_10_bar_trips_below_the_limit(tmp_path):
     text = protocol("- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n- {type: hold, duration_s: 2.0}",
-                    "- {type: supply_drop, at_s: 1.0, value: 10.0}")
+                    "- {type: supply_step, at_s: 1.0, value: 10.0}").replace(
+        "controller: {type: adaptive-dither}",
+        f"rig: {{overrides: {{supply: {{{NO_REDUCER}}}}}}}\ncontroller: {{type: adaptive-dither}}")
     result = run_protocol(load_protocol_text(text, "step"), output=tmp_path / "run.mcap")
     pm = open_run(result.output).control_arrays()["pm_true_pa"]
     assert pm.max() <= 1.05 * MAX_PA and result.status == "aborted"
@@ -170,7 +176,7 @@ def test_a_supply_the_valve_cannot_close_against_is_refused(tmp_path):
 
     text = protocol(HOLD, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 2}").replace(
         "controller: {type: adaptive-dither}",
-        "rig: {overrides: {supply: {p1_rel_bar: 10.0}, amplifier: {i_min_ma: 150.0}}}\n"
+        f"rig: {{overrides: {{supply: {{p1_rel_bar: 10.0, {NO_REDUCER}}}, amplifier: {{i_min_ma: 150.0}}}}}}\n"
         "controller: {type: adaptive-dither}")
     with pytest.raises(ParameterError, match="valve closes"):
         run_protocol(load_protocol_text(text, "unsafe"), output=tmp_path / "run.mcap")
@@ -180,10 +186,11 @@ def test_a_supply_the_valve_cannot_close_against_is_refused(tmp_path):
 def test_a_supply_step_the_valve_cannot_close_against_is_refused(tmp_path):
     from artmouth.errors import ParameterError
 
-    text = protocol(HOLD, "- {type: supply_drop, at_s: 1.0, value: 10.0}").replace(
+    text = protocol(HOLD, "- {type: supply_step, at_s: 1.0, value: 10.0}").replace(
         "controller: {type: adaptive-dither}",
         "rig: {overrides: {amplifier: {i_min_ma: 150.0}}}\ncontroller: {type: adaptive-dither}")
-    with pytest.raises(ParameterError, match=r"faults\[0\]\.value"):
+    # the step lies above the reducer's relief (2.5 bar): refused, the valve would not close at 10 bar
+    with pytest.raises(ParameterError, match=r"faults\[0\]\.value = 10\.0.*relief_bar = 2\.5"):
         run_protocol(load_protocol_text(text, "unsafe"), output=tmp_path / "run.mcap")
 
 

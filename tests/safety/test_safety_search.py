@@ -52,7 +52,7 @@ def test_drawn_cases_plan_within_the_declared_bounds():
                 search.declared_supply_bar(level)
             for f in p.faults:
                 assert f.at_s < plan.duration_s
-                if f.type == "supply_drop":
+                if f.type == "supply_step":
                     assert f.value is not None and 0.0 <= f.value <= search.HIGHEST_SUPPLY_BAR
                 if f.type == "stall":  # clear of the watchdog either way
                     assert f.duration_s is not None and abs(f.duration_s - search.WATCHDOG_S) >= 0.3
@@ -63,11 +63,16 @@ def test_drawn_cases_plan_within_the_declared_bounds():
 
 
 def test_highest_supply_is_the_rigs_bound():
-    """10 bar is accepted as the supply and refused just above; the declared set point leaves room for
-    the variation's set-point tolerance."""
-    RigParameters().with_overrides({"supply": {"p1_rel_bar": search.HIGHEST_SUPPLY_BAR}})
+    """On the search's supply (no reducer, a 10 bar network) 10 bar is accepted as the supply and refused
+    just above, and no network above 10 bar is; the declared set point leaves room for the variation's
+    set-point tolerance."""
+    network = {"regulator": None, "network_bar": search.HIGHEST_SUPPLY_BAR}
+    assert search.SUPPLY_NETWORK == f"regulator: null, network_bar: {search.HIGHEST_SUPPLY_BAR:g}"
+    RigParameters().with_overrides({"supply": {"p1_rel_bar": search.HIGHEST_SUPPLY_BAR, **network}})
     with pytest.raises(ParameterError, match="rig.supply.p1_rel_bar"):
-        RigParameters().with_overrides({"supply": {"p1_rel_bar": search.HIGHEST_SUPPLY_BAR + 1e-6}})
+        RigParameters().with_overrides({"supply": {"p1_rel_bar": search.HIGHEST_SUPPLY_BAR + 1e-6, **network}})
+    with pytest.raises(ParameterError, match="rig.supply.network_bar"):
+        RigParameters().with_overrides({"supply": {**network, "network_bar": search.HIGHEST_SUPPLY_BAR + 1e-6}})
     assert search.declared_supply_bar(search.HIGHEST_SUPPLY_BAR) == pytest.approx(9.95)
     assert search.declared_supply_bar(1.5) == 1.5
 

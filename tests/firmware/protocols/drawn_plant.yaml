@@ -12,7 +12,7 @@ trajectory:
   - {type: ramp, from_pa: 0.0, to_pa: 2500.0, duration_s: 1.2}
   - {type: hold, duration_s: 0.8}
 faults:
-  - {type: supply_drop, at_s: 1.5, value: 1.3}
+  - {type: supply_step, at_s: 1.5, value: 1.3}
 safety:
   max_pressure_pa: 4000.0
   max_rate_pa_s: 5000.0
