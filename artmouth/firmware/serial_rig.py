@@ -324,8 +324,9 @@ class SerialRig:
                 self._note_stream()
             except (StreamError, ArtmouthError, OSError, EOFError) as e:
                 reason = self._lose(f"{type(e).__name__}: {e} (entry {s.head})")
-                # the stream is over: its frames are dropped from now on (armed: connected, unless stop() ran)
-                cast(StreamLink, self.link).stream = None
+                # the stream is over: its frames are dropped from now on (no link left when stop() ran meanwhile)
+                if self.link is not None:
+                    self.link.stream = None
                 self._partial = s.take()  # logged with the engine's closing block: nothing received is lost
                 self._scan(self._partial)
                 raise LinkLost(f"link to the board lost at t = {self._index / self.control_rate_hz:.4f} s: {reason}; "
