@@ -104,34 +104,22 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
-def _count(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
-    if not 1 <= n <= 100_000:
-        raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed an integer in [1, 100000]")
-    return n
+def _int_in(lo: int, hi: int | None, allowed: str):
+    """An argparse type: an integer in [lo, hi] (hi None: no upper bound), else one line naming ``allowed``."""
+    def parse(text: str) -> int:
+        try:
+            n = int(text)
+        except ValueError:
+            n = lo - 1
+        if n < lo or (hi is not None and n > hi):
+            raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed {allowed}")
+        return n
+    return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = -1
-    if not 0 <= n <= 2**63 - 1:
-        raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed an integer in [0, 2^63 - 1]")
-    return n
-
-
-def _index(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = -1
-    if n < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} is invalid: allowed a case index >= 0")
-    return n
+_count = _int_in(1, 100_000, "an integer in [1, 100000]")
+_seed = _int_in(0, 2**63 - 1, "an integer in [0, 2^63 - 1]")
+_index = _int_in(0, None, "a case index >= 0")
 
 
 def _supplies(text: str) -> list[float]:
