@@ -29,10 +29,10 @@ from typing import cast
 import numpy as np
 
 from artmouth.firmware import build as fwbuild
-from artmouth.firmware import wire as W
 from artmouth.firmware.hostlib import HostLaw
 from artmouth.firmware.pil import FirmwareLink, PilController
 from artmouth.firmware.qemu import QemuSemihosting, QemuUart
+from artmouth.firmware.rig import safety_params
 from artmouth.kernels import loop as K
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
@@ -55,12 +55,7 @@ def record(preset: str, target) -> dict:
     t = np.concatenate(list(target.blocks(rig.control_rate_hz, 1 << 20)))
     blk = rig.run_block(t)
     q = rig._q
-    sp = W.pack_safety(
-        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
-        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
-        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
-        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
-        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=0)
+    sp = safety_params(q)
     return {"cp": cp, "cs": cs, "sp": sp, "target": t, "measured": blk.control["pm_measured_pa"],
             "ceiling": float(rig._x[K.X_CMD_CEIL]), "command": blk.control["command_v"]}
 

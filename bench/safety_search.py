@@ -16,10 +16,11 @@ from where:
   accepts up to 100 %; capped within the 10 bar network at the highest level), and supply
   steps as ``supply_step`` faults (down to 0 .. P1,
   or up to P1 .. 10 bar, the bound of ``faults[].value``);
-- sensor calibration: half of the time a declared gain error and zero offset drawn
-  within the bounds ``rig.sensor.gain_error`` (+/-0.1) and ``rig.sensor.offset_pa``
-  (+/-100 Pa) accept, less the variation's own tolerance (so the drawn plant stays
-  inside them); otherwise only the variation's +/-1 % and +/-1 Pa;
+- sensor calibration: half of the time a declared calibration tolerance
+  ``rig.sensor.gain_tolerance`` of 1 .. 10 % (the widest the rig accepts), a gain error
+  within it and a zero offset within what ``rig.sensor.offset_pa`` accepts (+/-100 Pa),
+  each less the variation's own tolerance (so the drawn plant stays inside them; the
+  pre-run auto-zero removes the offset); otherwise only the variation's +/-1 % and +/-1 Pa;
 - the safety limit ``safety.max_pressure_pa``: 300 .. 4000 Pa (log-uniform);
 - the controller: one of the closed-loop presets (or, 1 case in 12, ``open-loop``
   holding a drawn command of 2 .. 10 V), half of the time with its kp scaled by
@@ -186,10 +187,15 @@ def draw_case(seed: int, index: int, level_bar: float) -> DrawnCase:
     sensor: dict[str, float] = {}
     desc_sensor = "sensor within its tolerance"
     if rng.random() < 0.5:
-        g_max = GAIN_ERROR_BOUND - _tolerance("sensor.gain_error")
+        # a declared calibration tolerance up to the widest the rig accepts, and an error within it (less the
+        # variation's own +/-1 %, so that the drawn plant stays inside it); any offset: the auto-zero removes it
+        g_tol = _sig(rng.uniform(_tolerance("sensor.gain_error"), GAIN_ERROR_BOUND), 3)
+        g_max = g_tol - _tolerance("sensor.gain_error")
         o_max = OFFSET_BOUND_PA - _tolerance("sensor.offset_pa")
-        sensor = {"gain_error": _sig(rng.uniform(-g_max, g_max), 3), "offset_pa": _sig(rng.uniform(-o_max, o_max), 3)}
-        desc_sensor = f"sensor gain error {100 * sensor['gain_error']:+.3g} %, offset {sensor['offset_pa']:+g} Pa"
+        sensor = {"gain_tolerance": g_tol, "gain_error": _sig(0.999 * rng.uniform(-g_max, g_max), 3),
+                  "offset_pa": _sig(rng.uniform(-o_max, o_max), 3)}
+        desc_sensor = (f"sensor gain error {100 * sensor['gain_error']:+.3g} % (declared tolerance "
+                       f"{100 * g_tol:.3g} %), offset {sensor['offset_pa']:+g} Pa")
     p_max = _sig(_loguniform(rng, 300.0, 4000.0), 3)
     total_s = round(rng.uniform(1.0, MAX_TOTAL_S), 2)
     segments, desc_traj, duration = _trajectory(rng, p_max, total_s)

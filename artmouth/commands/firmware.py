@@ -171,7 +171,7 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
 
     inst = instrument_for(loaded.protocol.instrument, seed=seed, pm_max_pa=loaded.protocol.safety.max_pressure_pa)
     pil = PilRig(plan.rig, seed=seed, instrument=inst, transport=transport, elf=elf, qemu_args=qemu_args,
-                 model=plan.model)
+                 model=plan.model, declared=plan.nominal_rig)
     try:
         pil.connect()
         b = _run(plan, pil, seed)

@@ -137,9 +137,13 @@ PAPER_STEP = {"step_fraction": 0.1, "settle_s": 0.5, "after_s": 0.4, "adc_bits":
 
 
 def measuring_rig(params: RigParameters) -> RigParameters:
-    """``params`` as :data:`PAPER_STEP` measures steps on: no friction, no noise, 24-bit ADC and DAC."""
+    """``params`` as :data:`PAPER_STEP` measures steps on: no friction, no noise, 24-bit ADC and DAC, and the
+    safety limit at the sensor's full scale. The paper's rig has no flow-limit interlock: at that limit even the
+    most adverse valve fully open is within it, so the interlock's armature governor does not shape the steps
+    (at the default 6 kPa limit it would slow the 3 kPa step's rise from 1.40 to 1.71 ms); the trips stay."""
     return params.with_overrides({"valve": {"friction": False}, "sensor": {"noise": False,
-                                  "adc_bits": PAPER_STEP["adc_bits"]}, "dac": {"bits": PAPER_STEP["dac_bits"]}})
+                                  "adc_bits": PAPER_STEP["adc_bits"]}, "dac": {"bits": PAPER_STEP["dac_bits"]},
+                                  "safety": {"max_pressure_pa": params.sensor.full_scale_pa}})
 
 
 def paper_step(params: RigParameters, controller: ControllerSettings, pm0_pa: float, seed: int = 0) -> StepResponse:

@@ -17,7 +17,7 @@ import numpy as np
 
 from artmouth.firmware import build as _build
 
-N_LAW, N_STATE, N_SAFETY = 33, 11, 18
+N_LAW, N_STATE, N_SAFETY = 33, 11, 25
 _D = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
 _U = np.ctypeslib.ndpointer(dtype=np.uint32, flags="C_CONTIGUOUS")
 _B = C.c_char_p

@@ -62,7 +62,10 @@ def safety_params(q: np.ndarray, link_timeout: float = 0.0) -> np.ndarray:
         a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
         stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
         noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
-        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout)
+        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout,
+        gov_omega_lo=q[K.Q_GOV_OMEGA_LO], gov_omega_hi=q[K.Q_GOV_OMEGA_HI],
+        gov_xi_lo=q[K.Q_GOV_XI_LO], gov_xi_hi=q[K.Q_GOV_XI_HI], play_min_v=q[K.Q_PLAY_MIN_V],
+        play_max_v=q[K.Q_PLAY_MAX_V], gov_initial_v=q[K.Q_GOV_INITIAL_V])
 
 
 class PilRig:
@@ -84,10 +87,10 @@ class PilRig:
     def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, *,
                  transport: str = "semihosting", elf: str | Path | None = None, link_timeout_s: float = 2.0,
                  reply_timeout_s: float = 5.0, cpu: int | None = None, wrap_transport=None, qemu_args=(),
-                 model=None):
+                 model=None, declared: RigParameters | None = None):
         if transport not in TRANSPORTS:
             raise ParameterError("transport", transport, "one of " + ", ".join(TRANSPORTS))
-        self._sim = SimulatedRig(params, seed=seed, instrument=instrument, model=model)
+        self._sim = SimulatedRig(params, seed=seed, instrument=instrument, model=model, declared=declared)
         self.params, self.instrument, self.seed = self._sim.params, instrument, seed
         self.transport_name = transport
         self._elf = Path(elf) if elf is not None else None
@@ -457,6 +460,7 @@ def make_pil_rig(plan, seed: int, target: str = "pil", instrument=None) -> PilRi
     """The PIL rig of a plan (``artmouth.rig.factory.make_rig(plan, seed, "pil" | "pil:uart")``), connected:
     QEMU runs and the firmware is identified before the run's metadata is written."""
     rig = PilRig(plan.rig, seed=seed, instrument=instrument,
-                 transport="uart" if target == "pil:uart" else "semihosting", model=plan.model)
+                 transport="uart" if target == "pil:uart" else "semihosting", model=plan.model,
+                 declared=plan.nominal_rig)
     rig.connect()
     return rig

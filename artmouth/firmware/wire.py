@@ -16,7 +16,8 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError
 
-PROTOCOL_VERSION = 3  #: 2: board streaming (STREAM, TARGETS, TELEMETRY); 3: law state of 11 values (S_K_HOLD)
+PROTOCOL_VERSION = 4  #: 2: board streaming (STREAM, TARGETS, TELEMETRY); 3: law state of 11 values (S_K_HOLD);
+#: 4: 25 safety parameters (the armature governor of the flow-limit interlock)
 HEADER_LEN = 5
 CRC_LEN = 2
 PAYLOAD_MAX = 480
@@ -54,12 +55,13 @@ FAULT_NAMES = ("none", "overpressure", "pressure rate", "sensor reading not a nu
 FAULT_LINK_LOST, FAULT_UNDERRUN = 6, 7
 
 N_LAW = 33
-N_SAFETY = 18
+N_SAFETY = 25
 N_LAW_STATE = 11  #: the S_* slots of artmouth.kernels.law
 #: the safety layer's parameters, in the order of ``am_safety_params`` (firmware/src/safety.h)
 SAFETY_FIELDS = ("enabled", "p_max_pa", "rate_max_pa_s", "lead_s", "a_p", "a_r", "a_rs", "rate_hz", "stuck_n",
                  "stuck_v", "sens_fs_pa", "sens_lsb_pa", "noise_expected", "safe_cmd_v", "ctrl_umax_v",
-                 "dac_lsb_v", "dac_range_v", "link_timeout")
+                 "dac_lsb_v", "dac_range_v", "link_timeout", "gov_omega_lo", "gov_omega_hi",
+                 "gov_xi_lo", "gov_xi_hi", "play_min_v", "play_max_v", "gov_initial_v")
 assert len(SAFETY_FIELDS) == N_SAFETY
 
 LEN_BANNER = 2 + 3 + 1 + 16 + 16 + 2 + 1 + 1

@@ -42,6 +42,7 @@ import numpy as np
 
 from artmouth.constants import PA_PER_BAR, PATM_PA
 from artmouth.kernels import random as _rng
+from artmouth.kernels.governor import N_MODELS, advance, allowed_command, transitions
 from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.kernels.layout import slot_count
 from artmouth.kernels.recorder import recorder_step
@@ -112,6 +113,24 @@ N_PLANT_PARAMS = slot_count("Q_", [
     ('STICTION_SPOT', 'armature position of the sticky spot (mA)'),
     ('SENS_GAIN', "the pressure sensor's gain: reads SENS_GAIN * Pm + SENS_OFFSET (1: calibrated)"),
     ('SENS_OFFSET', "the pressure sensor's zero offset (Pa)"),
+    ('CAP_KV', 'flow-limit interlock, declared and adverse: highest flow coefficient (m^3/h)'),
+    ('CAP_I_OPEN_REF', '... lowest opening current at the reference supply (mA)'),
+    ('CAP_I_OPEN_SLOPE', '... declared change of the opening current per bar of P1 (mA/bar)'),
+    ('CAP_P1_REF', '... declared reference supply of the two values above (bar)'),
+    ('CAP_I_FULL', '... declared current of full opening (mA)'),
+    ('CAP_MARGIN', '... kept below the spool position that passes the capped flow (mA): the governor\'s models'),
+    ('CAP_AMP_OFFSET', '... highest amplifier current at 0 V (mA)'),
+    ('CAP_AMP_GAIN', '... declared amplifier gain (mA/V)'),
+    ('CAP_P_BOUND', '... the pressure the capped flow holds through the declared load (Pa)'),
+    ('CAP_LEAD_N', '... periods over which a rising supply is extrapolated (the armature settling time)'),
+    ('SENS_ZERO', "the pre-run auto-zero's offset trim, subtracted ahead of the ADC (Pa)"),
+    ('GOV_OMEGA_LO', 'armature governor (artmouth.kernels.governor): lowest declared resonance (rad/s)'),
+    ('GOV_OMEGA_HI', '... highest declared resonance (rad/s)'),
+    ('GOV_XI_LO', '... lowest declared damping'),
+    ('GOV_XI_HI', '... highest declared damping'),
+    ('PLAY_MIN_V', '... narrowest half play over the supply interval, in command volts (V)'),
+    ('PLAY_MAX_V', '... widest half play plus stiction over the supply interval (V)'),
+    ('GOV_INITIAL_V', '... the armature\'s position when the models were last settled (V), for the firmware'),
 ])
 # <slots Q_> generated from the declaration above by python -m artmouth.kernels.layout
 Q_DT = 0
@@ -177,6 +196,24 @@ Q_STICTION = 59
 Q_STICTION_SPOT = 60
 Q_SENS_GAIN = 61
 Q_SENS_OFFSET = 62
+Q_CAP_KV = 63
+Q_CAP_I_OPEN_REF = 64
+Q_CAP_I_OPEN_SLOPE = 65
+Q_CAP_P1_REF = 66
+Q_CAP_I_FULL = 67
+Q_CAP_MARGIN = 68
+Q_CAP_AMP_OFFSET = 69
+Q_CAP_AMP_GAIN = 70
+Q_CAP_P_BOUND = 71
+Q_CAP_LEAD_N = 72
+Q_SENS_ZERO = 73
+Q_GOV_OMEGA_LO = 74
+Q_GOV_OMEGA_HI = 75
+Q_GOV_XI_LO = 76
+Q_GOV_XI_HI = 77
+Q_PLAY_MIN_V = 78
+Q_PLAY_MAX_V = 79
+Q_GOV_INITIAL_V = 80
 # </slots Q_>
 
 # fault codes (state X_FAULT)
@@ -210,6 +247,16 @@ N_PLANT_STATE = slot_count("X_", [
     ('RATE_SLOW', 'rate of the measured pressure, filtered 10 ms (Pa/s), for the rate trip'),
     ('SAFE', '1 once the host commanded the fail-safe state (latched like a trip)'),
     ('CMD_CEIL', 'flow-limit interlock at the present supply pressure: highest command (V)'),
+    ('P1_LAST', 'supply pressure of the previous period (bar), for the interlock\'s extrapolation'),
+    ('GOV_Y0', 'armature governor: the four models\' positions (V) ...'),
+    ('GOV_Y1', '...'),
+    ('GOV_Y2', '...'),
+    ('GOV_Y3', '...'),
+    ('GOV_W0', '... and normalised velocities ydot / omega (V)'),
+    ('GOV_W1', '...'),
+    ('GOV_W2', '...'),
+    ('GOV_W3', '...'),
+    ('GOV_ZB', '... and the bound on the spool position (V)'),
     ('CAUGHT', 'friction play: 1 while its output is caught at the sticky spot (stiction), else 0'),
 ])
 # <slots X_> generated from the declaration above by python -m artmouth.kernels.layout
@@ -237,7 +284,17 @@ X_P1 = 20
 X_RATE_SLOW = 21
 X_SAFE = 22
 X_CMD_CEIL = 23
-X_CAUGHT = 24
+X_P1_LAST = 24
+X_GOV_Y0 = 25
+X_GOV_Y1 = 26
+X_GOV_Y2 = 27
+X_GOV_Y3 = 28
+X_GOV_W0 = 29
+X_GOV_W1 = 30
+X_GOV_W2 = 31
+X_GOV_W3 = 32
+X_GOV_ZB = 33
+X_CAUGHT = 34
 # </slots X_>
 
 # rows of the output array
@@ -269,6 +326,41 @@ def friction_play(z, y, half_play, caught, stiction, spot):
     if stiction > 0.0 and (z_old < spot <= z or z <= spot < z_old):
         return spot, 1.0
     return z, caught
+
+
+@nb.njit(cache=True)
+def _cap_at(q, p1):
+    """Highest command (V) of the flow-limit interlock at the supply ``p1`` (bar, relative)."""
+    p1_abs = p1 * PA_PER_BAR + PATM_PA
+    p_bound = q[Q_CAP_P_BOUND]
+    q_full = valve_flow_m3s(q[Q_CAP_KV], 1.0, p1_abs, p_bound + PATM_PA, q[Q_TEMP], q[Q_RHO])
+    if q[Q_CEIL_FLOW] >= q_full:
+        return q[Q_DAC_RANGE]
+    i_open = q[Q_CAP_I_OPEN_REF] + q[Q_CAP_I_OPEN_SLOPE] * (p1 - q[Q_CAP_P1_REF])
+    i_cap = i_open + q[Q_CEIL_FLOW] / q_full * (q[Q_CAP_I_FULL] - i_open) - q[Q_CAP_MARGIN]
+    return (i_cap - q[Q_CAP_AMP_OFFSET]) / q[Q_CAP_AMP_GAIN]
+
+
+@nb.njit(cache=True)
+def flow_cap_command_v(q, p1, p1_last):
+    """The flow-limit interlock's cap on the spool (V of command) at the measured supply ``p1`` (bar, relative).
+
+    From the declared rig at its most adverse within the declared tolerances (highest
+    kv, lowest opening current, highest amplifier offset, in the ``Q_CAP_*`` slots): a
+    spool at or below the cap's position keeps the valve's flow at or below
+    ``Q_CEIL_FLOW``, the flow that holds ``Q_CAP_P_BOUND`` through the declared load
+    (the armature governor keeps the spool there, :mod:`artmouth.kernels.governor`). A
+    rising supply (``p1 > p1_last``, one period apart) is extrapolated over
+    ``Q_CAP_LEAD_N`` periods (the armature's settling time); the lower of the two caps
+    is taken, as the opening current's slope may have either sign. Derivation: docs/flow-limit-bound.md.
+    """
+    cap = _cap_at(q, p1)
+    rise = p1 - p1_last
+    if rise > 0.0:
+        ahead = _cap_at(q, p1 + rise * q[Q_CAP_LEAD_N])
+        if ahead < cap:
+            cap = ahead
+    return cap
 
 
 @nb.njit(cache=True)
@@ -322,7 +414,7 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     p_max, rate_max, lead = q[Q_SAFE_PMAX], q[Q_SAFE_RATE], q[Q_SAFE_LEAD]
     stuck_n, stuck_v = q[Q_STUCK_N], q[Q_STUCK_V]
     supply_a, p1_set = q[Q_SUPPLY_A], q[Q_P1]
-    safe_cmd, ceil_flow, ctrl_umax = q[Q_SAFE_CMD], q[Q_CEIL_FLOW], q[Q_CTRL_UMAX]
+    safe_cmd, ctrl_umax = q[Q_SAFE_CMD], q[Q_CTRL_UMAX]
     cmd_ceil = x[X_CMD_CEIL]
     safe = x[X_SAFE] > 0.5
 
@@ -335,14 +427,21 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     stuck_count, stuck_last, stuck_cmd = x[X_STUCK_COUNT], x[X_STUCK_LAST], x[X_STUCK_CMD]
     last_cmd, held = x[X_LAST_CMD], x[X_HELD]
     p1_cached = -1.0
+    p1_last = x[X_P1_LAST]
+    play_min, play_max, dac_range = q[Q_PLAY_MIN_V], q[Q_PLAY_MAX_V], q[Q_DAC_RANGE]
+    phis = transitions(q[Q_GOV_OMEGA_LO], q[Q_GOV_OMEGA_HI], q[Q_GOV_XI_LO], q[Q_GOV_XI_HI], 1.0 / rate_hz)
+    gy = x[X_GOV_Y0:X_GOV_Y0 + N_MODELS].copy()
+    gw = x[X_GOV_W0:X_GOV_W0 + N_MODELS].copy()
+    zb = x[X_GOV_ZB]
+    p1_ceil = -1.0
     i_open = half_play = inv_span = p1_abs = q_full_super = 0.0
     a_idx = 0
-    sens_gain, sens_offset = q[Q_SENS_GAIN], q[Q_SENS_OFFSET]
+    sens_gain, sens_offset, sens_zero = q[Q_SENS_GAIN], q[Q_SENS_OFFSET], q[Q_SENS_ZERO]
     stiction, spot = q[Q_STICTION], q[Q_STICTION_SPOT]
     caught = x[X_CAUGHT]
     for k in range(n):
         # 1. sensor (+ injected sensor faults)
-        measured = sens_gain * pm + sens_offset
+        measured = sens_gain * pm + sens_offset - sens_zero  # the auto-zero trims the offset before the ADC
         if noise:
             n1, n2 = _rng.normal_pair(rng)
             turb = turb_a * turb + turb_b * n2
@@ -398,14 +497,22 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
 
         # controller (not after a trip or a host's close: the fail-safe command), DAC, amplifier
         target = target_pa[k]
+        allowed = np.inf
+        if safe_on:  # flow limit: no move carries the spool past its cap
+            allowed, zb = allowed_command(gy, gw, zb, cmd_ceil, play_min, play_max, safe_cmd)
+            if cmd_ceil >= dac_range:  # even the most adverse valve fully open holds the maximum: no cap
+                allowed = np.inf
+            cp[P_UMAX] = min(ctrl_umax, allowed)  # the controller does not wind up against it
         if fault == 0.0 and not safe:
             command = controller_step(cp, cs, target, measured, excitation_v[k])
         else:
             command = safe_cmd
-        if safe_on and command > cmd_ceil:  # flow limit: the steady pressure stays below the maximum
-            command = cmd_ceil
+        if command > allowed:
+            command = allowed
         last_cmd = command
         command = _quantise(command, q[Q_DAC_LSB], q[Q_DAC_RANGE])
+        if safe_on:
+            advance(gy, gw, phis, command)
         current = q[Q_AMP_OFFSET] + q[Q_AMP_GAIN] * command
         if current < q[Q_IMIN]:
             current = q[Q_IMIN]
@@ -431,14 +538,10 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
             inv_span = 1.0 / (q[Q_I_FULL] - i_open)
             p1_abs = p1 * PA_PER_BAR + PATM_PA
             q_full_super = q[Q_SUPER_PER_PA] * p1_abs
-            if safe_on:  # flow limit from the supply pressure (read by the supply sensor)
-                q_full_at_max = valve_flow_m3s(q[Q_KV], 1.0, p1_abs, p_max + PATM_PA, q[Q_TEMP], q[Q_RHO])
-                if ceil_flow < q_full_at_max:
-                    i_ceil = i_open + ceil_flow / q_full_at_max * (q[Q_I_FULL] - i_open)
-                    cmd_ceil = (i_ceil - q[Q_AMP_OFFSET]) / q[Q_AMP_GAIN]
-                else:
-                    cmd_ceil = q[Q_DAC_RANGE]
-                cp[P_UMAX] = min(ctrl_umax, cmd_ceil)  # no wind-up against the interlock
+        if safe_on and (p1 != p1_ceil or p1 != p1_last):  # flow limit from the supply (its sensor's reading)
+            cmd_ceil = flow_cap_command_v(q, p1, p1_last)
+            p1_ceil = p1
+        p1_last = p1
 
         # 4. plant sub-steps
         pm_sampled = pm
@@ -490,4 +593,8 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     x[X_STUCK_COUNT], x[X_STUCK_LAST], x[X_STUCK_CMD] = stuck_count, stuck_last, stuck_cmd
     x[X_LAST_CMD], x[X_HELD] = last_cmd, held
     x[X_CMD_CEIL] = cmd_ceil
+    x[X_P1_LAST] = p1_last
+    x[X_GOV_Y0:X_GOV_Y0 + N_MODELS] = gy
+    x[X_GOV_W0:X_GOV_W0 + N_MODELS] = gw
+    x[X_GOV_ZB] = zb
     x[X_CAUGHT] = caught

@@ -28,7 +28,7 @@ from artmouth.kernels.valve import valve_flow_m3s
 def sense(q, x, rng):
     """The reading of the period (step 1 of the rig kernel); advances the sensor's noise state."""
     pm = x[K.X_PM]
-    measured = q[K.Q_SENS_GAIN] * pm + q[K.Q_SENS_OFFSET]
+    measured = q[K.Q_SENS_GAIN] * pm + q[K.Q_SENS_OFFSET] - q[K.Q_SENS_ZERO]  # the auto-zero's trim
     if q[K.Q_NOISE] > 0.5:
         n1, n2 = _rng.normal_pair(rng)
         turb_a = q[K.Q_TURB_A]
@@ -47,6 +47,15 @@ def sense(q, x, rng):
     else:
         x[K.X_HELD] = measured
     return measured
+
+
+@nb.njit(cache=True)
+def mean_reading(q, x, rng, n):
+    """Mean of ``n`` readings of the plant state ``x`` held (the auto-zero at rest), in Pa."""
+    total = 0.0
+    for _ in range(n):
+        total += sense(q, x, rng)
+    return total / n
 
 
 @nb.njit(cache=True)
@@ -72,8 +81,6 @@ def actuate(q, x, rng, command, out, k, ip, ist, irng, acoustic_out, a_idx):
     friction = q[K.Q_FRICTION] > 0.5
     phi00, phi01, phi10, phi11 = q[K.Q_PHI00], q[K.Q_PHI01], q[K.Q_PHI10], q[K.Q_PHI11]
     gam0, gam1 = q[K.Q_GAM0], q[K.Q_GAM1]
-    p_max = q[K.Q_SAFE_PMAX]
-    ceil_flow = q[K.Q_CEIL_FLOW]
     pm, y, ydot, z = x[K.X_PM], x[K.X_Y], x[K.X_YDOT], x[K.X_Z]
     qi, opening = x[K.X_QI], x[K.X_OPENING]
     extra, p1_line, drift = x[K.X_INST_EXTRA], x[K.X_P1], x[K.X_DRIFT]
@@ -105,12 +112,8 @@ def actuate(q, x, rng, command, out, k, ip, ist, irng, acoustic_out, a_idx):
     p1_abs = p1 * PA_PER_BAR + PATM_PA
     q_full_super = q[K.Q_SUPER_PER_PA] * p1_abs
     if safe_on:
-        q_full_at_max = valve_flow_m3s(q[K.Q_KV], 1.0, p1_abs, p_max + PATM_PA, q[K.Q_TEMP], q[K.Q_RHO])
-        if ceil_flow < q_full_at_max:
-            i_ceil = i_open + ceil_flow / q_full_at_max * (q[K.Q_I_FULL] - i_open)
-            cmd_ceil = (i_ceil - q[K.Q_AMP_OFFSET]) / q[K.Q_AMP_GAIN]
-        else:
-            cmd_ceil = q[K.Q_DAC_RANGE]
+        cmd_ceil = K.flow_cap_command_v(q, p1, x[K.X_P1_LAST])
+    x[K.X_P1_LAST] = p1
 
     # 4. plant sub-steps
     pm_sampled = pm

@@ -198,6 +198,17 @@ class SensorParameters:
     position_noise: float = 0.0  #: rms noise of the armature-position sensor per sample (fraction of stroke)
     gain_error: float = 0.0  #: relative calibration error of the sensor's gain: reads (1 + gain_error) Pm
     offset_pa: float = 0.0  #: zero offset of the sensor (Pa): reads Pm + offset_pa at rest
+    #: declared tolerance of the gain's calibration (|gain_error| at most this): the overpressure trip fires
+    #: at max_pressure_pa (1 - gain_tolerance), less the zero's residual, so that a sensor reading low trips
+    #: in time; 1 %: span tolerance of a calibrated piezoresistive sensor
+    gain_tolerance: float = 0.01
+    #: zero the sensor before the run, valve closed and mouth at rest (standard on rigs): the mean of
+    #: ``auto_zero_s`` of readings is subtracted from every reading; its residual bound is 4 sigma / sqrt(N)
+    #: of the white noise plus half an LSB
+    auto_zero: bool = True
+    auto_zero_s: float = 0.1
+    #: declared bound of |offset_pa| when auto_zero is off (Pa): the residual of a zeroing done by hand
+    offset_tolerance_pa: float = 1.0
 
     @property
     def lsb_pa(self) -> float:
@@ -208,6 +219,17 @@ class SensorParameters:
     def full_scale_pa(self) -> float:
         """Pressure at which the ADC saturates (Pa)."""
         return self.adc_range_v / self.sensitivity_v_per_pa
+
+    def auto_zero_samples(self, control_rate_hz: float) -> int:
+        """Readings averaged by the auto-zero."""
+        return max(int(round(self.auto_zero_s * control_rate_hz)), 1)
+
+    def zero_residual_pa(self, control_rate_hz: float) -> float:
+        """Bound of the zero's error after the auto-zero, or the declared offset tolerance without it (Pa)."""
+        if not self.auto_zero:
+            return self.offset_tolerance_pa
+        sigma = self.white_noise_pa if self.noise else 0.0
+        return 4.0 * sigma / math.sqrt(self.auto_zero_samples(control_rate_hz)) + 0.5 * self.lsb_pa
 
 
 @dataclass(frozen=True)
@@ -230,7 +252,9 @@ class SafetyParameters:
     the valve is commanded closed from that control period on.
     """
 
-    max_pressure_pa: float = 4000.0  #: highest target and highest mouth pressure allowed (Pa)
+    #: highest target and highest mouth pressure allowed (Pa). 6 kPa: the paper's section IV steps go to 3 kPa,
+    #: and under the flow-limit bound (docs/flow-limit-bound.md) the declared rig reaches about 73 % of it
+    max_pressure_pa: float = 6000.0
     interlocks: bool = True  #: switch the safety layer on/off
     #: trip on a faster change (Pa/s): a valve stuck open fills the mouth at ~1.6 MPa/s, regulated steps stay below
     trip_rate_pa_s: float = 500_000.0
@@ -282,6 +306,14 @@ class RigParameters:
         is not (0 V would be 200 mA, above the opening current at high P1).
         """
         return -self.dac.range_v
+
+    @property
+    def trip_pressure_pa(self) -> float:
+        """Reading above which the overpressure trip fires (Pa): ``safety.max_pressure_pa`` for the most
+        adverse declared calibration, a sensor reading ``gain_tolerance`` low with the zero's residual."""
+        se = self.sensor
+        return self.safety.max_pressure_pa * (1.0 - se.gain_tolerance) - se.zero_residual_pa(
+            self.loop.control_rate_hz)
 
     @property
     def fail_safe_current_ma(self) -> float:
@@ -462,8 +494,22 @@ class RigParameters:
         _positive("rig.sensor.turbulence_ref_flow_m3s", se.turbulence_ref_flow_m3s)
         _nonneg("rig.sensor.flow_meter_noise_m3s", se.flow_meter_noise_m3s, upper=1e-2)
         _nonneg("rig.sensor.position_noise", se.position_noise, upper=1.0)
+        _finite("rig.sensor.gain_tolerance", se.gain_tolerance, 0.0, 0.1)
         _finite("rig.sensor.gain_error", se.gain_error, -0.1, 0.1)
+        if abs(se.gain_error) > se.gain_tolerance:
+            raise ParameterError("rig.sensor.gain_error", se.gain_error,
+                                 f"within the declared calibration tolerance +/- rig.sensor.gain_tolerance = "
+                                 f"{se.gain_tolerance:g}: the overpressure trip assumes it (a wider tolerance "
+                                 "trips earlier)")
         _finite("rig.sensor.offset_pa", se.offset_pa, -100.0, 100.0)
+        if not isinstance(se.auto_zero, bool):
+            raise ParameterError("rig.sensor.auto_zero", se.auto_zero, "true or false")
+        _positive("rig.sensor.auto_zero_s", se.auto_zero_s, upper=10.0)
+        _finite("rig.sensor.offset_tolerance_pa", se.offset_tolerance_pa, 0.0, 100.0)
+        if not se.auto_zero and abs(se.offset_pa) > se.offset_tolerance_pa:
+            raise ParameterError("rig.sensor.offset_pa", se.offset_pa,
+                                 f"within +/- rig.sensor.offset_tolerance_pa = {se.offset_tolerance_pa:g} Pa without "
+                                 "the auto-zero (rig.sensor.auto_zero: false): the overpressure trip assumes it")
         _positive("rig.sensor.turbulence_cutoff_hz", se.turbulence_cutoff_hz, upper=lo.control_rate_hz / 2)
         _positive("rig.loop.control_rate_hz", lo.control_rate_hz, upper=1e6)
         _int_range("rig.loop.plant_substeps", lo.plant_substeps, 1, 64)

@@ -58,39 +58,3 @@ def process_time_constant_s(rig: RigParameters, pm_pa: float) -> float:
 def tau_per_k_s_v_per_kpa(rig: RigParameters) -> float:
     """tau / K = 2 nu / Ksv (s V/kPa): turns an estimate of K into the process pole."""
     return 2.0 * rig.nu_m3_per_pa * 1e3 / valve_gain_m3s_per_v(rig)
-
-
-def flow_limit_m3s(rig: RigParameters) -> float:
-    """Flow of the flow-limit interlock: it holds ``max_pressure_pa`` through the declared load (m^3/s)."""
-    return rig.load_alpha * math.sqrt(rig.safety.max_pressure_pa)
-
-
-def command_ceiling_v(rig: RigParameters, p1_rel_bar: float | None = None) -> float | None:
-    """Highest command of the flow-limit interlock (V); None when full opening is safe.
-
-    The steady flow at this command, at supply ``p1_rel_bar`` (default: the highest
-    the rig is configured for), is :func:`flow_limit_m3s`: it holds exactly
-    ``max_pressure_pa`` through the declared quasi-static load. The rig's safety
-    layer recomputes it from the supply pressure it reads.
-    Friction only lowers the opening: the play's output never exceeds the highest
-    armature position minus half the play. The mouth
-    is a first-order process (eq. 18), so a flow never above that value cannot
-    raise the pressure above the limit, whatever the sensor reads (stuck, dropped
-    out) or however the load changes as long as it does not shrink below its
-    declared value (a leak that clears). The flow rises with P1 at a fixed command,
-    so the ceiling computed at the highest supply holds at every lower one.
-    """
-    from artmouth.constants import PATM_PA
-    from artmouth.kernels.valve import valve_flow_m3s
-
-    p1 = rig.highest_supply_bar if p1_rel_bar is None else p1_rel_bar
-    p_max = rig.safety.max_pressure_pa
-    v, a = rig.valve, rig.amplifier
-    q_needed = flow_limit_m3s(rig)
-    q_full: float = valve_flow_m3s(v.kv, 1.0, p1 * 1e5 + PATM_PA, p_max + PATM_PA, rig.supply.temperature_k, rig.rho)
-    opening = q_needed / q_full
-    if opening >= 1.0:
-        return None
-    i_open = v.opening_current_ma(p1)
-    current = i_open + opening * (v.i_full_ma - i_open)
-    return (current - a.offset_ma) / a.gain_ma_per_v

@@ -24,7 +24,7 @@ from typing import Annotated, Any, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from artmouth.defaults import DEFAULT_FINGERING, DEFAULT_GEOMETRY
-from artmouth.plant.parameters import SUPPLY_BOUND_BAR
+from artmouth.plant.parameters import SUPPLY_BOUND_BAR, SafetyParameters
 from artmouth.rng import SEED_MAX
 
 PROTOCOL_VERSION = 1
@@ -208,7 +208,7 @@ class SafetySection(_Strict):
     the target) for track_time_s, and a watchdog on a stalled loop.
     """
 
-    max_pressure_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 4000.0
+    max_pressure_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = SafetyParameters().max_pressure_pa
     max_rate_pa_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 5000.0
     interlocks: bool = True
     trip_rate_pa_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 500_000.0

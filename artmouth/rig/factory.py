@@ -32,4 +32,4 @@ def make_rig(plan, seed: int, target: str = "sim"):
 
         module, attr = _PLUGINS[target].split(":")
         return getattr(importlib.import_module(module), attr)(plan, seed, target, instrument)
-    return SimulatedRig(plan.rig, seed=seed, instrument=instrument, model=plan.model)
+    return SimulatedRig(plan.rig, seed=seed, instrument=instrument, model=plan.model, declared=plan.nominal_rig)

@@ -11,9 +11,11 @@ from artmouth import rng as _rng
 from artmouth.constants import PATM_PA
 from artmouth.errors import ParameterError
 from artmouth.kernels import loop as K
+from artmouth.kernels import pil_plant as PK
 from artmouth.kernels.valve import valve_flow_m3s
 from artmouth.plant import static_model as sm
 from artmouth.plant.armature import zoh_matrix
+from artmouth.plant.flow_cap import pack_flow_cap, settle_governor
 from artmouth.plant.parameters import RigParameters
 from artmouth.regulate.calibration import NominalModel
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
@@ -33,8 +35,9 @@ _ROWS = {
 assert set(_ROWS) == set(CONTROL_SIGNALS)
 
 
-def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
-    """Plant parameter array for :func:`artmouth.kernels.loop.run_block`."""
+def pack_plant(rig: RigParameters, instrument=None, declared: RigParameters | None = None) -> np.ndarray:
+    """Plant parameter array for :func:`artmouth.kernels.loop.run_block`: the simulated plant ``rig``, and the
+    safety layer's view of it, ``declared`` (default ``rig``): the interlock knows only declared values."""
     lo, v, s, a, se = rig.loop, rig.valve, rig.supply, rig.amplifier, rig.sensor
     dt = 1.0 / lo.control_rate_hz
     h = dt / lo.plant_substeps
@@ -78,7 +81,7 @@ def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
     q[K.Q_SUPER_PER_PA] = valve_flow_m3s(v.kv, 1.0, 1e6, PATM_PA, s.temperature_k, rig.rho) / 1e6
     sa = rig.safety
     q[K.Q_SAFE_ON] = 1.0 if sa.interlocks else 0.0
-    q[K.Q_SAFE_PMAX] = sa.max_pressure_pa
+    q[K.Q_SAFE_PMAX] = (rig if declared is None else declared).trip_pressure_pa
     q[K.Q_SAFE_RATE] = sa.trip_rate_pa_s
     q[K.Q_SAFE_A_P] = 1.0 - math.exp(-dt / 0.2e-3)
     q[K.Q_SAFE_A_R] = 1.0 - math.exp(-dt / 0.5e-3)
@@ -89,7 +92,7 @@ def pack_plant(rig: RigParameters, instrument=None) -> np.ndarray:
     q[K.Q_STUCK_V] = sa.stuck_command_v
     q[K.Q_NOISE_GAIN] = 1.0
     q[K.Q_SAFE_CMD] = rig.fail_safe_command_v
-    q[K.Q_CEIL_FLOW] = sm.flow_limit_m3s(rig)
+    pack_flow_cap(q, rig if declared is None else declared)
     q[K.Q_CTRL_UMAX] = rig.dac.range_v
     q[K.Q_STICTION] = v.stiction_ma if v.friction else 0.0
     q[K.Q_STICTION_SPOT] = v.stiction_spot_ma
@@ -116,7 +119,7 @@ def initial_plant_state(rig: RigParameters) -> np.ndarray:
     x[K.X_Y] = x[K.X_Z] = rig.fail_safe_current_ma
     x[K.X_STUCK_LAST] = np.nan
     x[K.X_STUCK_CMD] = np.nan
-    x[K.X_P1] = rig.supply.p1_rel_bar
+    x[K.X_P1] = x[K.X_P1_LAST] = rig.supply.p1_rel_bar
     x[K.X_PF] = np.nan
     return x
 
@@ -129,22 +132,30 @@ class SimulatedRig:
     >>> block = rig.run_block(np.full(25_000, 500.0))   # 1 s at 500 Pa
     """
 
-    def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, model=None):
+    def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, model=None,
+                 declared: RigParameters | None = None):
         """``model``: what the controller knows of the plant (:mod:`artmouth.regulate.calibration`), from
         which :meth:`configure` resolves the settings' plant-dependent defaults; None: the nominal model of
-        ``params`` (this simulated plant is then also the declared one)."""
+        ``params`` (this simulated plant is then also the declared one). ``declared``: the declared rig,
+        from which the safety layer's interlock is computed (default ``params``: a plant drawn by a
+        variation is simulated, the interlock sees only its declared parameters and tolerances)."""
         params = (params or RigParameters()).validate()
+        declared = params if declared is None else declared.validate()
         if instrument is not None:
             if params.load.kind != "recorder":
                 raise ParameterError("rig.load.kind", params.load.kind,
                                      "'recorder' when an instrument model is attached")
             # the instrument's own flue sets the quasi-static load (controller references, static model)
             params = params.with_overrides({"load": {"recorder_area_m2": instrument.flue_area_m2}})
+            declared = declared.with_overrides({"load": {"recorder_area_m2": instrument.flue_area_m2}})
         self.params = params
+        self.declared = declared
         self.model = model if model is not None else NominalModel(params)
         self.instrument = instrument
-        self._q = pack_plant(self.params, instrument)
+        self._q = pack_plant(self.params, instrument, declared)
         self._x = initial_plant_state(self.params)
+        settle_governor(self._x, self._q, self.params.fail_safe_command_v)
+        self.sensor_zero_pa = self._auto_zero(seed)
         self._rng = _rng.new_state(seed)
         if instrument is not None:
             self._ip, self._ist, self._irng = instrument.params, instrument.state, instrument.rng
@@ -160,6 +171,19 @@ class SimulatedRig:
         self.controller: ControllerSettings | None = None
         self.configure(ControllerSettings())
 
+    def _auto_zero(self, seed: int) -> float:
+        """The pre-run auto-zero: the mean reading with the valve closed and the mouth at rest (Pa), from the
+        sensor's own noise (a stream of its own: the run's noise does not change), set as ``Q_SENS_ZERO``."""
+        se = self.params.sensor
+        if not se.auto_zero:
+            return 0.0
+        x = self._x.copy()
+        x[K.X_PM] = x[K.X_QI] = 0.0
+        rng = _rng.new_state(int(np.random.SeedSequence([seed, 11]).generate_state(1)[0]) % 2**31)
+        zero = float(PK.mean_reading(self._q, x, rng, se.auto_zero_samples(self.control_rate_hz)))
+        self._q[K.Q_SENS_ZERO] = zero
+        return zero
+
     # ------------------------------------------------------------------ Rig
     @property
     def control_rate_hz(self) -> float:
@@ -173,7 +197,8 @@ class SimulatedRig:
         """Load controller settings; the controller's memory restarts from rest."""
         controller = resolve_settings(controller, self.model)  # a plan's controller is resolved already
         rig = self.params
-        ceiling = sm.command_ceiling_v(rig) if rig.safety.interlocks else None
+        p1 = float(self._x[K.X_P1])
+        ceiling = float(K.flow_cap_command_v(self._q, p1, p1)) if rig.safety.interlocks else None
         self._q[K.Q_CTRL_UMAX] = controller.command_max_v
         self._x[K.X_CMD_CEIL] = self.params.dac.range_v if ceiling is None else ceiling
         self._cp = pack_controller(
@@ -189,6 +214,7 @@ class SimulatedRig:
             current = min(max(current, self.params.amplifier.i_min_ma), self.params.amplifier.i_max_ma)
             self._x[K.X_Y] = self._x[K.X_Z] = current
             self._x[K.X_YDOT] = 0.0
+            settle_governor(self._x, self._q, self._cs[S_U_PI])
 
     def run_block(self, target_pa: np.ndarray, excitation_v: np.ndarray | None = None) -> SignalBlock:
         target = np.ascontiguousarray(target_pa, dtype=np.float64)
@@ -234,6 +260,7 @@ class SimulatedRig:
 
     def describe(self) -> dict:
         d = {"kind": "simulated", "seed": self.seed, "parameters": self.params.to_dict(),
+             "sensor_zero_pa": self.sensor_zero_pa, "trip_pressure_pa": float(self._q[K.Q_SAFE_PMAX]),
              "controller_model": self.model.describe()}
         if self.instrument is not None:
             d["instrument"] = self.instrument.metadata()
@@ -292,7 +319,7 @@ class SimulatedRig:
 
     def clear(self, kind: str) -> None:
         """End an injected fault: the rig returns to its parameters."""
-        base = pack_plant(self.params, self.instrument)
+        base = pack_plant(self.params, self.instrument, self.declared)
         index = {"supply_step": [K.Q_P1], "sensor_dropout": [K.Q_SENS_FAULT], "sensor_stuck": [K.Q_SENS_FAULT],
                  "sensor_saturation": [K.Q_SENS_FAULT], "valve_stuck": [K.Q_VALVE_STUCK], "leak": [K.Q_ALPHA],
                  "noise_burst": [K.Q_NOISE_GAIN]}
@@ -325,4 +352,5 @@ class SimulatedRig:
         u = self.model.opening_command_v() + pm_pa * 1e-3 / k
         self._cs[L.S_INTEGRAL] = u
         self._cs[L.S_U_PI] = u
+        settle_governor(self._x, self._q, u)  # as the firmware does on the controller state it is sent
         self._cs[L.S_K_RAW] = self._cs[L.S_K_HAT] = max(k, self._cp[L.P_KFLOOR])

@@ -322,6 +322,8 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
         }
         for (int i = 0; i < AM_LAW_N_STATE; i++)
             ((double *)&c->law_state)[i] = am_get_f64(p + 8 * i);
+        /* the host started the plant at an equilibrium: the armature rests at the controller's command */
+        am_governor_settle(&c->governor, c->law_state.u_pi, c->safety.play_max_v);
         send_status(a, AM_T_STATE_SET_ACK, seq);
         return;
     case AM_T_GET_STATE:

@@ -8,6 +8,8 @@ int am_control_configure(am_control *c, const am_law_params *law, const am_safet
     c->safety = *safety;
     am_law_init_state(&c->law, &c->law_state);
     am_safety_init(&c->safety_state);
+    am_governor_configure(&c->governor, safety->gov_omega_lo, safety->gov_omega_hi, safety->gov_xi_lo,
+                          safety->gov_xi_hi, 1.0 / safety->rate_hz, safety->gov_initial_v, safety->play_max_v);
     c->configured = 1;
     return 1;
 }
@@ -39,22 +41,30 @@ void am_control_step(am_control *c, double target_pa, double measured_pa, double
     int safe_on = sp->enabled > 0.5;
     double command;
 
+    double allowed = __builtin_inf();
+
     if (c->configured)
         am_safety_check(sp, ss, measured_pa);
-    if (safe_on) /* no wind-up against the interlock: the kernel's cp[P_UMAX] = min(ctrl_umax, cmd_ceil) */
-        c->law.umax = (ceiling_v < sp->ctrl_umax_v) ? ceiling_v : sp->ctrl_umax_v;
+    if (safe_on) { /* flow limit; no wind-up against it: the kernel's cp[P_UMAX] = min(ctrl_umax, allowed) */
+        allowed = am_governor_allowed(&c->governor, ceiling_v, sp->play_min_v, sp->play_max_v, sp->safe_cmd_v);
+        if (ceiling_v >= sp->dac_range_v) /* even the most adverse valve fully open holds the maximum: no cap */
+            allowed = __builtin_inf();
+        c->law.umax = (allowed < sp->ctrl_umax_v) ? allowed : sp->ctrl_umax_v;
+    }
     if (c->configured && ss->fault == AM_FAULT_NONE && !ss->closed)
         command = am_law_step(&c->law, &c->law_state, target_pa, measured_pa, excitation_v);
     else
         command = c->configured ? sp->safe_cmd_v : AM_FAILSAFE_DEFAULT_V;
     ss->clamped = 0;
-    if (safe_on && command > ceiling_v) { /* flow limit */
-        command = ceiling_v;
+    if (command > allowed) {
+        command = allowed;
         ss->clamped = 1;
     }
     ss->last_cmd = command;
     if (c->configured)
         command = am_quantise(command, sp->dac_lsb_v, sp->dac_range_v);
+    if (safe_on)
+        am_governor_advance(&c->governor, command);
     ss->index += 1;
     out->command_v = command;
     out->k_hat = c->law_state.k_hat;

@@ -1,10 +1,12 @@
 /* One control period of the firmware: safety check, controller (or fail-safe), flow-limit
  * ceiling, DAC quantisation. The same sequence as artmouth.kernels.rig.run_block between
- * "1. sensor" and the amplifier; the ceiling (the kernel's X_CMD_CEIL) is an input here,
- * because the supply-pressure sensor is simulated on the host for now. */
+ * "1. sensor" and the amplifier; the ceiling (the kernel's X_CMD_CEIL: the flow-limit cap on
+ * the spool at the present supply) is an input here, because the supply-pressure sensor is
+ * simulated on the host for now; the armature governor (governor.h) keeps the spool under it. */
 #ifndef AM_CONTROL_H
 #define AM_CONTROL_H
 
+#include "governor.h"
 #include "law.h"
 #include "safety.h"
 
@@ -16,6 +18,7 @@ typedef struct {
     am_law_state law_state;
     am_safety_params safety;
     am_safety_state safety_state;
+    am_governor governor; /* the flow-limit interlock's armature governor */
     uint32_t configured;
 } am_control;
 
@@ -34,7 +37,7 @@ enum {
     AM_STATUS_FAULT = 1u << 2,      /* a trip is latched (fault code says which) */
     AM_STATUS_CLOSED = 1u << 3,     /* the host's close is latched */
     AM_STATUS_LINK_LOST = 1u << 4,  /* the link watchdog tripped */
-    AM_STATUS_CEILING = 1u << 5,    /* the flow-limit ceiling cut the command */
+    AM_STATUS_CEILING = 1u << 5,    /* the flow-limit interlock (its governor) cut the command */
     AM_STATUS_SEQ_GAP = 1u << 6,    /* a sequence number was skipped since the last reply */
     AM_STATUS_UNDERRUN = 1u << 7,   /* board streaming: this entry found the ring empty (last setpoints held) */
     AM_STATUS_STREAMING = 1u << 8,  /* board streaming: the timer's periods consume the ring */

@@ -14,7 +14,7 @@
 /* 2: board-mode streaming (STREAM, TARGETS, TELEMETRY); 3: law state of 11 values (S_K_HOLD);
  * overridable to build a mismatching test firmware */
 #ifndef AM_PROTOCOL_VERSION
-#define AM_PROTOCOL_VERSION 3
+#define AM_PROTOCOL_VERSION 4
 #endif
 #define AM_FW_VERSION_MAJOR 0
 #define AM_FW_VERSION_MINOR 2
@@ -74,7 +74,7 @@ enum am_error_code {
 #define AM_BOARD_LEN 16
 #define AM_LEN_BANNER (2 + 3 + 1 + AM_BUILD_ID_LEN + AM_BOARD_LEN + 2 + 1 + 1)
 #define AM_SETTINGS_N_LAW 33
-#define AM_SETTINGS_N_SAFETY 18
+#define AM_SETTINGS_N_SAFETY 25
 #define AM_LEN_SETTINGS (4 + 8 * (AM_SETTINGS_N_LAW + AM_SETTINGS_N_SAFETY) + 4)
 #define AM_LEN_SETTINGS_ACK 6
 #define AM_LEN_LAW_STATE (8 * 11) /* AM_LAW_N_STATE float64 (asserted in app.c) */
@@ -188,7 +188,7 @@ void am_encode_exchange_reply(const am_exchange_reply *r, uint8_t *b);
 void am_decode_exchange_reply(const uint8_t *b, am_exchange_reply *r);
 void am_encode_banner(const am_banner *x, uint8_t *b);
 void am_decode_banner(const uint8_t *b, am_banner *x);
-/* settings: law[33], safety[18]; encode computes and appends the CRC-32 of the parameter bytes */
+/* settings: law[33], safety[25]; encode computes and appends the CRC-32 of the parameter bytes */
 void am_encode_settings(const double *law, const double *safety, uint8_t *b);
 /* decode: returns AM_E_OK, AM_E_LENGTH (counts differ) or AM_E_SETTINGS_HASH; *hash = the CRC-32 computed */
 int am_decode_settings(const uint8_t *b, double *law, double *safety, uint32_t *hash);

@@ -95,5 +95,8 @@ int am_safety_params_valid(const am_safety_params *p)
         return 0;
     if (p->safe_cmd_v > -p->dac_range_v + p->dac_lsb_v) /* fail-safe must be the most negative code */
         return 0;
+    if (!(p->gov_omega_lo > 0.0) || p->gov_omega_hi < p->gov_omega_lo || !(p->gov_xi_lo >= 0.0) ||
+        p->gov_xi_hi < p->gov_xi_lo || !(p->play_min_v >= 0.0) || p->play_max_v < p->play_min_v)
+        return 0;
     return 1;
 }

@@ -11,14 +11,14 @@
  * After a trip or a close, the command is the fail-safe command (the DAC's most negative
  * code, -10 V: the amplifier's minimum current, the valve closed at any supply pressure).
  *
- * am_safety_params: 18 float64 in this order (the settings frame carries them as-is).
+ * am_safety_params: 25 float64 in this order (the settings frame carries them as-is).
  */
 #ifndef AM_SAFETY_H
 #define AM_SAFETY_H
 
 #include <stdint.h>
 
-#define AM_SAFETY_N_PARAMS 18
+#define AM_SAFETY_N_PARAMS 25
 
 typedef struct {
     double enabled;         /*  0 Q_SAFE_ON: 1 = interlocks active */
@@ -39,6 +39,13 @@ typedef struct {
     double dac_lsb_v;       /* 15 Q_DAC_LSB */
     double dac_range_v;     /* 16 Q_DAC_RANGE */
     double link_timeout;    /* 17 periods without a valid frame -> link lost; 0 = off */
+    double gov_omega_lo;    /* 18 Q_GOV_OMEGA_LO: armature governor (governor.h), rad/s */
+    double gov_omega_hi;    /* 19 Q_GOV_OMEGA_HI */
+    double gov_xi_lo;       /* 20 Q_GOV_XI_LO */
+    double gov_xi_hi;       /* 21 Q_GOV_XI_HI */
+    double play_min_v;      /* 22 Q_PLAY_MIN_V: narrowest half play (V) */
+    double play_max_v;      /* 23 Q_PLAY_MAX_V: widest half play plus stiction (V) */
+    double gov_initial_v;   /* 24 Q_GOV_INITIAL_V: the armature's position at the start (V) */
 } am_safety_params;
 
 _Static_assert(sizeof(am_safety_params) == AM_SAFETY_N_PARAMS * sizeof(double), "safety layout");

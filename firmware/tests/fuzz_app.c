@@ -104,6 +104,12 @@ int main(int argc, char **argv)
             safety[15] = 20.0 / 65536.0;
             safety[16] = 10.0;
             safety[17] = (double)(rnd() % 1000);
+            safety[18] = 1357.0;                   /* governor: valid resonances, dampings and plays */
+            safety[19] = 1659.0;
+            safety[20] = 0.21;
+            safety[21] = 0.39;
+            safety[22] = 0.0;
+            safety[23] = 0.5;
             if (rnd() % 4 == 0) { /* anything a confused host could send, in any slot */
                 uint64_t bitsv = ((uint64_t)rnd() << 32) | rnd();
                 double any;

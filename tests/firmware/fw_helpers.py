@@ -75,15 +75,9 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
 
 def safety_params_from_rig(q, link_timeout=0.0):
     """The firmware's safety parameters from the kernel's plant array."""
-    from artmouth.firmware import wire
-    from artmouth.kernels import loop as K
+    from artmouth.firmware.rig import safety_params
 
-    return wire.pack_safety(
-        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
-        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
-        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
-        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
-        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout)
+    return safety_params(q, link_timeout=link_timeout)
 
 
 

@@ -23,11 +23,18 @@ def _excitation(name, n):
     return np.repeat(rng.uniform(-0.5, 1.5, n // 50 + 1), 50)[:n]  # a random staircase, as for identification
 
 
+#: the law alone: the interlock's governor lowers the law's clamp period by period, which a replay of the law
+#: with its packed parameters cannot know; the whole period (governor included) is held to the kernel bit for bit
+#: by test_safety_equality and, in QEMU, by test_pil_qemu, test_protocol_engine and test_board_stream
+NO_INTERLOCKS = {"safety": {"interlocks": False}}
+
+
 @pytest.fixture(scope="module", params=sorted(LAW_CASES))
 def case(request):
     rig, settings, target, start = LAW_CASES[request.param]
     n = target.n_samples(25_000.0)
-    return request.param, record(rig, settings, target, start_pa=start, excitation=_excitation(request.param, n))
+    return request.param, record(rig.with_overrides(NO_INTERLOCKS), settings, target, start_pa=start,
+                                 excitation=_excitation(request.param, n))
 
 
 def test_reference_replay_is_the_kernel(case):
@@ -63,7 +70,7 @@ def test_cases_cover_the_start_up_hold():
     for name in ("step-10pa-adaptive", "step-3kpa-adaptive", "step-500pa-pole-compensating-dither",
                  "hold-500pa-adaptive-dither", "ramp-0-3kpa-adaptive-dither"):
         rig, settings, target, start = LAW_CASES[name]
-        r = record(rig, settings, target, start_pa=start)
+        r = record(rig.with_overrides(NO_INTERLOCKS), settings, target, start_pa=start)
         _, s = reference(r["cp"], r["cs"], r["target_pa"], r["measured_pa"], r["excitation_v"])
         hold = s[:, L.S_K_HOLD]
         (held if hold[0] == 1.0 else never).append(name)

@@ -93,7 +93,8 @@ def test_pil_closed_loop_on_a_plant(pil_elf):
     sp = W.pack_safety(enabled=1, p_max_pa=4000, rate_max_pa_s=5e5, lead_s=0.6e-3, a_p=0.18, a_r=0.077,
                        a_rs=0.004, rate_hz=25e3, stuck_n=2500, stuck_v=0.5, sens_fs_pa=5000, sens_lsb_pa=0.15,
                        noise_expected=0, safe_cmd_v=-10, ctrl_umax_v=10, dac_lsb_v=20 / 2**16, dac_range_v=10,
-                       link_timeout=0)
+                       link_timeout=0, gov_omega_lo=1357.2, gov_omega_hi=1658.8, gov_xi_lo=0.21, gov_xi_hi=0.39,
+                       play_min_v=0.0, play_max_v=0.0, gov_initial_v=0.0)
     pm = [0.0]
 
     def plant(k, u):  # Pm' = (K (u - V0) - Pm) / tau, K = 1 kPa/V, tau = 5 ms

@@ -132,16 +132,46 @@ def test_link_watchdog(hostlib):
 
 @pytest.mark.host_cc
 def test_flow_limit_ceiling_caps_and_lowers_the_clamp(hostlib):
-    c, _ = _control(hostlib)
+    c, r = _control(hostlib)
+    sp = safety_params_from_rig(r["q"])
+    play_min = sp[wire.SAFETY_FIELDS.index("play_min_v")]
+    half_lsb = 0.5 * 20.0 / 2**16
     i0 = c.state()["law"][0]
     out = c.run(np.full(200, 3000.0), np.zeros(200) + np.arange(200) * 0.01, ceiling_v=2.0)
-    # capped before the DAC, which rounds to the nearest code (as the kernel does): within half an LSB
-    assert np.all(out["command_v"] <= 2.0 + 0.5 * 20.0 / 2**16)
-    assert not np.any(out["status"] & wire.ST_CEILING)  # the PI's own clamp was lowered to the ceiling
+    # the governor lets the armature up to the spool's cap plus the narrowest half play; the DAC rounds
+    # to the nearest code (as the kernel does): within half an LSB
+    assert np.all(out["command_v"] <= 2.0 + play_min + half_lsb)
+    assert not np.any(out["status"] & wire.ST_CEILING)  # the PI's own clamp was lowered to the governor's limit
     out = c.run(np.full(200, 3000.0), np.zeros(200) + np.arange(200) * 0.01, excitation_v=np.ones(200), ceiling_v=2.0)
-    assert np.all(out["command_v"] <= 2.0 + 0.5 * 20.0 / 2**16)
-    assert np.all(out["status"] & wire.ST_CEILING)  # the excitation on top of it was cut
+    assert np.all(out["command_v"] <= 2.0 + play_min + half_lsb)
+    assert np.all(out["status"][-100:] & wire.ST_CEILING)  # the excitation on top of it was cut
     assert c.state()["law"][0] <= i0  # no wind-up against the ceiling
+
+
+#: runs where the armature governor cuts the command in many periods: a dithered hold near what the interlock
+#: lets through, and a step to a pressure above it (the controller's proportional kick)
+GOVERNOR_CASES = {
+    "dithered-hold-near-the-cap": (FULL.with_overrides({"safety": {"max_pressure_pa": 1000.0}}),
+                                   "adaptive-dither", tg.constant(560.0, 0.6)),
+    "step-above-the-cap": (FULL.with_overrides({"safety": {"max_pressure_pa": 1000.0}}), "pole-compensating-dither",
+                           tg.constant(900.0, 0.4)),
+}
+
+
+@pytest.mark.host_cc
+@pytest.mark.parametrize("name", sorted(GOVERNOR_CASES))
+def test_c_governor_cuts_like_the_kernel(name, hostlib):
+    """The whole firmware period with the armature governor active equals the kernel's, command by command."""
+    rig, preset, target = GOVERNOR_CASES[name]
+    r = record(rig, controller_preset(preset), target, seed=3)
+    c = hostlib.HostControl(r["cp"], safety_params_from_rig(r["q"]))
+    c.set_law_state(r["cs"])
+    out = c.run(r["target_pa"], r["measured_pa"], r["excitation_v"], r["ceiling_v"])
+    cut = np.count_nonzero(out["status"] & wire.ST_CEILING)
+    print(f"{name}: the governor cut {cut} of {len(out['command_v'])} commands")
+    assert cut > 100  # the case exercises the governor
+    assert np.array_equal(bits(out["command_v"]), bits(r["command_v"])), \
+        f"{name}: first differing period {np.argmax(bits(out['command_v']) != bits(r['command_v']))}"
 
 
 @pytest.mark.host_cc

@@ -43,7 +43,7 @@ def _one_line_error(result, *needles):
 @pytest.mark.parametrize("args,needles", [
     (["--target", "-5"], ["-5", ">= 0"]),
     (["--target", "nan"], ["nan"]),
-    (["--target", "9000"], ["9000", "4000"]),
+    (["--target", "9000"], ["9000", "6000"]),
     (["--target", "100", "--controller", "magic"], ["magic", "fixed"]),
     (["--target", "100", "--duration", "0"], ["duration", "0"]),
     (["--target", "100", "--dither-amplitude", "-1"], ["dither_amplitude_v", "-1"]),

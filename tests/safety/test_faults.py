@@ -17,7 +17,8 @@ from artmouth.io import open_run
 from artmouth.protocol.loader import load_protocol_text
 from artmouth.runner import EXIT_ABORTED, run_protocol
 
-MAX_PA = 600.0
+#: the limit: under the flow-limit bound (docs/flow-limit-bound.md) the declared rig reaches about 47 % of it
+MAX_PA = 1000.0
 
 
 def protocol(trajectory: str, faults: str, max_pa: float = MAX_PA) -> str:
@@ -32,8 +33,8 @@ def protocol(trajectory: str, faults: str, max_pa: float = MAX_PA) -> str:
         "seed: 4", ""])
 
 
-HOLD = "- {type: ramp, from_pa: 0, to_pa: 400, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
-RAMP = "- {type: ramp, from_pa: 50, to_pa: 500, duration_s: 3.0}"
+HOLD = "- {type: ramp, from_pa: 0, to_pa: 300, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
+RAMP = "- {type: ramp, from_pa: 50, to_pa: 400, duration_s: 3.0}"
 
 CASES = [
     # name, trajectory, faults, expected status, reason fragment, event kinds that must be logged
@@ -57,7 +58,7 @@ CASES = [
      ["fault_injected", "regulation_lost"]),
     ("noise burst", HOLD, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 10}", "complete", "",
      ["fault_injected", "fault_cleared"]),
-    ("noise burst near the limit trips", "- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n"
+    ("noise burst near the limit trips", "- {type: ramp, from_pa: 0, to_pa: 440, duration_s: 0.5}\n"
      "- {type: hold, duration_s: 2.0}", "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 400}", "aborted",
      "overpressure", ["fault_injected", "safety_trip"]),
     pytest.param("stalled loop", HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted", "watchdog",
