@@ -90,7 +90,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     loaded = with_options(load_protocol(file), plant_variation=plant_variation, calibration=calibration)
     _check_outputs(loaded, output, json_summary, force)
     plan = make_plan(loaded.protocol)
-    for w in plan_warnings(plan):
+    for w in plan_warnings(plan, safety=dry_run):  # a run gives the safety warnings itself, at its start
         click.echo(f"warning: {w}", err=True)
     if dry_run:
         d = describe(loaded)

@@ -35,6 +35,7 @@ from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, 
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ParameterError
 from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
+from artmouth.protocol.safety_notes import safety_notes, tracking_tolerance_pa
 from artmouth.regulate.profiles import evaluate_command
 from artmouth.signals import SignalBlock
 
@@ -217,15 +218,13 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
     wall0 = time.perf_counter()
     peak = [0.0, 0.0]  # highest measured pressure (Pa) and when (s): the engine's view with interlocks off
 
-    if not safety.interlocks:
-        out.event("warning", 0.0, interlocks=False,
-                  message=("interlocks are off (safety.interlocks: false): no trip will close the valve; a run "
-                           f"that exceeds safety.max_pressure_pa = {safety.max_pressure_pa:g} Pa ends aborted"))
+    for note in safety_notes(plan):  # what the safety fields switch off or cannot trip: recorded, warned
+        out.event(note.kind, 0.0, **note.event_fields())
     faults = FaultSchedule(list(plan.protocol.faults), rate)
-    tracking = TrackingMonitor(safety.track_error_pa, safety.track_time_s, rate)
+    tolerance = tracking_tolerance_pa(plan)  # None: the regulation-lost monitor is off (off, or open loop)
+    tracking = TrackingMonitor(tolerance or 0.0, safety.track_time_s, rate)
     abort: list[str] = []
     command = [c.model_dump() for c in plan.protocol.command]
-    closed_loop = not plan.controller.open_loop  # the regulation-lost monitor needs a regulation
 
     def stalled(idle_s: float) -> None:  # watchdog thread: the loop is not delivering blocks
         rig.close_valve()
@@ -263,8 +262,8 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                         abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
                                      f"valve commanded to its fail-safe state")
                         out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
-                    elif closed_loop and tracking.update(err, block.control["target_pa"]) and not abort:
-                        abort.append(f"regulation lost: |error| above max({safety.track_error_pa:g} Pa, 10 % of "
+                    elif tolerance is not None and tracking.update(err, block.control["target_pa"]) and not abort:
+                        abort.append(f"regulation lost: |error| above max({tolerance:g} Pa, 10 % of "
                                      f"target) for {safety.track_time_s:g} s (worst {tracking.worst:.1f} Pa) "
                                      f"at t = {t_run:.3f} s" + _at_flow_limit(rig, block))
                         out.event("regulation_lost", t_run, worst_error_pa=tracking.worst)

@@ -172,11 +172,12 @@ class Collector(Subscriber):
 
 
 class Warnings(Subscriber):
-    """Calls ``on_warning(message)`` for every ``warning`` event (the CLI prints them on stderr)."""
+    """Calls ``on_warning(message)`` for every safety ``warning`` event: a safety field that switches a check
+    off or defeats a trip (:mod:`artmouth.protocol.safety_notes`; the CLI prints them on stderr)."""
 
     def __init__(self, on_warning: Callable[[str], None], kinds: tuple[str, ...] = ("warning",)):
         self.on_warning, self.kinds = on_warning, kinds
 
     def event(self, kind: str, t_s: float, fields: dict[str, Any]) -> None:
-        if kind in self.kinds and "message" in fields and fields.get("interlocks") is False:
+        if kind in self.kinds and "message" in fields and str(fields.get("field", "")).startswith("safety."):
             self.on_warning(fields["message"])

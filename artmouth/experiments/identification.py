@@ -77,7 +77,8 @@ class Experiment:
             "version": 1, "description": f"identification: {self.description} (open loop)",
             "rig": {"overrides": overrides}, "instrument": instrument, "controller": {"type": "open-loop"},
             "trajectory": [{"type": "hold", "pressure_pa": 0.0, "duration_s": round(self.duration_s, 6)}],
-            "command": [dict(s) for s in self.segments], "safety": {"max_pressure_pa": 4000.0},
+            "command": [dict(s) for s in self.segments],
+            "safety": {"max_pressure_pa": 4000.0, "track_error_pa": "off"},  # open loop: no target is tracked
             "metadata": {"experiment": self.name, "identify_with": f"artmouth identify {self.kind} RUN.mcap"},
             "seed": seed}, f"experiment {self.name}")
 

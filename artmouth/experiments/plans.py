@@ -36,16 +36,19 @@ def trajectory(target: PiecewiseLinear) -> list[dict]:
 
 def protocol_for(params: RigParameters, controller: ControllerSettings, target: PiecewiseLinear | list[dict], *,
                  command: Sequence[dict] = (), equilibrium_pa: float | None = None, seed: int = 0,
-                 description: str = "", track_error_pa: float = 20.0, block_ms: float = 40.0,
+                 description: str = "", track_error_pa: float | str | None = None, block_ms: float = 40.0,
                  plant_variation: int | None = None, calibration: str | None = None) -> Protocol:
     """The protocol that runs ``target`` (or trajectory segments) on ``params`` with ``controller``.
 
     The load's kind becomes the instrument (quiet: no acoustic model); the safety
     section carries the rig's safety parameters; ramps are not limited in rate.
-    ``track_error_pa`` sets the regulation-lost monitor (raise it for analysis runs
-    that measure large errors or oscillations on purpose). ``plant_variation`` and
+    ``track_error_pa`` sets the regulation-lost monitor (Pa): ``"off"`` for analysis runs
+    that measure large errors or oscillations on purpose; None: off for an open-loop
+    controller (it tracks no target), else 20 Pa. ``plant_variation`` and
     ``calibration`` become ``rig.plant_variation`` and ``controller.calibration``.
     """
+    if track_error_pa is None:
+        track_error_pa = "off" if controller.open_loop else 20.0
     d = params.to_dict()
     load, sa = d.pop("load"), d.pop("safety")
     instrument = {"model": load["kind"], "acoustic": False}

@@ -273,7 +273,7 @@ def limit_cycle_run(params: RigParameters, pm0_pa: float, settings: ControllerSe
     target = tg.PiecewiseLinear((0.0, kick_s, kick_s, total),
                                 (pm0_pa * (1 + kick), pm0_pa * (1 + kick), pm0_pa, pm0_pa))
     d = run_experiment(params.with_overrides({"safety": {"interlocks": False}}), settings, target,
-                       signals=["pm_true_pa", "current_ma"], seed=seed, equilibrium_pa=pm0_pa, track_error_pa=1e9,
+                       signals=["pm_true_pa", "current_ma"], seed=seed, equilibrium_pa=pm0_pa, track_error_pa="off",
                        what=f"limit-cycle run at {pm0_pa:g} Pa", allow_abort=True)
     k = int(round((kick_s + settle_s) * RATE_HZ))
     t = d["t_s"][k:]

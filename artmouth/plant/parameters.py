@@ -228,6 +228,20 @@ class SafetyParameters:
     ``trip_rate_pa_s``, or a reading frozen for ``stuck_sensor_s`` (with the sensor's
     noise on, or while the command moved more than ``stuck_command_v``) trips it:
     the valve is commanded closed from that control period on.
+
+    Physical ranges (:meth:`RigParameters.validate`), where a value outside would defeat
+    or blind a trip:
+
+    - ``stuck_command_v``: one DAC step (2 ``rig.dac.range_v`` / 2^bits) <= value <=
+      ``rig.dac.range_v``. Below one step any code change counts as a move; above half the
+      DAC's span the command cannot move that far within the valve's working commands
+      (2.5..10 V on the shipped rig; only a swing from the fail-safe command could), so a
+      noise-free sensor frozen while the valve is open would never trip.
+    - ``trip_lead_s``: 0 < value <= one armature period 1 / ``rig.valve.armature_frequency_hz``
+      (4.2 ms at 240 Hz). At 0 the trip waits until the limit is crossed and the valve's
+      closing time adds its overshoot; the valve closes within about half a period, so a
+      lead beyond a whole period only anticipates what cannot happen before it closes (an
+      early trip on every fast rise near the limit).
     """
 
     max_pressure_pa: float = 4000.0  #: highest target and highest mouth pressure allowed (Pa)
@@ -474,8 +488,18 @@ class RigParameters:
         _positive("rig.safety.max_pressure_pa", sa.max_pressure_pa, upper=se.full_scale_pa)
         _positive("rig.safety.trip_rate_pa_s", sa.trip_rate_pa_s)
         _positive("rig.safety.stuck_sensor_s", sa.stuck_sensor_s, upper=60.0)
-        _positive("rig.safety.stuck_command_v", sa.stuck_command_v, upper=20.0)
-        _nonneg("rig.safety.trip_lead_s", sa.trip_lead_s, upper=0.1)
+        dac_step = 2.0 * d.range_v / 2**d.bits
+        _finite("rig.safety.stuck_command_v", sa.stuck_command_v)
+        if not dac_step <= sa.stuck_command_v <= d.range_v:
+            raise ParameterError("rig.safety.stuck_command_v", sa.stuck_command_v,
+                                 f"one DAC step ({dac_step:.3g} V) <= value <= rig.dac.range_v = {d.range_v:g} V (a "
+                                 "larger move never happens within the valve's working commands)")
+        period = 1.0 / v.armature_frequency_hz
+        _finite("rig.safety.trip_lead_s", sa.trip_lead_s)
+        if not 0.0 < sa.trip_lead_s <= period:
+            raise ParameterError("rig.safety.trip_lead_s", sa.trip_lead_s,
+                                 f"0 < value <= one armature period 1 / rig.valve.armature_frequency_hz = "
+                                 f"{period * 1e3:.3g} ms (the valve's closing time is a fraction of it)")
         self.check_valve_closes()
         return self
 

@@ -19,6 +19,7 @@ from artmouth.environment import NOMINAL, Environment
 from artmouth.errors import ParameterError
 from artmouth.paths import data_dir
 from artmouth.plant.parameters import RigParameters, load_rig_parameters
+from artmouth.protocol.safety_notes import safety_warnings
 from artmouth.protocol.schema import MAX_DURATION_S, Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
@@ -118,6 +119,17 @@ class Plan:
 
 def _rig_parameters(protocol: Protocol) -> RigParameters:
     sec = protocol.rig
+    sa = protocol.safety
+    # the protocol's safety section sets these rig parameters: the same keys under rig.overrides.safety would be
+    # overwritten without a word, so they are refused
+    from_protocol = {"max_pressure_pa": sa.max_pressure_pa, "interlocks": sa.interlocks,
+                     "trip_rate_pa_s": sa.trip_rate_pa_s, "stuck_sensor_s": sa.stuck_sensor_s}
+    overridden = sec.overrides.get("safety") or {}
+    for key in from_protocol:
+        if key in overridden:
+            raise ParameterError(f"rig.overrides.safety.{key}", overridden[key],
+                                 f"no value here (the protocol's safety section sets it and would overwrite it): "
+                                 f"use the protocol-level safety.{key} instead")
     if sec.preset == "default":
         base = RigParameters()
     else:
@@ -138,7 +150,6 @@ def _rig_parameters(protocol: Protocol) -> RigParameters:
     if safety_max > params.sensor.full_scale_pa:
         raise ParameterError("safety.max_pressure_pa", safety_max,
                              f"<= the pressure sensor's full scale {params.sensor.full_scale_pa:g} Pa")
-    sa = protocol.safety
     if protocol.environment is not None:  # the plant's air temperature is the room's
         t_k = protocol.environment.temperature_c + 273.15
         given = (sec.overrides.get("supply") or {}).get("temperature_k")
@@ -146,9 +157,7 @@ def _rig_parameters(protocol: Protocol) -> RigParameters:
             raise ParameterError("rig.overrides.supply.temperature_k", given,
                                  f"the environment's temperature {t_k:g} K (environment.temperature_c), or no override")
         params = params.with_overrides({"supply": {"temperature_k": t_k}})
-    return params.with_overrides({"load": load, "safety": {
-        "max_pressure_pa": safety_max, "interlocks": sa.interlocks, "trip_rate_pa_s": sa.trip_rate_pa_s,
-        "stuck_sensor_s": sa.stuck_sensor_s}})
+    return params.with_overrides({"load": load, "safety": from_protocol})
 
 
 def _controller(protocol: Protocol) -> ControllerSettings:
@@ -240,9 +249,13 @@ def plan_environment(protocol: Protocol) -> Environment:
 KPA_SUSPECT_PA = 5.0
 
 
-def plan_warnings(plan: Plan) -> list[str]:
-    """What is valid but probably not meant (one line each)."""
-    out = []
+def plan_warnings(plan: Plan, safety: bool = True) -> list[str]:
+    """What is valid but probably not meant (one line each).
+
+    ``safety``: also the safety fields that switch a check off or defeat a trip
+    (:func:`artmouth.protocol.safety_notes.safety_warnings`); a run gives those itself at its start.
+    """
+    out = safety_warnings(plan) if safety else []
     lo, hi = plan.pressure_range_pa
     if not plan.controller.open_loop and 0.0 < hi < KPA_SUSPECT_PA:
         out.append(f"the highest target pressure is {hi:g} Pa: pressures are in Pa (3 kPa is 3000), "

@@ -18,6 +18,7 @@ one control period (40 us at 25 kHz; checked when planning, see
 
 from __future__ import annotations
 
+import math
 import string
 from typing import Annotated, Any, Literal, Self
 
@@ -198,6 +199,9 @@ class RecordingSection(_Strict):
         return v
 
 
+TRACKING_OFF = "off"  #: safety.track_error_pa: the regulation-lost monitor does not judge tracking
+
+
 class SafetySection(_Strict):
     """Limits checked before the run and enforced during it.
 
@@ -206,6 +210,12 @@ class SafetySection(_Strict):
     run-time interlocks (see :class:`artmouth.plant.parameters.SafetyParameters`) and
     the engine's checks: regulation lost when |error| > max(track_error_pa, 10 % of
     the target) for track_time_s, and a watchdog on a stalled loop.
+
+    ``track_error_pa: off`` switches the regulation-lost monitor off (open-loop and
+    analysis runs); YAML 1.1 reads a bare ``off`` (also ``no``, ``false``) as the boolean
+    false, so the string ``"off"`` and false both mean it; true is refused (it is no
+    tolerance). Values that defeat a trip are warned about and recorded
+    (:mod:`artmouth.protocol.safety_notes`).
     """
 
     max_pressure_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 4000.0
@@ -213,9 +223,26 @@ class SafetySection(_Strict):
     interlocks: bool = True
     trip_rate_pa_s: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 500_000.0
     stuck_sensor_s: Annotated[float, Field(gt=0.0, le=60.0)] = 0.1
-    track_error_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 20.0
+    track_error_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] | Literal["off"] = 20.0  #: Pa, or "off"
     track_time_s: Annotated[float, Field(gt=0.0, le=60.0)] = 0.5
     watchdog_s: Annotated[float, Field(gt=0.0, le=600.0)] = 2.0
+
+    @field_validator("track_error_pa", mode="before")
+    @classmethod
+    def _tracking_off(cls, value: Any) -> Any:
+        if value is False or (isinstance(value, str) and value.strip().lower() == TRACKING_OFF):
+            return TRACKING_OFF
+        number = value
+        if isinstance(value, str):
+            try:
+                number = float(value)
+            except ValueError:
+                number = None
+        if isinstance(number, bool) or not isinstance(number, (int, float)) or not 0.0 < number < math.inf:
+            why = "true is not a tolerance; " if value is True else ""
+            raise ValueError(f"{why}allowed a finite tolerance > 0 Pa, or {TRACKING_OFF} (the regulation-lost "
+                             "monitor off)")
+        return float(number)
 
 
 FAULT_TYPES = ("supply_step", "sensor_dropout", "sensor_stuck", "sensor_saturation", "valve_stuck", "leak",
