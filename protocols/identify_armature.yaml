@@ -11,7 +11,7 @@ instrument: {model: leak, acoustic: false, leak_area_m2: 2.0e-05}
 controller: {type: open-loop}
 trajectory:
 - {type: hold, pressure_pa: 0.0, duration_s: 2.1}
-safety: {track_error_pa: 'off'}
+safety: {max_pressure_pa: 10000.0, track_error_pa: 'off'}
 command:
 - {type: hold, command_v: 6.6, duration_s: 0.1}
 - {type: chirp, bias_v: 6.6, amplitude_v: 1.2, f0_hz: 20.0, f1_hz: 800.0, duration_s: 2.0}

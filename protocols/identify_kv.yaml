@@ -13,7 +13,7 @@ instrument: {model: leak, acoustic: false, leak_area_m2: 2.0e-05}
 controller: {type: open-loop}
 trajectory:
 - {type: hold, pressure_pa: 0.0, duration_s: 8.05}
-safety: {track_error_pa: 'off'}
+safety: {max_pressure_pa: 10000.0, track_error_pa: 'off'}
 command:
 - {type: hold, command_v: 0.0, duration_s: 0.05}
 - {type: hold, command_v: 10.0, duration_s: 8.0}

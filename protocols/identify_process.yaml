@@ -12,7 +12,7 @@ instrument: {acoustic: false}
 controller: {type: open-loop}
 trajectory:
 - {type: hold, pressure_pa: 0.0, duration_s: 2.21}
-safety: {track_error_pa: 'off'}
+safety: {max_pressure_pa: 10000.0, track_error_pa: 'off'}
 command:
 - {type: hold, command_v: 2.3, duration_s: 0.05}
 - {type: ramp, from_v: 2.3, to_v: 2.947, duration_s: 0.02}

@@ -263,8 +263,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                                      f"valve commanded to its fail-safe state")
                         out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
                     elif tolerance is not None and tracking.update(err, block.control["target_pa"]) and not abort:
-                        abort.append(f"regulation lost: |error| above max({tolerance:g} Pa, 10 % of "
-                                     f"target) for {safety.track_time_s:g} s (worst {tracking.worst:.1f} Pa) "
+                        abort.append(f"regulation lost: {tracking.describe(tolerance, safety.track_time_s)} "
                                      f"at t = {t_run:.3f} s" + _at_flow_limit(rig, block))
                         out.event("regulation_lost", t_run, worst_error_pa=tracking.worst)
                     done = planned.settle is not None and _settle_check(seg, planned, err, rate)

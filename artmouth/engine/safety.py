@@ -53,22 +53,51 @@ class FaultSchedule:
 
 
 class TrackingMonitor:
-    """Regulation lost: |error| > max(tol, 10 % of target) for ``hold_s`` without a break."""
+    """Regulation lost: |error| > max(tol, 10 % of target) for ``hold_s`` without a break, or in at least
+    :attr:`OSCILLATION_FRACTION` of the last ``hold_s`` (an oscillation, whose error crosses zero: a limit
+    cycle the flow-limit interlock keeps below the trips would otherwise run to its end unnoticed)."""
+
+    OSCILLATION_FRACTION = 0.5
 
     def __init__(self, tolerance_pa: float, hold_s: float, rate_hz: float):
         self.tolerance_pa, self.hold_n = tolerance_pa, int(round(hold_s * rate_hz))
         self.run = 0
         self.worst = 0.0
+        self.oscillating = False  #: why it was lost: True for the fraction of the window, False for the run
+        self.fraction = 0.0  #: the bad fraction of the last ``hold_s`` when it was lost that way
+        self._recent = np.zeros(0, dtype=bool)
+        self._recent_worst = np.zeros(0)
 
     def update(self, error_pa: np.ndarray, target_pa: np.ndarray) -> bool:
-        """One block's errors and targets (Pa); True once the run of bad samples lasts ``hold_s``."""
-        run, worst, whole = trailing_bad_run(np.ascontiguousarray(error_pa, dtype=np.float64),
-                                             np.ascontiguousarray(target_pa, dtype=np.float64),
-                                             float(self.tolerance_pa))
+        """One block's errors and targets (Pa); True once regulation is lost (either way)."""
+        err = np.ascontiguousarray(error_pa, dtype=np.float64)
+        target = np.ascontiguousarray(target_pa, dtype=np.float64)
+        run, worst, whole = trailing_bad_run(err, target, float(self.tolerance_pa))
         self.run = self.run + run if whole else run
         if self.run:
             self.worst = float(worst)
-        return self.run >= self.hold_n
+        if self.run >= self.hold_n:
+            return True
+        bad = np.abs(err) > np.maximum(self.tolerance_pa, 0.1 * np.abs(target))
+        self._recent = np.concatenate([self._recent, bad])[-self.hold_n:]
+        self._recent_worst = np.concatenate([self._recent_worst, np.abs(err)])[-self.hold_n:]
+        if self._recent.size == self.hold_n and self.hold_n > 0:
+            count = int(np.count_nonzero(self._recent))
+            fraction = count / self.hold_n
+            # an error that stays out is the run's to judge (after hold_s); one that comes back and leaves again is
+            # an oscillation
+            if fraction >= self.OSCILLATION_FRACTION and count > self.run:
+                self.oscillating, self.fraction = True, fraction
+                self.worst = float(np.max(self._recent_worst))
+                return True
+        return False
+
+    def describe(self, tolerance_pa: float, hold_s: float) -> str:
+        """What was lost, for the run's reason."""
+        if self.oscillating:
+            return (f"|error| above max({tolerance_pa:g} Pa, 10 % of target) in {100 * self.fraction:.0f} % of the "
+                    f"last {hold_s:g} s, an oscillation (worst {self.worst:.1f} Pa)")
+        return f"|error| above max({tolerance_pa:g} Pa, 10 % of target) for {hold_s:g} s (worst {self.worst:.1f} Pa)"
 
 
 class Watchdog:

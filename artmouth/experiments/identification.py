@@ -78,7 +78,11 @@ class Experiment:
             "rig": {"overrides": overrides}, "instrument": instrument, "controller": {"type": "open-loop"},
             "trajectory": [{"type": "hold", "pressure_pa": 0.0, "duration_s": round(self.duration_s, 6)}],
             "command": [dict(s) for s in self.segments],
-            "safety": {"max_pressure_pa": 4000.0, "track_error_pa": "off"},  # open loop: no target is tracked
+            # open loop: no target is tracked. The limit is the sensor's full scale: the experiment drives the valve
+            # over its range by design (the process up to 3 kPa), and at that limit even the most adverse valve
+            # fully open is within it, so the flow-limit interlock's governor leaves the identified command
+            # profile as written (docs/flow-limit-bound.md); every trip stays on
+            "safety": {"max_pressure_pa": RigParameters().sensor.full_scale_pa, "track_error_pa": "off"},
             "metadata": {"experiment": self.name, "identify_with": f"artmouth identify {self.kind} RUN.mcap"},
             "seed": seed}, f"experiment {self.name}")
 

@@ -83,7 +83,7 @@ def test_bad_operating_points(bad):
 
 def test_point_above_safety_limit_refused():
     with pytest.raises(ParameterError, match="safety limit"):
-        lin.check_points([5000.0], RIG)
+        lin.check_points([7000.0], RIG)
 
 
 def test_improper_and_unstable_requests():

@@ -71,15 +71,16 @@ def test_the_coupled_rig_oscillates_where_the_linear_model_says():
 
 
 def test_paper_controller_with_windway_trips_to_the_fail_safe_state(tmp_path):
-    """The paper's adaptive-dither on ramp_G4 with the dynamic windway is unstable at 10 Pa in this model:
-    the overpressure interlock ends it, the valve closes, the file is finished."""
+    """The paper's adaptive-dither on ramp_G4 with the dynamic windway is unstable at 10 Pa in this model. The
+    flow-limit interlock keeps its limit cycle below the trips (about +-370 Pa rms around 10 Pa); the
+    regulation-lost monitor ends it as an oscillation, the valve closes, the file is finished."""
     data = yaml.safe_load((protocols_dir() / "ramp_G4.yaml").read_text())
     data["instrument"]["windway"] = "dynamic"
     data["controller"] = {"type": "adaptive-dither"}
     data["trajectory"] = data["trajectory"][:1] + [{"type": "hold", "duration_s": 2.0}]
     result = run_protocol(load_protocol_text(yaml.safe_dump(data), "paper_gains_windway"),
                           output=tmp_path / "run.mcap")
-    assert result.status == "aborted" and "overpressure" in result.reason
+    assert result.status == "aborted" and "regulation lost" in result.reason and "oscillation" in result.reason
     run = open_run(result.output)
     assert run.run_end["status"] == "aborted"
     c = run.control_arrays()

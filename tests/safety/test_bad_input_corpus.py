@@ -42,7 +42,7 @@ CASES = [
     # id, args, files, exit code, substrings of the one error line
     ("regulate negative target", ["regulate", "--target", "-5"], {}, 2, ["target", "-5"]),
     ("regulate NaN target", ["regulate", "--target", "nan"], {}, 2, ["nan"]),
-    ("regulate above safety limit", ["regulate", "--target", "5000"], {}, 2, ["5000", "4000"]),
+    ("regulate above safety limit", ["regulate", "--target", "7000"], {}, 2, ["7000", "6000"]),
     ("regulate unknown controller", ["regulate", "--target", "10", "--controller", "pid9"], {}, 2, ["pid9"]),
     ("regulate opening above full opening", ["regulate", "--target", "10", "--rig", "{dir}/rig.yaml"],
      {"rig.yaml": "valve: {i_open_ma: 420}\n"}, 2, ["i_open_ma", "420"]),

@@ -59,7 +59,7 @@ CASES = [
     ("noise burst", HOLD, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 10}", "complete", "",
      ["fault_injected", "fault_cleared"]),
     ("noise burst near the limit trips", "- {type: ramp, from_pa: 0, to_pa: 440, duration_s: 0.5}\n"
-     "- {type: hold, duration_s: 2.0}", "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 400}", "aborted",
+     "- {type: hold, duration_s: 2.0}", "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 1000}", "aborted",
      "overpressure", ["fault_injected", "safety_trip"]),
     pytest.param("stalled loop", HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted", "watchdog",
                  ["fault_injected", "watchdog"], marks=[pytest.mark.realtime, pytest.mark.slow], id="stalled loop"),
@@ -141,9 +141,10 @@ def _first_open_instant(tmp_path, trajectory: str, after_s: float) -> float:
 HIGH_SUPPLY_CASES = [
     ("stuck sensor", RAMP, "- {type: sensor_stuck, at_s: 1.0}"),
     ("sensor dropout", HOLD, "- {type: sensor_dropout, at_s: 1.0}"),
-    ("valve stuck", RAMP, "- {type: valve_stuck, at_s: 1.0}"),
     ("leak clears", HOLD, "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 0.8e-6}"),
 ]
+# (no stuck valve here: at 10 bar the interlock keeps the valve all but shut, the declared rig reaching 0.5 Pa of the
+# 1000 Pa limit, since the opening current's +/-10 mA tolerance spans the capped flow's whole current range)
 
 
 @pytest.mark.parametrize("name,trajectory,faults", HIGH_SUPPLY_CASES, ids=[c[0] for c in HIGH_SUPPLY_CASES])
@@ -197,7 +198,7 @@ def test_a_supply_step_the_valve_cannot_close_against_is_refused(tmp_path):
 
 def test_interlocks_off_warns_records_and_a_run_over_the_limit_is_not_complete(tmp_path):
     text = protocol("- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n- {type: hold, duration_s: 1.0}",
-                    "- {type: noise_burst, at_s: 1.0, duration_s: 0.3, value: 400}").replace(
+                    "- {type: noise_burst, at_s: 1.0, duration_s: 0.2, value: 1000}").replace(
         "safety: {", "safety: {interlocks: false, ")
     warnings = []
     result = run_protocol(load_protocol_text(text, "nolocks"), output=tmp_path / "run.mcap",
