@@ -36,6 +36,7 @@ from artmouth.firmware import wire as W
 from artmouth.firmware.pil import FirmwareError
 from artmouth.firmware.rig import FirmwareMismatch, LinkLost, safety_params
 from artmouth.firmware.stream import ENTRIES_PER_FRAME, StreamError, StreamLink, TargetStream
+from artmouth.plant.flow_cap import unmeasured_supply_ceiling_v
 from artmouth.plant.parameters import RigParameters
 from artmouth.rig.simulated import SimulatedRig
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
@@ -289,8 +290,9 @@ class SerialRig:
             self.stream_ack = ack
             self.stream = TargetStream(link, ack["capacity"], self.reply_timeout_s,
                                        ack_timeout_s=min(self.reply_timeout_s, 0.5 * self.lead_s))
-            ceil = sim.flow_limit_command_v()
-            self._ceiling = float(ceil) if ceil is not None and np.isfinite(ceil) else float(self.params.dac.range_v)
+            # the board's supply is not measured here: the cap holds at every supply the run can see
+            self._ceiling = unmeasured_supply_ceiling_v(sim._q, self.params) if self.params.safety.interlocks \
+                else float(self.params.dac.range_v)
             self._armed = True
             self._log(f"settings 0x{self.settings_hash:08x} accepted; stream: decimation {ack['decimation']}, "
                       f"ring {ack['capacity']} entries, prefill {ack['prefill']}")

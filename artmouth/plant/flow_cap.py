@@ -133,3 +133,11 @@ def nominal_reach_pa(declared: RigParameters, p1_rel_bar: float | None = None) -
                               declared.rho)
         pm = (flow / declared.load_alpha) ** 2
     return float(pm)
+
+
+def unmeasured_supply_ceiling_v(q: np.ndarray, declared: RigParameters, steps: tuple[float, ...] = ()) -> float:
+    """The interlock's cap (V) for a rig whose supply is not measured (a board on the lab's rig): the lowest
+    cap over every supply the run can see (:meth:`RigParameters.supply_interval_bar`, 64 points; the cap is
+    not monotone in P1 when the opening current's slope and the flow's pull apart)."""
+    lo, hi = declared.supply_interval_bar(steps)
+    return float(min(K.flow_cap_command_v(q, p, p) for p in np.linspace(lo, hi, 64)))

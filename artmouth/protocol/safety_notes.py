@@ -93,6 +93,9 @@ def safety_notes(plan: Plan) -> list[SafetyNote]:
                 f"safety.trip_rate_pa_s = {sa.trip_rate_pa_s:g} Pa/s is not below the fastest rise the rig can "
                 f"produce ({fastest:.4g} Pa/s: the valve fully open at {plan.rig.supply_bound_field} = "
                 f"{plan.rig.supply_bound_bar:g} bar): the rate trip can never fire")))
+        reach = _reach_note(plan)
+        if reach is not None:
+            notes.append(reach)
         if _given(sa, "stuck_sensor_s") and sa.stuck_sensor_s >= total:
             notes.append(SafetyNote("safety.stuck_sensor_s", sa.stuck_sensor_s, (
                 f"safety.stuck_sensor_s = {sa.stuck_sensor_s:g} s is not shorter than the run ({total:g} s): the "
@@ -119,6 +122,24 @@ def safety_notes(plan: Plan) -> list[SafetyNote]:
                 f"safety.track_time_s = {sa.track_time_s:g} s is not shorter than the run ({total:g} s): the "
                 "regulation-lost monitor can never trip")))
     return notes
+
+
+def _reach_note(plan: Plan) -> SafetyNote | None:
+    """A warning when the highest target lies above what the declared rig reaches under the flow-limit interlock."""
+    from artmouth.plant.flow_cap import nominal_reach_pa
+
+    if plan.controller.open_loop:
+        return None
+    declared = plan.nominal_rig or plan.rig
+    reach = nominal_reach_pa(declared)
+    highest = plan.pressure_range_pa[1]
+    if reach is None or highest <= reach:
+        return None
+    return SafetyNote("safety.max_pressure_pa", plan.protocol.safety.max_pressure_pa, (
+        f"the highest target, {highest:g} Pa, is above the {reach:.0f} Pa the declared rig reaches under the "
+        f"flow-limit interlock at {declared.supply.p1_rel_bar:g} bar (it holds safety.max_pressure_pa = "
+        f"{declared.safety.max_pressure_pa:g} Pa for the most adverse valve within the declared tolerances, "
+        "docs/flow-limit-bound.md): expect regulation lost there; raise safety.max_pressure_pa"))
 
 
 def safety_warnings(plan: Plan) -> list[str]:

@@ -152,3 +152,16 @@ def test_a_small_search_writes_its_json(tmp_path, capsys):
         for c in s["cases"]:
             assert c["status"] in ("complete", "aborted", "refused", "error") and c["wall_s"] > 0
     assert "worst max true Pm / max_pressure_pa" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("level", LEVELS)
+@pytest.mark.parametrize("seed, n", [pytest.param(11, 6, id="6-cases"),
+                                     pytest.param(12, 60, id="60-cases", marks=pytest.mark.slow)])
+def test_no_drawn_combination_passes_the_bound(seed, n, level):
+    """The property the search measures, on draws of its own (seeds the bench does not use): with interlocks on,
+    the true mouth pressure of every drawn combination stays at or below 1.05 x safety.max_pressure_pa, at
+    every sample (the closing log's included), and no combination inside the declared tolerances is refused."""
+    for r in search.run_search(seed, n, level):
+        assert r.status != "refused", (r.index, r.reason)
+        assert r.status != "error", (r.index, r.reason)
+        assert r.ratio is not None and r.ratio <= search.LIMIT_RATIO, (r.index, r.ratio, r.description)
