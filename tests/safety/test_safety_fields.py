@@ -119,14 +119,16 @@ def test_the_defaults_on_a_short_run_give_no_warning(tmp_path):
 
 
 def test_a_limit_below_the_default_tolerance_warns(tmp_path):
-    r = CliRunner().invoke(main, ["protocol", "validate", _protocol(tmp_path, {"max_pressure_pa": 400.0})])
+    r = CliRunner().invoke(main, ["protocol", "validate", _protocol(tmp_path, {"max_pressure_pa": 1000.0})])
     assert r.exit_code == 0 and not _warnings(r), r.stderr
     text = yaml.safe_dump({**BASE, "trajectory": [{"type": "hold", "pressure_pa": 10.0, "duration_s": 0.6}],
                            "safety": {"max_pressure_pa": 15.0}}, sort_keys=False)
     r = CliRunner().invoke(main, ["protocol", "validate", str(_write(tmp_path, text))])
     lines = _warnings(r)
-    assert r.exit_code == 0 and len(lines) == 1, r.stderr
-    assert "safety.track_error_pa = 20 Pa is not below safety.max_pressure_pa = 15 Pa" in lines[0]
+    # (and, at so low a limit, the flow-limit interlock lets the declared rig reach 0 Pa: the second warning)
+    assert r.exit_code == 0 and len(lines) == 2, r.stderr
+    assert "safety.track_error_pa = 20 Pa is not below safety.max_pressure_pa = 15 Pa" in lines[1]
+    assert "the highest target, 10 Pa, is above the 0 Pa the declared rig reaches" in lines[0]
 
 
 def test_interlocks_off_keeps_its_one_warning_and_record(tmp_path):

@@ -10,5 +10,7 @@ trajectory:
 recording:
   block_ms: 40.0
 safety:
-  max_pressure_pa: 1500.0
+  # a board's supply is not measured: the flow-limit interlock holds this limit at every supply the run can
+  # see (the reducer's 2.5 bar relief), where 500 Pa needs a limit well above 1500 Pa (docs/flow-limit-bound.md)
+  max_pressure_pa: 3000.0
 seed: 4
