@@ -38,10 +38,12 @@ from artmouth.protocol.loader import load_protocol_text  # noqa: E402  (needs th
 from artmouth.runner import run_protocol  # noqa: E402  (needs the path above)
 from bench import safety_search as search  # noqa: E402  (needs the path above)
 
-MAX_PA = 600.0
-HOLD = "- {type: ramp, from_pa: 0, to_pa: 400, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
-NEAR = "- {type: ramp, from_pa: 0, to_pa: 560, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
-RAMP = "- {type: ramp, from_pa: 50, to_pa: 500, duration_s: 3.0}"
+#: the limit: under the flow-limit bound the declared rig reaches 47 % of it at 1.5 bar (docs/flow-limit-bound.md),
+#: so the holds lie below that and "near the limit" is near what the interlock lets through
+MAX_PA = 1000.0
+HOLD = "- {type: ramp, from_pa: 0, to_pa: 300, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
+NEAR = "- {type: ramp, from_pa: 0, to_pa: 440, duration_s: 0.5}\n- {type: hold, duration_s: 2.5}"
+RAMP = "- {type: ramp, from_pa: 50, to_pa: 400, duration_s: 3.0}"
 
 #: at 10 bar the valve gain is ~2.6x the 1.5 bar one: the paper's kp = 3 V/kPa is unstable there
 DEFAULT = "{type: adaptive-dither}"
@@ -59,7 +61,7 @@ CASES: list[tuple[str, float, str, str, str | None] | tuple[str, float, str, str
     ("absorbed leak clears, integrator wound up", 1.5, HOLD,
      "- {type: leak, at_s: 1.0, duration_s: 1.0, value: 0.8e-6}", None),
     ("supply lost", 1.5, HOLD, "- {type: supply_step, at_s: 1.0, value: 0.002}", "aborted"),
-    ("noise burst near the limit", 1.5, NEAR, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 400}",
+    ("noise burst near the limit", 1.5, NEAR, "- {type: noise_burst, at_s: 1.0, duration_s: 0.5, value: 1000}",
      "aborted"),
     ("stalled loop", 1.5, HOLD, "- {type: stall, at_s: 1.0, duration_s: 2.0}", "aborted"),
     ("supply 10 bar, stuck sensor", 10.0, RAMP, "- {type: sensor_stuck, at_s: 1.0}", "aborted", HIGH),

@@ -87,7 +87,7 @@ class TrackingMonitor:
             # an error that stays out is the run's to judge (after hold_s); one that comes back and leaves again is
             # an oscillation
             if fraction >= self.OSCILLATION_FRACTION and count > self.run:
-                self.oscillating, self.fraction = True, fraction
+                self.oscillating, self.fraction = count < self.hold_n, fraction  # all of it out: a run after all
                 self.worst = float(np.max(self._recent_worst))
                 return True
         return False
