@@ -292,7 +292,13 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
             status, reason = "aborted", abort[0]
         if abort and abort[0].startswith("watchdog"):
             out.event("watchdog", t_run, reason=abort[0])
-        t_end, valve = _close_and_log(rig, out, n_run, rate)
+        t_end, valve, problem = _close_and_log(rig, out, n_run, rate)
+        lost = (valve or {}).get("link", {}).get("link_lost")
+        if lost and lost not in reason:  # the link went in the clean-up: the record's end is not what was planned
+            problem = f"link lost during clean-up: {lost}" + (f"; {problem}" if problem else "")
+            out.event("link", t_end, lost_during_cleanup=True, reason=lost)
+        if problem:
+            status, reason = ("aborted", problem) if status != "aborted" else (status, f"{reason}; {problem}")
         if valve is not None and not valve["closed"]:
             message = (f"the valve's fail-safe state is {valve['closed_note']}" if "closed_note" in valve else
                        f"the valve did not close: opening {valve['opening']:.4f} after the fail-safe command "
@@ -321,28 +327,42 @@ def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:
         peak[:] = float(pm[k]), (block.start_index + k) / rate
 
 
-def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int, rate: float) -> tuple[float, dict[str, Any] | None]:
+def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
+                   rate: float) -> tuple[float, dict[str, Any] | None, str | None]:
     """Fail-safe command, 0.1 s of blocks in that state, the ``fail_safe`` event with the measured valve state.
 
-    Returns the end of the log (s) and the measured state (None if the rig could not be read).
+    Returns the end of the log (s), the measured state (None if the rig could not be read) and what went wrong
+    in the clean-up (None: nothing). A block that fails (a link lost at the closing log's first frame) is asked
+    for once more: a rig whose link is gone runs its fail-safe state itself and hands over what it ran before
+    the failure; if that fails too, the closing log's absence is an event and part of the reason.
     """
     rig.close_valve()
     n = int(round(CLOSING_TAIL_S * rate))
-    try:
-        out.block(rig.run_block(np.zeros(n)), None)
-        n_run += n
-    except Exception:  # noqa: BLE001 - the rig or a subscriber is what failed: keep what was logged
-        pass
+    problem = None
+    for attempt in range(2):
+        try:
+            block = rig.run_block(np.zeros(n))
+        except Exception as exc:  # noqa: BLE001 - the rig failed: once more, then state it
+            if attempt:
+                problem = f"the closing log is missing ({type(exc).__name__}: {exc})"
+                out.event("closing_log_missing", n_run / rate, reason=problem)
+            continue
+        try:
+            out.block(block, None)
+        except Exception:  # noqa: BLE001 - a subscriber failed: keep what was logged
+            pass
+        n_run += block.n
+        break
     t = n_run / rate
     try:
         valve = rig.valve_state()
     except Exception:  # noqa: BLE001
         out.event("fail_safe", t, measured=False)
-        return t, None
+        return t, None, problem
     if "closed" not in valve:  # a rig without an opening sensor (a board) says itself whether it confirmed it
         valve = {**valve, "closed": bool(valve["opening"] <= CLOSED_OPENING)}
     out.event("fail_safe", t, measured=True, **valve)
-    return t, valve
+    return t, valve, problem
 
 
 def _at_flow_limit(rig: EngineRig, block: SignalBlock) -> str:

@@ -5,6 +5,8 @@ host's ``at_frame``-th frame (0-based, every frame counts: HELLO, SETTINGS, ... 
 
 - ``corrupt``: flips one byte of that host frame (the firmware's CRC check fails: ERROR CRC);
 - ``corrupt_reply``: flips one byte of the next bytes the firmware sends (the host's CRC check fails);
+- ``drop_reply``: loses the next frame the firmware sends after that host frame (a board frame lost: the
+  host's reply timeout, or a gap in what it receives);
 - ``drop``: does not send that frame (no reply comes: the host's reply timeout);
 - ``stall``: the host stops for ``stall_s`` before sending it (the firmware's link watchdog, on a
   transport where its SysTick runs while it waits: UART0);
@@ -22,7 +24,7 @@ import socket
 import time
 from typing import cast
 
-KINDS = ("corrupt", "corrupt_reply", "drop", "stall", "reset")
+KINDS = ("corrupt", "corrupt_reply", "drop", "drop_reply", "stall", "reset")
 
 
 def qmp_args(path: str) -> tuple[str, ...]:
@@ -70,6 +72,8 @@ class FaultyTransport:
         self.frames = 0
         self.injected_at: float | None = None  #: time.monotonic() of the injection
         self._corrupt_next_read = False
+        self._drop_next_frame = False  # drop_reply: discard bytes up to and including the next delimiter
+        self.dropped_reply: bytes | None = None  #: drop_reply: the board frame lost (its bytes)
 
     def write(self, data: bytes) -> None:
         k = self.frames
@@ -87,6 +91,9 @@ class FaultyTransport:
                 time.sleep(0.2)  # the firmware reboots (and sends its banner) before this frame
             elif self.kind == "corrupt_reply":
                 self._corrupt_next_read = True
+            elif self.kind == "drop_reply":
+                self._drop_next_frame = True
+                self.dropped_reply = b""
         self.t.write(data)
 
     def read(self, timeout_s: float) -> bytes:
@@ -94,6 +101,14 @@ class FaultyTransport:
         if self._corrupt_next_read and len(data) > 4:
             self._corrupt_next_read = False
             data = _flip(data, len(data) // 2)
+        if self._drop_next_frame and data:
+            end = data.find(b"\x00")
+            if end < 0:  # the frame goes on in the next read
+                self.dropped_reply = cast(bytes, self.dropped_reply) + data
+                return b""
+            self.dropped_reply = cast(bytes, self.dropped_reply) + data[:end + 1]
+            self._drop_next_frame = False
+            data = data[end + 1:]
         return data
 
     def close(self) -> None:
