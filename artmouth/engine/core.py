@@ -79,6 +79,8 @@ class EngineRig(Protocol):
     def run_block(self, target_pa: npt.NDArray[np.float64],
                   excitation_v: npt.NDArray[np.float64] | None = None) -> SignalBlock: ...
 
+    def finish(self) -> SignalBlock: ...
+
     def warm_up(self) -> None: ...
 
     def close_valve(self) -> None: ...
@@ -269,6 +271,21 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                     done = planned.settle is not None and _settle_check(seg, planned, err, rate)
                 if done or abort or stop.set:
                     break
+            if planned is plan.segments[-1] and not (abort or done or stop.set):  # what the rig still holds of it
+                block = rig.finish()
+                if block.n:
+                    watchdog.kick()
+                    seg.stats.add(block.control["pm_measured_pa"] - block.control["target_pa"])
+                    if not safety.interlocks:
+                        _track_peak(peak, block, rate)
+                    out.block(block, planned.index)
+                    n_run += block.n
+                    t_run = n_run / rate
+                    trip = rig.safety_status()
+                    if trip is not None and not abort:
+                        abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
+                                     f"valve commanded to its fail-safe state")
+                        out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
             if planned.settle is not None and not seg.settled:
                 seg.settled = False
                 if not stop.set and not abort:

@@ -378,6 +378,10 @@ class PilRig:
         except (ArtmouthError, OSError, EOFError) as e:
             self._lose(f"no answer to CLOSE: {e}")
 
+    def finish(self) -> SignalBlock:
+        """Nothing held back: lockstep, each period is exchanged as it comes (an empty block)."""
+        return self.run_block(np.zeros(0))
+
     def close_valve(self) -> None:
         """The firmware's CLOSE (fail-safe from the next period, latched); never raises.
 

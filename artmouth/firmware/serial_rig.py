@@ -325,17 +325,39 @@ class SerialRig:
                        (lambda: s.sent_upto >= end and s.tm_next >= end - lead), budget)
                 self._note_stream()
             except (StreamError, ArtmouthError, OSError, EOFError) as e:
-                reason = self._lose(f"{type(e).__name__}: {e} (entry {s.head})")
-                # the stream is over: its frames are dropped from now on (no link left when stop() ran meanwhile)
-                if self.link is not None:
-                    self.link.stream = None
-                self._partial = s.take()  # logged with the engine's closing block: nothing received is lost
-                self._scan(self._partial)
-                raise LinkLost(f"link to the board lost at t = {self._index / self.control_rate_hz:.4f} s: {reason}; "
-                               f"the board's watchdog commands the fail-safe state") from None
+                raise self._stream_lost(s, e) from None
             tm = s.take()
             self._scan(tm)
             return self._block(tm)
+
+    def finish(self) -> SignalBlock:
+        """The trajectory has been queued in full: wait until the board has run the entries still in its ring
+        (the lead, ``lead_s``) and return their telemetry, before the close stops it."""
+        with self._lock:
+            s = self.stream
+            if self._dead is not None or s is None or self._closed:
+                return self._block(np.empty(0, dtype=W.TELEMETRY_SAMPLE))
+            end = s.queued
+            budget = 5.0 + 2.0 * s.capacity * self.decimation / self.board_rate_hz
+            try:
+                s.pump(lambda: s.tm_next >= end, budget)
+                self._note_stream()
+            except (StreamError, ArtmouthError, OSError, EOFError) as e:
+                raise self._stream_lost(s, e) from None
+            tm = s.take()
+            self._scan(tm)
+            return self._block(tm)
+
+    def _stream_lost(self, s: TargetStream, e: BaseException) -> LinkLost:
+        """The stream failed: the link is lost, its frames dropped from now on (no link left when stop() ran
+        meanwhile), the telemetry received kept for the engine's closing block (nothing received is lost)."""
+        reason = self._lose(f"{type(e).__name__}: {e} (entry {s.head})")
+        if self.link is not None:
+            self.link.stream = None
+        self._partial = s.take()
+        self._scan(self._partial)
+        return LinkLost(f"link to the board lost at t = {self._index / self.control_rate_hz:.4f} s: {reason}; "
+                        f"the board's watchdog commands the fail-safe state")
 
     def _note_stream(self) -> None:
         s = cast(TargetStream, self.stream)  # called while a block streams

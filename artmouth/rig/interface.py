@@ -37,6 +37,10 @@ class Rig(Protocol):
     def run_block(self, target_pa: np.ndarray, excitation_v: np.ndarray | None = None) -> SignalBlock:
         """Run one block of control periods and return its signals."""
 
+    def finish(self) -> SignalBlock:
+        """The trajectory has been sent in full: run what the rig still holds of it (a board's ring of
+        setpoints) and return those periods' signals (none on a rig that runs each block as it comes)."""
+
     def warm_up(self) -> None:
         """Be ready to run (compile, connect, handshake) without moving the valve."""
 

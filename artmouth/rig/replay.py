@@ -69,6 +69,10 @@ class ReplayRig:
         return SignalBlock(a, self._rate, control, acoustic_start_index=a * m, acoustic_rate_hz=self._rate * m,
                            acoustic=acoustic)
 
+    def finish(self) -> SignalBlock:
+        """Nothing held back: the record is replayed as it is asked for (an empty block)."""
+        return self.run_block(np.zeros(0))
+
     def close_valve(self) -> None:
         self._safe = True
 

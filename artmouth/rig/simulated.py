@@ -244,6 +244,10 @@ class SimulatedRig:
             self._last_current_ma = out[K.OUT_CURRENT, n - 1]
         return block
 
+    def finish(self) -> SignalBlock:
+        """Nothing held back: each block runs as it comes (an empty block)."""
+        return self.run_block(np.zeros(0))
+
     def close_valve(self) -> None:
         """Command the fail-safe state from the next control period on (latched like a trip).
 

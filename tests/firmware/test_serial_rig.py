@@ -144,6 +144,12 @@ def test_a_protocol_run_over_serial_regulates_and_keeps_the_schema(board, tmp_pa
     assert 0 < link["worst_latency_s"] < 1.0
     assert st["last_command_v"] == -10.0 and st["opening"] == 0.0  # the board ended at the fail-safe code
     assert st["stream"]["state"] == 0  # stopped by the host at the end
+    # the whole trajectory ran on the board, its last lead_s (0.1 s in the ring when the host had sent it all)
+    # included: the trajectory's part of the record lasts the trajectory, the valve still regulated to its end
+    # the whole trajectory (1.5 s) ran on the board, its last lead_s (0.1 s, still in the ring when the host had
+    # sent it all) included: every sample of its last 0.1 s regulated (once, before this was fixed, the fail-safe)
+    last = cs[(cs["t_s"] > 1.4) & (cs["t_s"] < 1.499)]
+    assert len(last) > 240 and (last["target_pa"] == 500.0).all() and (last["command_v"] > -10.0).all()
 
 
 @pytest.mark.qemu
