@@ -16,8 +16,9 @@ the type of every frame the host sends, splits them into phases:
 
 Then one run per fault kind of :mod:`artmouth.firmware.linkfaults` (``stall`` and ``reset`` only
 over UART, where the firmware's watchdog runs and QMP can reset the board) at each chosen frame.
-A row holds the end status, whether the fail-safe state was observed at the end (the host plant's
-measured opening 0 after the fail-safe command, the ``fail_safe`` event), whether the closing log
+A row holds the end status, whether the fail-safe state was observed at the end (the board's own
+output, its emulated DAC register read through QEMU's monitor, :mod:`artmouth.firmware.board_output`,
+and the host plant's measured opening 0: both in the ``fail_safe`` event), whether the closing log
 is there (0.1 s of blocks after the close) or its absence is stated, and the reason. A row passes
 when the run ends fail-safe, is not ``complete`` unless the fault was recovered without a lost
 period (none is, in lockstep: no period can be replayed), and a run that ends aborted names the
@@ -124,6 +125,7 @@ class Row:
     frame_type: str
     status: str
     fail_safe_observed: bool
+    board: str  #: the board's own output: "fail-safe" (its DAC register read), "NOT" or "n/a" (semihosting)
     closing_log: str  #: "present", or the absence stated ("absent, stated in the reason")
     names_link: bool
     reason: str
@@ -131,12 +133,13 @@ class Row:
     ok: bool
 
 
-def fault_run(kind: str, frame: int, seconds: float, transport: str) -> tuple[str, str, bool, str, bool]:
-    """One run with ``kind`` at host frame ``frame``: status, reason, fail-safe observed, closing log, names link."""
+def fault_run(kind: str, frame: int, seconds: float, transport: str) -> tuple[str, str, bool, str, bool, dict]:
+    """One run with ``kind`` at host frame ``frame``: status, reason, fail-safe observed, closing log, whether the
+    reason names the link, and the board's own output as observed (``fail_safe`` event's ``board``)."""
     plan = _plan(seconds)
     d = tempfile.mkdtemp(prefix="artmouth-qmp-")
     qmp = os.path.join(d, "qmp")
-    link_timeout = 0.3 if kind == "stall" else 10.0
+    link_timeout = 0.3 if kind == "stall" else 1.0  # the board's watchdog, waited for at the end
     rig = PilRig(plan.rig, seed=1, transport=transport, reply_timeout_s=2.0, link_timeout_s=link_timeout,
                  wrap_transport=lambda t: FaultyTransport(t, kind, frame, stall_s=1.0, qmp=qmp),
                  qemu_args=qmp_args(qmp) if kind == "reset" else ())
@@ -149,7 +152,10 @@ def fault_run(kind: str, frame: int, seconds: float, transport: str) -> tuple[st
             pass
         except Exception as exc:  # noqa: BLE001  (a handshake fault: the rig refuses to start; recorded as such)
             if keep.stopped is None:
-                return "refused", f"{type(exc).__name__}: {exc}", True, "no run", True
+                rig.stop()  # QEMU stopped: the board's output observed on the way
+                board = dict(rig._board or {})
+                return "refused", f"{type(exc).__name__}: {exc}", board.get("observed") is not False, "no run", True, \
+                    board
     finally:
         rig.stop()
         if os.path.isdir(d) and not os.listdir(d):
@@ -157,12 +163,14 @@ def fault_run(kind: str, frame: int, seconds: float, transport: str) -> tuple[st
     stopped = keep.stopped
     status, reason = (stopped.status, stopped.reason) if stopped is not None else ("none", "no end")
     fs = [e for e in keep.events if e["kind"] == "fail_safe"]
-    observed = bool(fs) and bool(fs[-1].get("measured")) and bool(fs[-1].get("closed"))
+    board = (fs[-1].get("board") or {}) if fs else {}
+    # the board's own output where it can be read (UART0), and the host plant's valve closed either way
+    observed = bool(fs) and bool(fs[-1].get("closed")) and board.get("observed") is not False
     closing_s = (stopped.end_s - stopped.duration_s) if stopped is not None else 0.0
     log = "present" if closing_s >= 0.1 - 1.5 / rig.control_rate_hz else (
         "absent, stated" if "closing log" in reason else f"short ({closing_s * 1e3:.1f} ms), not stated")
     names = any(w in reason for w in LINK_WORDS)
-    return status, reason, observed, log, names
+    return status, reason, observed, log, names, board
 
 
 def sweep(seconds: float, transport: str, n_random: int, kinds: tuple[str, ...]) -> list[Row]:
@@ -175,16 +183,17 @@ def sweep(seconds: float, transport: str, n_random: int, kinds: tuple[str, ...])
             continue
         for phase, frame in frames:
             t0 = time.perf_counter()
-            status, reason, observed, log, names = fault_run(kind, frame, seconds, transport)
+            status, reason, observed, log, names, board = fault_run(kind, frame, seconds, transport)
             ok = observed and status != "complete" and (status != "aborted" or names) and "not stated" not in log
             if status == "refused":
                 ok = True  # the handshake failed: nothing ran, nothing opened
             if phase == "after the record":  # the STOP that rig.stop() sends once the run's file is finished
                 ok = observed and log == "present"
+            seen = {True: "fail-safe", False: "NOT", None: "n/a"}[board.get("observed")]
             rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
-                            log, names, reason[:160], time.perf_counter() - t0, ok))
+                            seen, log, names, reason[:160], time.perf_counter() - t0, ok))
             r = rows[-1]
-            print(f"{kind:<14}{phase:<10}{frame:>6} {r.frame_type:<10}{status:<11}{'yes' if observed else 'NO':<5}"
+            print(f"{kind:<14}{phase:<17}{frame:>6} {r.frame_type:<10}{status:<11}{r.board:<10}"
                   f"{log:<28}{reason[:70]}{'' if ok else '   <-- FAIL'}", flush=True)
     return rows
 
@@ -192,7 +201,9 @@ def sweep(seconds: float, transport: str, n_random: int, kinds: tuple[str, ...])
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=0.4)
-    ap.add_argument("--transport", choices=("semihosting", "uart"), default="semihosting")
+    ap.add_argument("--transport", choices=("semihosting", "uart"), default="uart",
+                    help="uart (default): the board's DAC register is read through QEMU's monitor; semihosting: "
+                         "faster, the board's own output not observable")
     ap.add_argument("--quick", action="store_true", help="4 drawn run frames instead of 20")
     ap.add_argument("--kinds", default=",".join(KINDS))
     ap.add_argument("--json")
@@ -206,11 +217,15 @@ def main(argv: list[str] | None = None) -> int:
     table: dict[tuple[str, str], list[Row]] = {}
     for r in rows:
         table.setdefault((r.kind, r.phase), []).append(r)
-    print(f"\n{'kind':<14}{'phase':<10}{'runs':>5} {'statuses':<34}{'fail-safe':>10}{'pass':>6}")
+    print(f"\n{'kind':<14}{'phase':<17}{'runs':>5} {'statuses':<26}{'board fail-safe':>16}{'closing log':>12}"
+          f"{'pass':>6}")
     for (kind, phase), rs in table.items():
         statuses = ", ".join(f"{s} {sum(r.status == s for r in rs)}" for s in sorted({r.status for r in rs}))
-        print(f"{kind:<14}{phase:<10}{len(rs):>5} {statuses:<34}{sum(r.fail_safe_observed for r in rs):>10}"
-              f"{sum(r.ok for r in rs):>6}")
+        board = sum(r.board == "fail-safe" for r in rs)
+        shown = "n/a" if all(r.board == "n/a" for r in rs) else f"{board}/{len(rs)}"
+        logs = sum(r.closing_log == "present" for r in rs)
+        passed = sum(r.ok for r in rs)
+        print(f"{kind:<14}{phase:<17}{len(rs):>5} {statuses:<26}{shown:>16}{logs:>8}/{len(rs):<3}{passed:>6}")
     bad = [r for r in rows if not r.ok]
     walls = sorted(r.wall_s for r in rows)
     print(f"{len(rows)} runs, {len(bad)} failing; wall per run median {walls[len(walls) // 2]:.2f} s")

@@ -32,15 +32,16 @@ def qmp_args(path: str) -> tuple[str, ...]:
     return ("-qmp", f"unix:{path},server=on,wait=off")
 
 
-def qmp_command(path: str, command: str, timeout_s: float = 5.0) -> dict:
-    """Run one QMP command (after the capabilities handshake); returns its answer."""
+def qmp_command(path: str, command: str, timeout_s: float = 5.0, arguments: dict | None = None) -> dict:
+    """Run one QMP command (after the capabilities handshake), with its ``arguments``; returns its answer."""
     with socket.socket(socket.AF_UNIX, socket.SOCK_STREAM) as s:
         s.settimeout(timeout_s)
         s.connect(path)
         f = s.makefile("rwb")
         json.loads(f.readline())  # greeting
-        for cmd in ("qmp_capabilities", command):
-            f.write(json.dumps({"execute": cmd}).encode() + b"\r\n")
+        for cmd, args in (("qmp_capabilities", None), (command, arguments)):
+            msg: dict = {"execute": cmd} if args is None else {"execute": cmd, "arguments": args}
+            f.write(json.dumps(msg).encode() + b"\r\n")
             f.flush()
             while True:
                 msg = json.loads(f.readline())

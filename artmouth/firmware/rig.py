@@ -20,6 +20,9 @@ never raises: the clean-up must run whole.
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 import threading
 import time
 from collections.abc import Callable
@@ -31,6 +34,8 @@ import numpy as np
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
+from artmouth.firmware.board_output import read_double, symbol_address
+from artmouth.firmware.linkfaults import qmp_args
 from artmouth.firmware.pil import FirmwareError, FirmwareLink
 from artmouth.kernels import loop as K
 from artmouth.kernels import pil_plant as PK
@@ -97,6 +102,10 @@ class PilRig:
         self.link_timeout_s = float(link_timeout_s)
         self.reply_timeout_s = float(reply_timeout_s)
         self._cpu, self._wrap, self._qemu_args = cpu, wrap_transport, tuple(qemu_args)
+        self._qmp_path: str | None = None  # QEMU's monitor socket: the board's DAC register, read without the link
+        self._qmp_dir: str | None = None
+        self._dac_address: int | None = None
+        self._board: dict | None = None  # the board's own output, observed at the end (or when QEMU had to stop)
         self._qemu: QemuSemihosting | QemuUart | None = None
         self.link: FirmwareLink | None = None
         self.banner: W.Banner | None = None
@@ -130,7 +139,15 @@ class PilRig:
 
         elf = self._elf or cast(Path, fwbuild.build(target))  # "pil" and "pil-sh" build an ELF
         make = qemu.QemuSemihosting if self.transport_name == "semihosting" else qemu.QemuUart
-        self._qemu = make(elf, cpu=self._cpu, extra_args=self._qemu_args)
+        self._dac_address = symbol_address(elf)
+        args = self._qemu_args
+        if "-qmp" in args:  # the caller's monitor (a reset test): the same socket
+            self._qmp_path = args[args.index("-qmp") + 1].split(",")[0].removeprefix("unix:")
+        elif self.transport_name == "uart":  # (over semihosting the monitor cannot answer: _observe_board)
+            self._qmp_dir = tempfile.mkdtemp(prefix="artmouth-qmp-")
+            self._qmp_path = os.path.join(self._qmp_dir, "qmp")
+            args = (*args, *qmp_args(self._qmp_path))
+        self._qemu = make(elf, cpu=self._cpu, extra_args=args)
         try:
             t = self._qemu if self._wrap is None else self._wrap(self._qemu)
             self.link = FirmwareLink(t, timeout_s=self.reply_timeout_s)
@@ -154,19 +171,53 @@ class PilRig:
         return self.banner
 
     def _kill(self) -> None:
+        if self._qemu is not None and self._board is None:  # the board's output, seen before QEMU goes
+            self._board = self._observe_board(wait_s=0.0)
         q, self._qemu = self._qemu, None
         if q is not None:
             q.close()
+        if self._qmp_dir is not None:
+            shutil.rmtree(self._qmp_dir, ignore_errors=True)
+            self._qmp_dir = None
+
+    def _observe_board(self, wait_s: float) -> dict:
+        """The board's own output, its emulated DAC register read through QEMU's monitor: whether it is the
+        fail-safe command, waiting up to ``wait_s`` for the board's own watchdog to get there."""
+        if self.transport_name == "semihosting":  # the vCPU waits in SYS_READ holding QEMU's lock: no monitor
+            return {"observed": None, "dac_v": None, "note": "not observable over semihosting (the firmware waits "
+                    "in a blocking read that holds QEMU's monitor; over UART0 it is read)"}
+        if self._qemu is None or self._qmp_path is None or self._dac_address is None:
+            return {"observed": False, "dac_v": None, "note": "fail-safe not observed: QEMU is not running"}
+        deadline = time.monotonic() + wait_s
+        while True:
+            try:
+                v = read_double(self._qmp_path, self._dac_address)
+            except (OSError, ValueError) as e:
+                return {"observed": False, "dac_v": None, "note": f"fail-safe not observed: QEMU's monitor: {e}"}
+            if v == self._safe_cmd:
+                return {"observed": True, "dac_v": v, "note": f"the board's DAC register reads {v:g} V, its "
+                        "fail-safe command (QEMU's monitor)"}
+            if time.monotonic() >= deadline:
+                why = ("the firmware is blocked in a semihosting read: its watchdog cannot run"
+                       if self.transport_name == "semihosting" and self._dead is not None else
+                       f"not there {wait_s:g} s after the end")
+                return {"observed": False, "dac_v": v, "note": f"fail-safe not observed: the board's DAC register "
+                        f"reads {v:g} V ({why})"}
+            time.sleep(0.02)
 
     def _log(self, message: str) -> None:
         self.log.append(message)
 
     def _lose(self, reason: str) -> str:
-        """The link failed: stop QEMU; from now on the host plant gets the fail-safe command."""
+        """The link failed: from now on the host plant gets the fail-safe command. Over UART0 QEMU runs on until
+        the end, so that the board's own watchdog can be seen to command its fail-safe state (its DAC register,
+        :meth:`valve_state`); over semihosting the firmware waits in a blocking read: QEMU is stopped now."""
         if self._dead is None:
             self._dead = reason
-            self._log(f"link lost: {reason}; QEMU stopped, valve in its fail-safe state")
-        self._kill()
+            self._log(f"link lost: {reason}; " + ("QEMU stopped" if self.transport_name == "semihosting" else
+                                                  "the board's watchdog takes over") + ", valve in its fail-safe state")
+        if self.transport_name == "semihosting":
+            self._kill()
         return self._dead
 
     def _send_settings(self) -> None:
@@ -400,11 +451,17 @@ class PilRig:
             self._lock.release()
 
     def valve_state(self) -> dict:
-        """Measured at the host plant; with the link's statistics and the firmware's identity (they end up in
-        the run's ``fail_safe`` event)."""
+        """Measured at the host plant; with the link's statistics, the firmware's identity and the board's own
+        output, its DAC register read through QEMU's monitor (they end up in the run's ``fail_safe`` event).
+        After a link loss the board's watchdog is waited for (``link_timeout_s`` and a margin)."""
+        with self._lock:
+            if self._board is None:
+                self._board = self._observe_board(wait_s=self.link_timeout_s + 0.5 if self._dead else 0.5)
+                if self._dead is not None:  # the board has been seen (or not): QEMU's part is over
+                    self._kill()
         return {"command_v": float(self._last_command_v), "current_ma": float(self._last_current_ma),
                 "opening": float(self._sim._x[K.X_OPENING]), "link": self.link_statistics(),
-                "firmware": self.firmware_identity()}
+                "firmware": self.firmware_identity(), "board": dict(self._board)}
 
     def safety_status(self) -> dict | None:
         return self._fault

@@ -445,8 +445,8 @@ class SerialRig:
                 ok = bool(hb["status"] & (W.ST_CLOSED | W.ST_FAULT)) and not hb["status"] & W.ST_RUNNING
                 return ok, f"the firmware answered after the link loss: status 0x{hb['status']:x}, fault {hb['fault']}"
             except (ArtmouthError, OSError, EOFError) as e:
-                return False, (f"not confirmed: the board does not answer ({e}); its watchdog commands the "
-                               f"fail-safe state within {self.link_timeout_s:g} s of silence")
+                return False, (f"fail-safe not observed; board watchdog timeout {self.link_timeout_s:g} s (the board "
+                               f"does not answer: {e}; its watchdog commands the fail-safe state after that silence)")
         return False, "not confirmed: not connected"
 
     def valve_state(self) -> dict:

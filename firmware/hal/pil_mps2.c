@@ -36,6 +36,11 @@
 static am_app app;
 static volatile uint32_t ticks;
 
+/* The emulated DAC register: the command the board outputs (V), written after every frame and tick. The
+ * host reads it through QEMU's monitor (artmouth.firmware.board_output) to observe the board's own
+ * fail-safe state after a link fault, without the link. */
+volatile double am_dac_output_v = AM_FAILSAFE_DEFAULT_V;
+
 #if AM_PIL_SEMIHOSTING
 /* ---- Arm semihosting: SYS_OPEN / SYS_READ / SYS_WRITE on two host FIFOs ---- */
 static int sh_call(int op, void *arg)
@@ -177,6 +182,7 @@ int main(void)
             am_app_tick(&app, (t - ticks_seen) * PERIODS_PER_TICK);
             ticks_seen = t;
         }
+        am_dac_output_v = app.out.command_v;
     }
 }
 
