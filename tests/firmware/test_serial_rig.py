@@ -238,7 +238,7 @@ def test_the_board_killed_mid_run_is_a_link_loss(board, tmp_path, monkeypatch):
     run = open_run(tmp_path / "r.mcap")
     assert run.run_end["status"] == "aborted" and "link" in run.run_end["reason"]
     fs = _events(run)["fail_safe"][0]
-    assert not fs["closed"] and "not confirmed" in fs["closed_note"]
+    assert not fs["closed"] and "fail-safe not observed; board watchdog timeout" in fs["closed_note"]
     n = len(run.control())
     print(f"received before the loss: {fs['link']['telemetry_samples']} samples; in the file: {n}")
     assert n == fs["link"]["telemetry_samples"] == run.run_end["control_samples"]  # nothing received is lost
