@@ -63,8 +63,8 @@ class TrackingMonitor:
         self.tolerance_pa, self.hold_n = tolerance_pa, int(round(hold_s * rate_hz))
         self.run = 0
         self.worst = 0.0
-        self.oscillating = False  #: why it was lost: True for the fraction of the window, False for the run
-        self.fraction = 0.0  #: the bad fraction of the last ``hold_s`` when it was lost that way
+        self.oscillating = False  #: lost by the window's fraction with the error out on both sides
+        self.fraction = 0.0  #: the bad fraction of the last ``hold_s`` when it was lost that way (0: by the run)
         self._recent = np.zeros(0, dtype=bool)
         self._recent_worst = np.zeros(0)
 
@@ -80,23 +80,27 @@ class TrackingMonitor:
             return True
         bad = np.abs(err) > np.maximum(self.tolerance_pa, 0.1 * np.abs(target))
         self._recent = np.concatenate([self._recent, bad])[-self.hold_n:]
-        self._recent_worst = np.concatenate([self._recent_worst, np.abs(err)])[-self.hold_n:]
+        self._recent_worst = np.concatenate([self._recent_worst, np.where(bad, err, 0.0)])[-self.hold_n:]
         if self._recent.size == self.hold_n and self.hold_n > 0:
             count = int(np.count_nonzero(self._recent))
             fraction = count / self.hold_n
             # an error that stays out is the run's to judge (after hold_s); one that comes back and leaves again is
             # an oscillation
             if fraction >= self.OSCILLATION_FRACTION and count > self.run:
-                self.oscillating, self.fraction = count < self.hold_n, fraction  # all of it out: a run after all
-                self.worst = float(np.max(self._recent_worst))
+                out = self._recent_worst
+                # out on both sides: an oscillation; on one side only, an error that keeps coming back out
+                self.oscillating = bool(np.any(out > 0.0) and np.any(out < 0.0))
+                self.fraction = fraction
+                self.worst = float(np.max(np.abs(out)))
                 return True
         return False
 
     def describe(self, tolerance_pa: float, hold_s: float) -> str:
         """What was lost, for the run's reason."""
-        if self.oscillating:
+        if self.fraction:
+            what = ", an oscillation" if self.oscillating else ""
             return (f"|error| above max({tolerance_pa:g} Pa, 10 % of target) in {100 * self.fraction:.0f} % of the "
-                    f"last {hold_s:g} s, an oscillation (worst {self.worst:.1f} Pa)")
+                    f"last {hold_s:g} s{what} (worst {self.worst:.1f} Pa)")
         return f"|error| above max({tolerance_pa:g} Pa, 10 % of target) for {hold_s:g} s (worst {self.worst:.1f} Pa)"
 
 

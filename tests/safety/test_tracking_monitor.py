@@ -32,6 +32,10 @@ def test_an_oscillation_is_lost_regulation_though_its_error_crosses_zero():
     mon = TrackingMonitor(tolerance_pa=5.0, hold_s=hold, rate_hz=rate)
     assert mon.update(cycle, target) and mon.oscillating and mon.run < 250
     assert "an oscillation" in mon.describe(5.0, hold) and mon.worst == pytest.approx(9.0, abs=0.05)
+    one_sided = np.where(np.arange(1000) % 5 < 3, 9.0, 0.0)  # out 60 % of the time, always above: no oscillation
+    mon = TrackingMonitor(tolerance_pa=5.0, hold_s=hold, rate_hz=rate)
+    assert mon.update(one_sided, target) and not mon.oscillating and mon.fraction == pytest.approx(0.6, abs=0.01)
+    assert "oscillation" not in mon.describe(5.0, hold) and "in 60 % of the last 0.01 s" in mon.describe(5.0, hold)
     sparse = np.where(np.arange(1000) % 5 < 2, 9.0, 0.0)  # bad 40 % of the time
     mon = TrackingMonitor(tolerance_pa=5.0, hold_s=hold, rate_hz=rate)
     assert not mon.update(sparse, target)
