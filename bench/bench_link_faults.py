@@ -22,7 +22,8 @@ and the host plant's measured opening 0: both in the ``fail_safe`` event), wheth
 is there (0.1 s of blocks after the close) or its absence is stated, and the reason. A row passes
 when the run ends fail-safe, is not ``complete`` unless the fault was recovered without a lost
 period (none is, in lockstep: no period can be replayed), and a run that ends aborted names the
-link.
+link. One exception is stated: a host that stalls before its SETTINGS leaves the board unconfigured
+at its fail-safe output, with nothing running, and the run then completes normally.
 """
 
 from __future__ import annotations
@@ -189,12 +190,104 @@ def sweep(seconds: float, transport: str, n_random: int, kinds: tuple[str, ...])
                 ok = True  # the handshake failed: nothing ran, nothing opened
             if phase == "after the record":  # the STOP that rig.stop() sends once the run's file is finished
                 ok = observed and log == "present"
+            if kind == "stall" and frame == 1 and status == "complete":  # the host late with its SETTINGS: the
+                ok = observed  # board, unconfigured, stayed at its fail-safe output; nothing ran, nothing to lose
             seen = {True: "fail-safe", False: "NOT", None: "n/a"}[board.get("observed")]
             rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
                             seen, log, names, reason[:160], time.perf_counter() - t0, ok))
             r = rows[-1]
             print(f"{kind:<14}{phase:<17}{frame:>6} {r.frame_type:<10}{status:<11}{r.board:<10}"
                   f"{log:<28}{reason[:70]}{'' if ok else '   <-- FAIL'}", flush=True)
+    return rows
+
+
+# ------------------------------------------------------------------ the serial target (virtual board)
+SERIAL_PROTOCOL = Path(__file__).resolve().parents[1] / "tests" / "firmware" / "protocols" / "serial_hold.yaml"
+#: the fault kinds on a board, as the virtual board injects them (artmouth.firmware.virtual_board --fault)
+SERIAL_KINDS = {"corrupt": "corrupt-rx", "drop": "drop-rx", "corrupt_reply": "corrupt-tx", "drop_reply": "drop-tx"}
+
+
+def _serial_run(tmp: Path, fault: str | None) -> tuple[dict, dict]:
+    """One run of SERIAL_PROTOCOL on a virtual board (with ``fault``): the run's end and fail_safe event, and the
+    board's status (its received frames' types included)."""
+    import select
+    import signal
+    import subprocess
+
+    from artmouth.io import open_run
+    from artmouth.runner import run_protocol
+
+    link, status = str(tmp / "board"), tmp / "board.json"
+    args = [sys.executable, "-m", "artmouth.cli", "firmware", "virtual-board", "--link", link, "--status", str(status),
+            "--protocol", str(SERIAL_PROTOCOL), "--seed", "4"] + (["--fault", fault] if fault else [])
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[1])}
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        if not select.select([proc.stdout], [], [], 180.0)[0] or not proc.stdout.readline().startswith("ready"):
+            raise RuntimeError("the virtual board did not start")
+        out = tmp / "run.mcap"
+        end: dict = {"status": "refused", "reason": ""}
+        fs: dict = {}
+        try:
+            run_protocol(load_protocol(str(SERIAL_PROTOCOL)), output=out, target=f"serial:{link}")
+        except Exception as exc:  # noqa: BLE001  (refused before the run: nothing written)
+            end["reason"] = f"{type(exc).__name__}: {exc}"
+        if out.exists():
+            run_ = open_run(out)
+            end = dict(run_.run_end or {"status": "unfinished", "reason": "no run end"})
+            ev = run_.events()
+            rows = ev[ev["kind"] == "fail_safe"].to_dict("records")
+            fs = rows[-1] if rows else {}
+            end["closing_s"] = float(end.get("duration_s", 0.0)) - float(
+                ev[ev["kind"] == "segment_end"]["t_s"].max() if (ev["kind"] == "segment_end").any() else 0.0)
+            end["link_events"] = int((ev["kind"] == "link").sum() + (ev["kind"] == "resend").sum())
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGTERM)
+            proc.wait(60)
+    board = json.loads(status.read_text()) if status.exists() else {}
+    return {**end, "fail_safe": fs}, board
+
+
+def serial_sweep(n_random: int) -> list[Row]:
+    """The sweep on the serial target: every handshake and clean-up frame the host sends, the run's first and last
+    TARGETS plus ``n_random`` drawn ones; each kind of :data:`SERIAL_KINDS` at each (board frames: the same index)."""
+    with tempfile.TemporaryDirectory() as d:
+        _, board = _serial_run(Path(d), None)
+    types = board["rx_types"]
+    targets = [i for i, t in enumerate(types) if t == W.TARGETS]
+    close = types.index(W.CLOSE)
+    chosen = [("handshake", i) for i in range(targets[0])]
+    run_frames = [i for i in targets if i < close]
+    rng = np.random.default_rng(1)
+    chosen += [("run", run_frames[0]), ("run", run_frames[-1])]
+    chosen += [("run", int(i)) for i in rng.choice(run_frames, size=min(n_random, len(run_frames)), replace=False)]
+    chosen += [("clean-up", i) for i in range(close, len(types))]
+    chosen = sorted(set(chosen), key=lambda c: c[1])
+    print(f"serial census: {len(types)} host frames ({len(targets)} TARGETS), {len(chosen)} chosen")
+    rows = []
+    for kind, fault in SERIAL_KINDS.items():
+        for phase, frame in chosen:
+            t0 = time.perf_counter()
+            with tempfile.TemporaryDirectory() as d:
+                end, _ = _serial_run(Path(d), f"{fault}:{frame}")
+            status, reason, fs = end["status"], end["reason"], end["fail_safe"]
+            observed = bool(fs.get("closed")) if status != "refused" else True
+            log = "no run" if status == "refused" else (
+                "present" if end.get("closing_s", 0.0) >= 0.09 else  # (decimated, the board's clock)
+                ("absent, stated" if "closing log" in reason else "short, not stated"))
+            names = any(w in reason for w in LINK_WORDS + ("board",))
+            recovered = status == "complete" and end.get("link_events", 0) > 0
+            ok = observed and "not stated" not in log and (status != "aborted" or names) and (
+                status != "complete" or recovered or phase == "clean-up" and fault.endswith("tx"))
+            seen = "n/a" if status == "refused" else ("confirmed" if fs.get("closed") else "NOT")
+            rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
+                            seen, log, names, reason[:160],
+                            time.perf_counter() - t0, ok))
+            r = rows[-1]
+            print(f"{kind:<14}{phase:<17}{frame:>6} {r.frame_type:<10}{status:<11}{r.board:<10}{log:<20}"
+                  f"{reason[:70]}{'' if ok else '   <-- FAIL'}", flush=True)
     return rows
 
 
@@ -205,6 +298,8 @@ def main(argv: list[str] | None = None) -> int:
                     help="uart (default): the board's DAC register is read through QEMU's monitor; semihosting: "
                          "faster, the board's own output not observable")
     ap.add_argument("--quick", action="store_true", help="4 drawn run frames instead of 20")
+    ap.add_argument("--target", choices=("emulated", "serial"), default="emulated",
+                    help="emulated (default): the PIL firmware in QEMU; serial: a virtual board over a pseudo-terminal")
     ap.add_argument("--kinds", default=",".join(KINDS))
     ap.add_argument("--json")
     a = ap.parse_args(argv)
@@ -213,7 +308,8 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         print(f"error: --kinds {','.join(unknown)}: allowed {', '.join(KINDS)}", file=sys.stderr)
         return 2
-    rows = sweep(a.seconds, a.transport, 4 if a.quick else 20, kinds)
+    n = 4 if a.quick else 20
+    rows = serial_sweep(n) if a.target == "serial" else sweep(a.seconds, a.transport, n, kinds)
     table: dict[tuple[str, str], list[Row]] = {}
     for r in rows:
         table.setdefault((r.kind, r.phase), []).append(r)

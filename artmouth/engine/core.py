@@ -310,7 +310,11 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
         if abort and abort[0].startswith("watchdog"):
             out.event("watchdog", t_run, reason=abort[0])
         t_end, valve, problem = _close_and_log(rig, out, n_run, rate)
-        lost = (valve or {}).get("link", {}).get("link_lost")
+        link = (valve or {}).get("link") or {}
+        lost = link.get("link_lost")
+        recovered = {k: link[k] for k in RECOVERED_LINK_FAULTS if link.get(k)}
+        if recovered and not lost:  # faults the wire protocol recovered (resent, retried): nothing lost, counted
+            out.event("link", t_end, recovered=True, **recovered)
         if lost and lost not in reason:  # the link went in the clean-up: the record's end is not what was planned
             problem = f"link lost during clean-up: {lost}" + (f"; {problem}" if problem else "")
             out.event("link", t_end, lost_during_cleanup=True, reason=lost)
@@ -342,6 +346,11 @@ def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:
     if pm.size and pm.max() > peak[0]:
         k = int(np.argmax(pm))
         peak[:] = float(pm[k]), (block.start_index + k) / rate
+
+
+#: the link statistics (a firmware rig's ``valve_state()["link"]``) that count faults the wire protocol recovered
+RECOVERED_LINK_FAULTS = ("crc_errors", "framing_errors", "error_frames", "timeouts", "resends", "resend_events",
+                         "corrupt_frames")
 
 
 def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,

@@ -17,8 +17,10 @@ then slower than nominal, never paced by the host.
 Between batches of at most 64 periods (a board's main loop) it hands received bytes to the engine,
 sends a full telemetry block and reports a lost link. Faults for tests (``--fault``):
 ``corrupt-rx:N`` / ``drop-rx:N`` corrupt or drop the N-th host frame (0-based),
-``corrupt-telemetry:N`` corrupts the N-th TELEMETRY frame the board sends, ``settings-bit`` flips one bit of a
-SETTINGS payload with its CRC-16 recomputed (only the settings hash can tell).
+``corrupt-telemetry:N`` corrupts the N-th TELEMETRY frame the board sends, ``corrupt-tx:N`` / ``drop-tx:N``
+corrupt or lose the N-th frame of any type the board sends, ``settings-bit`` flips one bit of a
+SETTINGS payload with its CRC-16 recomputed (only the settings hash can tell). The status file lists the type
+of every host frame received (``rx_types``), for a sweep that chooses its frames by phase.
 
 ``artmouth firmware virtual-board --link /tmp/board [--protocol FILE] [--speed 1]`` (:func:`serve`)
 prints ``ready <device>`` once the pseudo-terminal and the plant are ready (and ``running`` when a
@@ -39,6 +41,16 @@ import numpy as np
 
 BATCH = 64  #: periods between two passes of the "main loop"
 MAX_LAG = 1000  #: periods (40 ms) the board catches up at most; beyond, its clock pauses (the process was starved)
+
+
+def _frame_type(frame: bytes) -> int:
+    """The type byte of a received frame (its COBS-encoded bytes, delimiter included); -1 if it does not decode."""
+    from artmouth.firmware import wire as W
+
+    try:
+        return W.cobs_decode(frame.rstrip(b"\x00"))[0]
+    except (W.WireError, IndexError):
+        return -1
 
 
 def _flip(frame: bytes) -> bytes:
@@ -65,8 +77,10 @@ class VirtualBoard:
         self.faults = {}
         for f in faults:
             kind, _, n = f.partition(":")
-            if kind not in ("corrupt-rx", "drop-rx", "corrupt-telemetry", "settings-bit"):
-                raise ValueError(f"--fault {f!r}: corrupt-rx:N, drop-rx:N, corrupt-telemetry:N or settings-bit")
+            if kind not in ("corrupt-rx", "drop-rx", "corrupt-telemetry", "corrupt-tx", "drop-tx",
+                            "settings-bit"):
+                raise ValueError(f"--fault {f!r}: corrupt-rx:N, drop-rx:N, corrupt-telemetry:N, corrupt-tx:N, "
+                                 "drop-tx:N or settings-bit")
             self.faults[kind] = int(n) if n else -1
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)  # no echo, no line discipline: bytes as on a UART
@@ -75,6 +89,8 @@ class VirtualBoard:
         self._rx = bytearray()
         self._tx = bytearray(self.app.boot)  # the boot banner, sent when the loop starts
         self.rx_frames = self.tx_frames = 0  # host frames received, telemetry frames sent
+        self.board_frames = 0  # frames of any type sent
+        self.rx_types: list[int] = []
         self.running = False
         self.periods = 0
         self.max_lag = 0
@@ -109,6 +125,7 @@ class VirtualBoard:
             del self._rx[:i + 1]
             k = self.rx_frames
             self.rx_frames += 1
+            self.rx_types.append(_frame_type(frame))
             if self.faults.get("drop-rx") == k:
                 continue
             if self.faults.get("corrupt-rx") == k:
@@ -131,6 +148,15 @@ class VirtualBoard:
             if self.faults.get("corrupt-telemetry") == self.tx_frames:
                 data = _flip(data[:-1]) + b"\x00"
             self.tx_frames += 1
+        if "corrupt-tx" in self.faults or "drop-tx" in self.faults:
+            out = bytearray()
+            for frame in data.split(b"\x00")[:-1]:
+                k = self.board_frames
+                self.board_frames += 1
+                if self.faults.get("drop-tx") == k:
+                    continue
+                out += (_flip(frame) if self.faults.get("corrupt-tx") == k else frame) + b"\x00"
+            data = bytes(out)
         self._tx += data
 
     def _flush(self) -> None:
@@ -193,6 +219,7 @@ class VirtualBoard:
                 "clock_pauses": self.pauses, "clock_paused_s": self.paused_s,
                 "last_command_v": self.last_command_v, "opening": float(x[K.X_OPENING]),
                 "pm_true_pa": float(x[K.X_PM]), "rx_frames": self.rx_frames, "tx_frames": self.tx_frames,
+                "rx_types": list(self.rx_types), "board_frames": self.board_frames,
                 "stream": self.app.stream_info()}
 
 
