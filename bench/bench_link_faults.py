@@ -22,8 +22,9 @@ and the host plant's measured opening 0: both in the ``fail_safe`` event), wheth
 is there (0.1 s of blocks after the close) or its absence is stated, and the reason. A row passes
 when the run ends fail-safe, is not ``complete`` unless the fault was recovered without a lost
 period (none is, in lockstep: no period can be replayed), and a run that ends aborted names the
-link. One exception is stated: a host that stalls before its SETTINGS leaves the board unconfigured
-at its fail-safe output, with nothing running, and the run then completes normally.
+link. One exception is stated: a host that stalls (or a board reset) before the HELLO or the
+SETTINGS leaves the board unconfigured at its fail-safe output, with nothing running, and the run
+then completes normally.
 """
 
 from __future__ import annotations
@@ -190,8 +191,10 @@ def sweep(seconds: float, transport: str, n_random: int, kinds: tuple[str, ...])
                 ok = True  # the handshake failed: nothing ran, nothing opened
             if phase == "after the record":  # the STOP that rig.stop() sends once the run's file is finished
                 ok = observed and log == "present"
-            if kind == "stall" and frame == 1 and status == "complete":  # the host late with its SETTINGS: the
-                ok = observed  # board, unconfigured, stayed at its fail-safe output; nothing ran, nothing to lose
+            if kind in ("stall", "reset") and types[frame] in (W.HELLO, W.SETTINGS) and status == "complete":
+                # a host late with (or a board reset before) its HELLO or SETTINGS: the board, not configured yet,
+                # stays at its fail-safe output; nothing runs, nothing is lost, the handshake then goes through
+                ok = observed
             seen = {True: "fail-safe", False: "NOT", None: "n/a"}[board.get("observed")]
             rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
                             seen, log, names, reason[:160], time.perf_counter() - t0, ok))

@@ -318,6 +318,14 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
         if lost and lost not in reason:  # the link went in the clean-up: the record's end is not what was planned
             problem = f"link lost during clean-up: {lost}" + (f"; {problem}" if problem else "")
             out.event("link", t_end, lost_during_cleanup=True, reason=lost)
+        try:
+            trip = rig.safety_status()
+        except Exception:  # noqa: BLE001 - a rig that cannot say: its valve state has said what it could
+            trip = None
+        if trip is not None and not abort and status == "complete":  # the rig tripped in the clean-up itself
+            tripped = (f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, in the clean-up")
+            out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"], in_cleanup=True)
+            problem = tripped + (f"; {problem}" if problem else "")
         if problem:
             status, reason = ("aborted", problem) if status != "aborted" else (status, f"{reason}; {problem}")
         if valve is not None and not valve["closed"]:
