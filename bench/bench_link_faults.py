@@ -253,24 +253,30 @@ def _serial_run(tmp: Path, fault: str | None) -> tuple[dict, dict]:
     return {**end, "fail_safe": fs}, board
 
 
-def serial_sweep(n_random: int) -> list[Row]:
-    """The sweep on the serial target: every handshake and clean-up frame the host sends, the run's first and last
-    TARGETS plus ``n_random`` drawn ones; each kind of :data:`SERIAL_KINDS` at each (board frames: the same index)."""
-    with tempfile.TemporaryDirectory() as d:
-        _, board = _serial_run(Path(d), None)
-    types = board["rx_types"]
-    targets = [i for i, t in enumerate(types) if t == W.TARGETS]
-    close = types.index(W.CLOSE)
-    chosen = [("handshake", i) for i in range(targets[0])]
-    run_frames = [i for i in targets if i < close]
+def _serial_frames(types: list[int], first_run: int, close: int, n_random: int) -> list[tuple[str, int]]:
+    """(phase, index): every frame before ``first_run`` and from ``close`` on, the run's first and last frame and
+    ``n_random`` drawn between."""
+    chosen = [("handshake", i) for i in range(first_run)]
+    run_frames = list(range(first_run, close))
     rng = np.random.default_rng(1)
     chosen += [("run", run_frames[0]), ("run", run_frames[-1])]
     chosen += [("run", int(i)) for i in rng.choice(run_frames, size=min(n_random, len(run_frames)), replace=False)]
     chosen += [("clean-up", i) for i in range(close, len(types))]
-    chosen = sorted(set(chosen), key=lambda c: c[1])
-    print(f"serial census: {len(types)} host frames ({len(targets)} TARGETS), {len(chosen)} chosen")
+    return sorted(set(chosen), key=lambda c: c[1])
+
+
+def serial_sweep(n_random: int) -> list[Row]:
+    """The sweep on the serial target: host frames (corrupt, drop) and board frames (corrupt_reply, drop_reply),
+    each at every handshake and clean-up frame of its direction, the run's first and last plus ``n_random`` drawn."""
+    with tempfile.TemporaryDirectory() as d:
+        _, board = _serial_run(Path(d), None)
+    rx, tx = board["rx_types"], board["tx_types"]
+    host = _serial_frames(rx, rx.index(W.TARGETS), rx.index(W.CLOSE), n_random)
+    from_board = _serial_frames(tx, tx.index(W.TELEMETRY), tx.index(W.CLOSE_ACK), n_random)
+    print(f"serial census: {len(rx)} host frames, {len(tx)} board frames; {len(host)} and {len(from_board)} chosen")
     rows = []
     for kind, fault in SERIAL_KINDS.items():
+        types, chosen = (tx, from_board) if fault.endswith("tx") else (rx, host)
         for phase, frame in chosen:
             t0 = time.perf_counter()
             with tempfile.TemporaryDirectory() as d:

@@ -20,7 +20,8 @@ sends a full telemetry block and reports a lost link. Faults for tests (``--faul
 ``corrupt-telemetry:N`` corrupts the N-th TELEMETRY frame the board sends, ``corrupt-tx:N`` / ``drop-tx:N``
 corrupt or lose the N-th frame of any type the board sends, ``settings-bit`` flips one bit of a
 SETTINGS payload with its CRC-16 recomputed (only the settings hash can tell). The status file lists the type
-of every host frame received (``rx_types``), for a sweep that chooses its frames by phase.
+of every host frame received and of every frame sent (``rx_types``, ``tx_types``), for a sweep that chooses
+its frames by phase.
 
 ``artmouth firmware virtual-board --link /tmp/board [--protocol FILE] [--speed 1]`` (:func:`serve`)
 prints ``ready <device>`` once the pseudo-terminal and the plant are ready (and ``running`` when a
@@ -91,6 +92,7 @@ class VirtualBoard:
         self.rx_frames = self.tx_frames = 0  # host frames received, telemetry frames sent
         self.board_frames = 0  # frames of any type sent
         self.rx_types: list[int] = []
+        self.tx_types: list[int] = []
         self.running = False
         self.periods = 0
         self.max_lag = 0
@@ -148,16 +150,15 @@ class VirtualBoard:
             if self.faults.get("corrupt-telemetry") == self.tx_frames:
                 data = _flip(data[:-1]) + b"\x00"
             self.tx_frames += 1
-        if "corrupt-tx" in self.faults or "drop-tx" in self.faults:
-            out = bytearray()
-            for frame in data.split(b"\x00")[:-1]:
-                k = self.board_frames
-                self.board_frames += 1
-                if self.faults.get("drop-tx") == k:
-                    continue
-                out += (_flip(frame) if self.faults.get("corrupt-tx") == k else frame) + b"\x00"
-            data = bytes(out)
-        self._tx += data
+        out = bytearray()
+        for frame in data.split(b"\x00")[:-1]:
+            k = self.board_frames
+            self.board_frames += 1
+            self.tx_types.append(_frame_type(frame))
+            if self.faults.get("drop-tx") == k:
+                continue
+            out += (_flip(frame) if self.faults.get("corrupt-tx") == k else frame) + b"\x00"
+        self._tx += bytes(out)
 
     def _flush(self) -> None:
         while self._tx:
@@ -219,7 +220,7 @@ class VirtualBoard:
                 "clock_pauses": self.pauses, "clock_paused_s": self.paused_s,
                 "last_command_v": self.last_command_v, "opening": float(x[K.X_OPENING]),
                 "pm_true_pa": float(x[K.X_PM]), "rx_frames": self.rx_frames, "tx_frames": self.tx_frames,
-                "rx_types": list(self.rx_types), "board_frames": self.board_frames,
+                "rx_types": list(self.rx_types), "tx_types": list(self.tx_types), "board_frames": self.board_frames,
                 "stream": self.app.stream_info()}
 
 
