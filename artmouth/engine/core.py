@@ -31,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 from artmouth.engine import interrupts
-from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, Watchdog
+from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, ValveFollowWatch, Watchdog
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ParameterError
 from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
@@ -225,6 +225,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
     faults = FaultSchedule(list(plan.protocol.faults), rate)
     tolerance = tracking_tolerance_pa(plan)  # None: the regulation-lost monitor is off (off, or open loop)
     tracking = TrackingMonitor(tolerance or 0.0, safety.track_time_s, rate)
+    valve_follow = ValveFollowWatch(safety.track_time_s, rate, plan.rig.safety.stuck_command_v)
     abort: list[str] = []
     command = [c.model_dump() for c in plan.protocol.command]
 
@@ -253,6 +254,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                     watchdog.kick()
                     err = block.control["pm_measured_pa"] - block.control["target_pa"]
                     seg.stats.add(err)
+                    valve_follow.update(block.control["opening"], block.control["command_v"])
                     if not safety.interlocks:
                         _track_peak(peak, block, rate)
                     out.block(block, planned.index)
@@ -265,8 +267,12 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                                      f"valve commanded to its fail-safe state")
                         out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
                     elif tolerance is not None and tracking.update(err, block.control["target_pa"]) and not abort:
+                        moved = valve_follow.stuck()
+                        why = (f"; the valve's opening has not moved while its command moved {moved:.2f} V: the "
+                               "valve does not follow its command (stuck?), which no safety limit changes"
+                               if moved is not None else _at_flow_limit(rig, block))
                         abort.append(f"regulation lost: {tracking.describe(tolerance, safety.track_time_s)} "
-                                     f"at t = {t_run:.3f} s" + _at_flow_limit(rig, block))
+                                     f"at t = {t_run:.3f} s" + why)
                         out.event("regulation_lost", t_run, worst_error_pa=tracking.worst)
                     done = planned.settle is not None and _settle_check(seg, planned, err, rate)
                 if done or abort or stop.set:

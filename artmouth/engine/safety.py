@@ -104,6 +104,34 @@ class TrackingMonitor:
         return f"|error| above max({tolerance_pa:g} Pa, 10 % of target) for {hold_s:g} s (worst {self.worst:.1f} Pa)"
 
 
+class ValveFollowWatch:
+    """Whether the valve follows its command: a measured opening that has not moved at all while the command
+    moved more than ``moved_v`` (beyond the friction play) is a valve that does not follow (stuck). A rig that
+    does not measure the opening (a board: NaN) is never judged."""
+
+    def __init__(self, hold_s: float, rate_hz: float, moved_v: float):
+        self.hold_n, self.moved_v = int(round(hold_s * rate_hz)), moved_v
+        self._opening = np.zeros(0)
+        self._command = np.zeros(0)
+
+    def update(self, opening: np.ndarray, command_v: np.ndarray) -> None:
+        self._opening = np.concatenate([self._opening, opening])[-self.hold_n:]
+        self._command = np.concatenate([self._command, command_v])[-self.hold_n:]
+
+    def stuck(self) -> float | None:
+        """How far the command moved (V) since the opening last moved (within the last ``hold_s``, and for a
+        fifth of it at least), or None when the valve followed."""
+        o, c = self._opening, self._command
+        if not o.size or not np.all(np.isfinite(o)) or not np.all(np.isfinite(c)):
+            return None
+        changed = np.flatnonzero(o != o[-1])
+        still = c[changed[-1] + 1:] if changed.size else c
+        if still.size < max(self.hold_n // 5, 2):
+            return None
+        moved = float(np.ptp(still))
+        return moved if moved > self.moved_v else None
+
+
 class Watchdog:
     """Calls ``on_stall`` once if no :meth:`kick` arrives for ``timeout_s`` (wall time)."""
 

@@ -79,3 +79,18 @@ def test_the_auto_zero_removes_an_offset_and_the_trip_allows_for_the_declared_ca
     residual = params.sensor.zero_residual_pa(params.loop.control_rate_hz)
     assert d["trip_pressure_pa"] == pytest.approx(LIMIT_PA * 0.95 - residual)
     assert residual < 0.5
+
+
+def test_a_stuck_valve_is_named_and_no_limit_is_advised():
+    """A valve stuck nearly shut while the target rises: regulation lost, the reason says the valve does not follow
+    its command (the opening still while the command moved), not to raise safety.max_pressure_pa."""
+    from artmouth.protocol.loader import load_protocol_text
+    from artmouth.runner import run_protocol
+    from bench import bench_safety
+
+    traj = ("- {type: ramp, from_pa: 0, to_pa: 100, duration_s: 0.5}\n- {type: hold, duration_s: 0.5}\n"
+            "- {type: ramp, from_pa: 100, to_pa: 400, duration_s: 0.5}\n- {type: hold, duration_s: 2.0}")
+    text = bench_safety.protocol_text(1.5, traj, "- {type: valve_stuck, at_s: 0.9}")
+    r = run_protocol(load_protocol_text(text, "stuck"), record="memory")
+    assert r.status == "aborted" and "regulation lost" in r.reason
+    assert "the valve does not follow its command" in r.reason and "raise safety.max_pressure_pa" not in r.reason
