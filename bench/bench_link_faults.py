@@ -261,7 +261,8 @@ def _serial_frames(types: list[int], first_run: int, close: int, n_random: int) 
     rng = np.random.default_rng(1)
     chosen += [("run", run_frames[0]), ("run", run_frames[-1])]
     chosen += [("run", int(i)) for i in rng.choice(run_frames, size=min(n_random, len(run_frames)), replace=False)]
-    chosen += [("clean-up", i) for i in range(close, len(types))]
+    chosen += [("after the record" if types[i] in (W.STOP, W.STOP_ACK) else "clean-up", i)
+               for i in range(close, len(types))]
     return sorted(set(chosen), key=lambda c: c[1])
 
 
@@ -289,7 +290,7 @@ def serial_sweep(n_random: int) -> list[Row]:
             names = any(w in reason for w in LINK_WORDS + ("board",))
             recovered = status == "complete" and end.get("link_events", 0) > 0
             ok = observed and "not stated" not in log and (status != "aborted" or names) and (
-                status != "complete" or recovered or phase == "clean-up" and fault.endswith("tx"))
+                status != "complete" or recovered or phase == "after the record")
             seen = "n/a" if status == "refused" else ("confirmed" if fs.get("closed") else "NOT")
             rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
                             seen, log, names, reason[:160],

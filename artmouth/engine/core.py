@@ -364,7 +364,7 @@ def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:
 
 #: the link statistics (a firmware rig's ``valve_state()["link"]``) that count faults the wire protocol recovered
 RECOVERED_LINK_FAULTS = ("crc_errors", "framing_errors", "error_frames", "timeouts", "resends", "resend_events",
-                         "corrupt_frames")
+                         "corrupt_frames", "hello_retries")
 
 
 def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,

@@ -150,6 +150,7 @@ class SerialRig:
         self._underrun_samples = 0
         self._ceiling: float | None = None
         self._partial = np.empty(0, dtype=W.TELEMETRY_SAMPLE)
+        self._hello_retries = 0
         self._safe_cmd = float(self.params.fail_safe_command_v)
 
     # ------------------------------------------------------------ the link
@@ -183,7 +184,11 @@ class SerialRig:
         """HELLO until a BANNER answers (other bytes ignored: a board may be mid-stream)."""
         link = cast(StreamLink, self.link)  # set by connect() just before
         deadline = time.monotonic() + self.connect_timeout_s
+        tries = 0
         while time.monotonic() < deadline:
+            if tries:
+                self._hello_retries += 1  # the one before got no banner (lost, corrupted, a board mid-stream)
+            tries += 1
             seq = link.send(W.HELLO, W.encode_hello())
             t_end = min(deadline, time.monotonic() + 0.5)
             while time.monotonic() < t_end:
@@ -516,7 +521,7 @@ class SerialRig:
         if self.link is not None:
             d["corrupt_frames"] = self.link.corrupt_frames
         d.update(samples=self._index, link_lost=self._dead, link_timeout_s=self.link_timeout_s,
-                 reply_timeout_s=self.reply_timeout_s)
+                 reply_timeout_s=self.reply_timeout_s, hello_retries=self._hello_retries)
         return d
 
     def describe(self) -> dict:
