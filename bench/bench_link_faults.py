@@ -289,8 +289,11 @@ def serial_sweep(n_random: int) -> list[Row]:
                 ("absent, stated" if "closing log" in reason else "short, not stated"))
             names = any(w in reason for w in LINK_WORDS + ("board",))
             recovered = status == "complete" and end.get("link_events", 0) > 0
+            # a closing-log TARGETS frame lost after the CLOSE: the board is closed and its telemetry goes on (its
+            # periods held, the closing log recorded, the fail-safe confirmed): there is nothing to recover
+            closing_targets = phase == "clean-up" and types[frame] == W.TARGETS and log == "present"
             ok = observed and "not stated" not in log and (status != "aborted" or names) and (
-                status != "complete" or recovered or phase == "after the record")
+                status != "complete" or recovered or phase == "after the record" or closing_targets)
             seen = "n/a" if status == "refused" else ("confirmed" if fs.get("closed") else "NOT")
             rows.append(Row(kind, phase, frame, W.TYPE_NAMES.get(types[frame], hex(types[frame])), status, observed,
                             seen, log, names, reason[:160],

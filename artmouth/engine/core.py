@@ -364,7 +364,7 @@ def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:
 
 #: the link statistics (a firmware rig's ``valve_state()["link"]``) that count faults the wire protocol recovered
 RECOVERED_LINK_FAULTS = ("crc_errors", "framing_errors", "error_frames", "timeouts", "resends", "resend_events",
-                         "corrupt_frames", "hello_retries")
+                         "corrupt_frames", "hello_retries", "lost_acks")
 
 
 def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
@@ -379,6 +379,7 @@ def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
     rig.close_valve()
     n = int(round(CLOSING_TAIL_S * rate))
     problem = None
+    got = 0
     for attempt in range(2):
         try:
             block = rig.run_block(np.zeros(n))
@@ -392,6 +393,10 @@ def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
         except Exception:  # noqa: BLE001 - a subscriber failed: keep what was logged
             pass
         n_run += block.n
+        got = block.n
+        if attempt and got < n:  # the link failed on the way: what came before is kept, the rest said missing
+            problem = f"the closing log holds {got} of its {n} periods (the rest did not arrive)"
+            out.event("closing_log_missing", n_run / rate, reason=problem, periods=got, expected=n)
         break
     t = n_run / rate
     try:

@@ -515,7 +515,7 @@ class SerialRig:
         d = self.link.stats.to_dict() if self.link is not None else {}
         s = self.stream
         if s is not None:
-            d.update(resends=s.resends, resend_events=s.resend_events, underruns=s.underruns,
+            d.update(resends=s.resends, resend_events=s.resend_events, lost_acks=s.lost_acks, underruns=s.underruns,
                      underrun_samples=self._underrun_samples, entries_sent=s.sent_upto,
                      telemetry_samples=s.tm_next)
         if self.link is not None:

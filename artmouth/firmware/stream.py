@@ -116,6 +116,7 @@ class TargetStream:
         self.last_ack: W.TargetsAck | None = None
         self.resends = 0  #: entries sent again
         self.resend_events = 0  #: times the host went back to resend
+        self.lost_acks = 0  #: TARGETS frames whose own ack never came (a later ack covered them)
         self.errors: list[str] = []  #: what the stream recovered from, for the rig's log
         self.tm_next = 0  #: the next telemetry entry expected
         self._tm: list[np.ndarray] = []
@@ -172,6 +173,7 @@ class TargetStream:
                 st.round_trips += 1
                 st.round_trip_s += dt
                 st.worst_latency_s = max(st.worst_latency_s, dt)
+                self.lost_acks += i  # the frames before it in flight: their acks were lost on the way
                 del self._in_flight[:i + 1]
                 if a.next < end and gen == self._gen:  # an earlier frame did not arrive
                     self._rewind(a.next, f"the board is missing entry {a.next}")
