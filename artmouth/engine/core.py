@@ -330,6 +330,8 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
             trip = None
         if trip is not None and not abort and status == "complete":  # the rig tripped in the clean-up itself
             tripped = (f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, in the clean-up")
+            if recovered:  # the link's own faults before it: what made the board trip
+                tripped += " (after link faults: " + ", ".join(f"{k} {v}" for k, v in recovered.items()) + ")"
             out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"], in_cleanup=True)
             problem = tripped + (f"; {problem}" if problem else "")
         if problem:
@@ -406,6 +408,9 @@ def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
         return t, None, problem
     if "closed" not in valve:  # a rig without an opening sensor (a board) says itself whether it confirmed it
         valve = {**valve, "closed": bool(valve["opening"] <= CLOSED_OPENING)}
+    if problem is None and got < n and (valve.get("link") or {}).get("link_lost"):  # no board left to log it
+        problem = f"the closing log holds {got} of its {n} periods (the link is lost)"
+        out.event("closing_log_missing", t, reason=problem, periods=got, expected=n)
     out.event("fail_safe", t, measured=True, **valve)
     return t, valve, problem
 
