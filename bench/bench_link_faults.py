@@ -330,7 +330,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{'pass':>6}")
     for (kind, phase), rs in table.items():
         statuses = ", ".join(f"{s} {sum(r.status == s for r in rs)}" for s in sorted({r.status for r in rs}))
-        board = sum(r.board == "fail-safe" for r in rs)
+        board = sum(r.board in ("fail-safe", "confirmed") for r in rs)
         shown = "n/a" if all(r.board == "n/a" for r in rs) else f"{board}/{len(rs)}"
         logs = sum(r.closing_log == "present" for r in rs)
         passed = sum(r.ok for r in rs)
