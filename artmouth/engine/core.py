@@ -261,12 +261,9 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                     pos += m
                     n_run += block.n
                     t_run = n_run / rate
-                    trip = rig.safety_status()
-                    if trip is not None and not abort:
-                        abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
-                                     f"valve commanded to its fail-safe state")
-                        out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
-                    elif tolerance is not None and tracking.update(err, block.control["target_pa"]) and not abort:
+                    tripped_now = _note_trip(rig, abort, out)
+                    if not tripped_now and tolerance is not None and tracking.update(err, block.control["target_pa"]) \
+                            and not abort:
                         moved = valve_follow.stuck()
                         why = (f"; the valve's opening has not moved while its command moved {moved:.2f} V: the "
                                "valve does not follow its command (stuck?), which no safety limit changes"
@@ -287,11 +284,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
                     out.block(block, planned.index)
                     n_run += block.n
                     t_run = n_run / rate
-                    trip = rig.safety_status()
-                    if trip is not None and not abort:
-                        abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
-                                     f"valve commanded to its fail-safe state")
-                        out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
+                    _note_trip(rig, abort, out)
             if planned.settle is not None and not seg.settled:
                 seg.settled = False
                 if not stop.set and not abort:
@@ -355,6 +348,17 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
         for s in out.subs:
             s.stop(final)
     return EngineResult(status, reason, t_run, time.perf_counter() - wall0, segments, exit_code)
+
+
+def _note_trip(rig: EngineRig, abort: list[str], out: _Fanout) -> bool:
+    """The rig's safety trip, if any and the first reason to end: the abort's reason and a ``safety_trip`` event."""
+    trip = rig.safety_status()
+    if trip is None or abort:
+        return False
+    abort.append(f"safety: {trip['reason']} ({trip['value']:.6g}) at t = {trip['t_s']:.5f} s, "
+                 f"valve commanded to its fail-safe state")
+    out.event("safety_trip", trip["t_s"], reason=trip["reason"], value=trip["value"])
+    return True
 
 
 def _track_peak(peak: list[float], block: SignalBlock, rate: float) -> None:

@@ -326,14 +326,10 @@ class SerialRig:
                             np.full(2 * ENTRIES_PER_FRAME, self._ceiling))
                 budget = 5.0 + 2.0 * (n + s.capacity) * self.decimation / self.board_rate_hz
                 lead = self._lead_entries
-                s.pump((lambda: s.sent_upto >= s.queued and s.tm_next >= end) if drain else
-                       (lambda: s.sent_upto >= end and s.tm_next >= end - lead), budget)
-                self._note_stream()
             except (StreamError, ArtmouthError, OSError, EOFError) as e:
                 raise self._stream_lost(s, e) from None
-            tm = s.take()
-            self._scan(tm)
-            return self._block(tm)
+            return self._pump_block(s, (lambda: s.sent_upto >= s.queued and s.tm_next >= end) if drain else
+                                    (lambda: s.sent_upto >= end and s.tm_next >= end - lead), budget)
 
     def finish(self) -> SignalBlock:
         """The trajectory has been queued in full: wait until the board has run the entries still in its ring
@@ -343,15 +339,20 @@ class SerialRig:
             if self._dead is not None or s is None or self._closed:
                 return self._block(np.empty(0, dtype=W.TELEMETRY_SAMPLE))
             end = s.queued
-            budget = 5.0 + 2.0 * s.capacity * self.decimation / self.board_rate_hz
-            try:
-                s.pump(lambda: s.tm_next >= end, budget)
-                self._note_stream()
-            except (StreamError, ArtmouthError, OSError, EOFError) as e:
-                raise self._stream_lost(s, e) from None
-            tm = s.take()
-            self._scan(tm)
-            return self._block(tm)
+            return self._pump_block(s, lambda: s.tm_next >= end,
+                                    5.0 + 2.0 * s.capacity * self.decimation / self.board_rate_hz)
+
+    def _pump_block(self, s: TargetStream, until, budget_s: float) -> SignalBlock:
+        """Stream until ``until()`` (within ``budget_s``), then the telemetry received as a block; a failing
+        stream is a lost link (:meth:`_stream_lost`)."""
+        try:
+            s.pump(until, budget_s)
+            self._note_stream()
+        except (StreamError, ArtmouthError, OSError, EOFError) as e:
+            raise self._stream_lost(s, e) from None
+        tm = s.take()
+        self._scan(tm)
+        return self._block(tm)
 
     def _stream_lost(self, s: TargetStream, e: BaseException) -> LinkLost:
         """The stream failed: the link is lost, its frames dropped from now on (no link left when stop() ran
