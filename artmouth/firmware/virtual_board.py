@@ -82,6 +82,8 @@ class VirtualBoard:
                             "settings-bit"):
                 raise ValueError(f"--fault {f!r}: corrupt-rx:N, drop-rx:N, corrupt-telemetry:N, corrupt-tx:N, "
                                  "drop-tx:N or settings-bit")
+            if n and not n.isdigit():
+                raise ValueError(f"--fault {f!r}: N must be a frame index, a whole number >= 0")
             self.faults[kind] = int(n) if n else -1
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)  # no echo, no line discipline: bytes as on a UART
