@@ -48,3 +48,21 @@ def spectrogram(x: np.ndarray, rate_hz: float, f1_hz: float, fmax_hz: float,
     enbw = len(w) * np.sum(w**2) / np.sum(w) ** 2 * (sft.mfft / len(w))
     return Spectrogram(t, sft.f[:n_bins], amp, sft.m_num / rate_hz, sft.hop / rate_hz,
                        sft.delta_f, float(enbw))
+
+
+#: The display spectrogram's window (periods of f1, 0.5 s at 400 Hz): its bin spacing is f1 / 200
+#: (9 cents), so a partial's main lobe (Blackman-Harris: +-4 bins at -92 dB) spans +-8 Hz at 400 Hz, against
+#: +-100 Hz for the detection spectrogram's 16 periods; a 120 s ramp's pitch moves about 1 Hz within it.
+DISPLAY_WINDOW_PERIODS = 200.0
+#: The display spectrogram's hop (periods of f1): 0.05 s at 400 Hz.
+DISPLAY_HOP_PERIODS = 20.0
+
+
+def display_spectrogram(x: np.ndarray, rate_hz: float, f1_hz: float, fmax_hz: float,
+                        window_periods: float = DISPLAY_WINDOW_PERIODS,
+                        hop_periods: float = DISPLAY_HOP_PERIODS) -> Spectrogram:
+    """The spectrogram a person reads pitch on (fig. 20): :func:`spectrogram` of ``x`` (Pa) up to
+    ``fmax_hz`` with a long window (bin spacing f1 / ``window_periods``, Hz) and the same
+    Blackman-Harris window, so each partial is a line a few Hz wide, not the detection
+    spectrogram's band of about 8 f1 / 16."""
+    return spectrogram(x, rate_hz, f1_hz, fmax_hz, window_periods, hop_periods)

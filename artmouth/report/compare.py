@@ -126,12 +126,19 @@ def _threshold(direction: str, thetas: list[float], uncs: list[float],
                      [float(t) for t in thetas], budget)
 
 
-def pair_summaries(result) -> list[PairSummary]:
+def used_transitions(result, spans=()) -> list:
+    """The transitions of an :class:`AnalysisResult` that a threshold may use: those outside
+    ``spans`` (``(name, t_start_s, t_stop_s)``: the start ramp, the fail-safe tail; attacks and
+    releases bound no transition already, :mod:`artmouth.acoustics.attacks`)."""
+    return [tr for tr in result.transitions if not any(a <= tr.time_s <= b for _, a, b in spans)]
+
+
+def pair_summaries(result, spans=()) -> list[PairSummary]:
     """Per regime pair, the up and down thresholds of an :class:`AnalysisResult` (with their
-    uncertainty budgets), regime changes (both regimes sounding) first."""
+    uncertainty budgets) from :func:`used_transitions`, regime changes (both regimes sounding) first."""
     budgets = {(b.pair, b.quantity): b.to_dict() for b in getattr(result, "budgets", [])}
     out = []
-    for (lo, hi), g in group_transitions(result.transitions).items():
+    for (lo, hi), g in group_transitions(used_transitions(result, spans)).items():
         key = f"{lo}<->{hi}"
         ths = {}
         for d in ("up", "down"):
@@ -207,6 +214,15 @@ def _differences(run: str, ref: str, a: PairSummary, b: PairSummary) -> list[Dif
     return out
 
 
+def statistics_windows(run: RunAnalysis) -> str:
+    """The windows one run's report statistics use, in words (s, recording time)."""
+    a, b = run.regulation.window_s
+    spans = ", ".join(f"{name} {lo:.2f}-{hi:.2f} s" for name, lo, hi in run.spans)
+    return (f"{run.label}: tracking error over {a:.2f}-{b:.2f} s; thresholds from the regime changes outside "
+            + (spans if spans else "no left-out stretch (the run logs no segment events)")
+            + " and outside attacks and releases")
+
+
 @dataclass(frozen=True)
 class RunSummary:
     """What the report shows of one run."""
@@ -234,6 +250,8 @@ class RunSummary:
             "nonperiodic": d["nonperiodic"],
             "theta_range": d["theta_range"],
             "regulation": self.run.regulation.to_dict(),
+            "left_out": [{"name": n, "t_start_s": a, "t_stop_s": b} for n, a, b in self.run.spans],
+            "windows": statistics_windows(self.run),
         }
 
 
@@ -282,7 +300,7 @@ def compare(runs: list[RunAnalysis], allow_mixed: bool = False) -> Comparison:
     if len(runs) < 1:
         raise ArtmouthError("nothing to compare: give at least one run")
     mixed = check_compatible(runs, allow_mixed)
-    summaries = [RunSummary(r, pair_summaries(r.result)) for r in runs]
+    summaries = [RunSummary(r, pair_summaries(r.result, r.spans)) for r in runs]
     ref = summaries[0]
     ref_pairs = {p.key: p for p in ref.pairs}
     diffs: list[Difference] = []
@@ -290,6 +308,11 @@ def compare(runs: list[RunAnalysis], allow_mixed: bool = False) -> Comparison:
     for s in summaries:
         if not s.pairs or s.regime_change is None:
             warnings.append(f"{s.label}: no regime change with both an up and a down threshold found")
+        left = [f"{name} {a:.2f}-{b:.2f} s" for name, a, b in s.run.spans]
+        out = [tr for tr in s.run.result.transitions if tr not in used_transitions(s.run.result, s.run.spans)]
+        if out:
+            warnings.append(f"{s.label}: {len(out)} of {len(s.run.result.transitions)} regime changes lie in "
+                            f"{', '.join(left)} and are left out of the thresholds")
         if s.run.status != "complete":
             warnings.append(f"{s.label}: run status is {s.run.status}")
     for s in summaries[1:]:
@@ -299,10 +322,13 @@ def compare(runs: list[RunAnalysis], allow_mixed: bool = False) -> Comparison:
         # judge the width difference against the theta scatter the regulation causes
         a, b = s.regime_change, ref.regime_change
         if a is not None and b is not None and a.key == b.key and a.width is not None and b.width is not None:
-            jitter = math.hypot(s.run.regulation.max_theta_jitter, ref.run.regulation.max_theta_jitter)
-            dw = abs(a.width - b.width)
+            js, jr = s.run.regulation.max_theta_jitter, ref.run.regulation.max_theta_jitter
+            jitter = math.hypot(js, jr)
+            # rounded as the tables show them (widths 3 digits, theta scatter 4)
+            dw = abs(round(a.width, 3) - round(b.width, 3))
             if jitter >= dw / 3:
-                warnings.append(f"{s.label} vs {ref.label}: the theta scatter from the regulation "
-                                f"({jitter:.3f}) is not small against the width difference "
-                                f"({dw:.3f}): the difference may be a regulation effect")
+                warnings.append(f"{s.label} vs {ref.label}: the theta scatter from the regulation (max at "
+                                f"transitions {js:.4f} and {jr:.4f}, combined {jitter:.4f}) is not small against "
+                                f"the {a.key} width difference ({a.width:.3f} - {b.width:.3f} = {dw:.3f}; at "
+                                "least 3 times the scatter needed): the difference may be a regulation effect")
     return Comparison(summaries, diffs, mixed, warnings)

@@ -15,9 +15,11 @@ from matplotlib.figure import Figure
 
 from artmouth.acoustics.plotting import (
     PUBLICATION_PX,
+    EXCLUDED_COLOUR,
     plot_pressure,
-    plot_spectrogram,
     plot_transition_diagram,
+    present_regimes,
+    spectrogram_panels,
     transition_caption,
 )
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
@@ -26,12 +28,6 @@ from .loaded_run import RunAnalysis
 
 #: Figure file formats by suffix.
 FORMATS = {".png": "png", ".pdf": "pdf", ".svg": "svg"}
-
-
-def _row(n: int, width: float = 6.0, height: float = 4.3, sharey: bool = False):
-    fig = Figure(figsize=(width * n, height), layout="constrained")
-    axes = fig.subplots(1, n, squeeze=False, sharey=sharey)[0]
-    return fig, list(axes)
 
 
 def _title(run: RunAnalysis) -> str:
@@ -50,7 +46,7 @@ def transition_figure(runs: list[RunAnalysis]) -> Figure:
     for k, run in enumerate(runs):
         for row, direction in enumerate(("up", "down")):
             ax = grid[row][k]
-            plot_transition_diagram(run.result, ax=ax, direction=direction)
+            plot_transition_diagram(run.result, ax=ax, direction=direction, spans=run.spans)
             if row == 0:
                 ax.set_xlabel("")
                 ax.set_title(f"{_title(run)}\n{ax.get_title(loc='left')}", fontsize=9, loc="left")
@@ -59,18 +55,34 @@ def transition_figure(runs: list[RunAnalysis]) -> Figure:
     return fig
 
 
-def transition_figure_caption(n_runs: int = 1) -> str:
+def transition_figure_caption(n_runs: int = 1, modes: tuple[int, ...] = (1, 2)) -> str:
     """What :func:`transition_figure` draws, in words (the HTML caption)."""
     cols = " One column per run." if n_runs > 1 else ""
-    return transition_caption() + cols
+    return transition_caption(modes) + cols
+
+
+def diagram_modes(runs: list[RunAnalysis]) -> tuple[int, ...]:
+    """The modes the transition figure draws for ``runs`` (the union of each run's regimes)."""
+    return tuple(sorted({m for r in runs for m in present_regimes(r.result)}))
+
+
+SPECTROGRAM_CAPTION = ("Spectrogram of the acoustic pressure (top; log frequency, bins f1/200, 80 dB colour range) "
+                       "with the pipe modes numbered on the right-hand axis, cyan marks at both edges at the "
+                       "sum and difference frequencies f2 ± f1 of the first two pipe modes (where a "
+                       "bi-periodic regime would put its cross products: fig. 20), every regime change dashed "
+                       "and labelled; below, on the same time axis, the mouth pressure Pm (black) and θ "
+                       "(red). Grey: the start ramp and the fail-safe tail.")
 
 
 def spectrogram_figure(runs: list[RunAnalysis]) -> Figure:
-    """Spectrograms (fig. 20) side by side."""
-    fig, axes = _row(len(runs))
-    for run, ax in zip(runs, axes, strict=False):
-        plot_spectrogram(run.result, ax=ax)
-        ax.set_title(_title(run), fontsize=9)
+    """Spectrograms (fig. 20) side by side, each over its Pm/theta panel on a shared time axis
+    (caption: :data:`SPECTROGRAM_CAPTION`)."""
+    n = len(runs)
+    fig = Figure(figsize=(max(9.0, 6.5 * n), 7.0), layout="constrained")
+    grid = fig.subplots(2, n, squeeze=False, sharex="col", height_ratios=(3, 1))
+    for k, run in enumerate(runs):
+        spectrogram_panels(run.result, [grid[0][k], grid[1][k]], spans=run.spans)
+        grid[0][k].set_title(_title(run), fontsize=9)
     return fig
 
 
@@ -92,12 +104,21 @@ def regulation_figure(runs: list[RunAnalysis], max_points: int = 20_000) -> Figu
         step = max(1, m // max_points)
         err = pm[:m] - target_pa[:m]
         t = np.arange(0, m, step) / pm_rate
-        ax.plot(t, err[::step], lw=0.5, color="0.3")
-        for tr in run.regulation.transitions:
-            ax.axvline(tr.time_s, color="tab:red" if tr.direction == "up" else "tab:blue", lw=0.8, ls="--")
         q = run.regulation
-        ax.set_title(f"error: mean {q.mean_error_pa:+.2f} Pa, rms {q.rms_error_pa:.2f} Pa, "
-                     f"max {q.max_abs_error_pa:.1f} Pa", fontsize=8)
+        a, b = q.window_s
+        inside = (t >= a) & (t <= b)
+        ax.plot(np.where(inside, t, np.nan), err[::step], lw=0.5, color="0.3")
+        ax.plot(np.where(inside, np.nan, t), err[::step], lw=0.5, color=EXCLUDED_COLOUR, label="left out")
+        for lo, hi in ((0.0, a), (b, m / pm_rate)):
+            if hi > lo:
+                ax.axvspan(lo, hi, color=EXCLUDED_COLOUR, alpha=0.3, lw=0)
+        for tr in q.transitions:
+            ax.axvline(tr.time_s, color="tab:red" if tr.direction == "up" else "tab:blue", lw=0.8, ls="--")
+        lim = 1.15 * max(float(np.max(np.abs(err[(np.arange(m) >= a * pm_rate) & (np.arange(m) <= b * pm_rate)]),
+                                            initial=0.0)), 1e-3)
+        ax.set_ylim(-lim, lim)
+        ax.set_title(f"error over {a:.2f}-{b:.2f} s: mean {q.mean_error_pa:+.2f} Pa, rms {q.rms_error_pa:.2f} Pa, "
+                     f"max |error| {q.max_abs_error_pa:.2f} Pa (grey: left out)", fontsize=8)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("measured - target (Pa)")
     return fig

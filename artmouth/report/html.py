@@ -12,7 +12,7 @@ import artmouth
 from artmouth.errors import InputFileError
 
 from . import figures as F
-from .compare import BUDGET_HEAD, Comparison, budget_notes, budget_rows
+from .compare import BUDGET_HEAD, Comparison, budget_notes, budget_rows, statistics_windows
 
 CSS = """
 body { font-family: -apple-system, "Segoe UI", Helvetica, Arial, sans-serif; margin: 1.5em auto;
@@ -119,6 +119,7 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
                  + (f" Runs with a single sweep ({_e(', '.join(single))}): the uncertainty is the analysis' "
                     "resolution only; repeatability is not measured (record several up/down cycles for it)."
                     if single else "") + "</p>")
+    parts.append("<p>Windows: " + "; ".join(_e(statistics_windows(s.run)) for s in cmp.runs) + ".</p>")
     budget = budget_rows(cmp)
     if budget:
         parts.append("<h2>Uncertainty budgets of the regime change</h2>")
@@ -144,7 +145,7 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
 
     parts.append("<h2>Transition diagrams</h2>")
     parts.append(_figure("fig-transitions", F.transition_figure(runs),
-                         F.transition_figure_caption(len(runs)), dpi))
+                         F.transition_figure_caption(len(runs), F.diagram_modes(runs)), dpi))
 
     parts.append("<h2>Whistle tones</h2>")
     rows = []
@@ -160,13 +161,14 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
                                           "frequency (Hz)", "level (dB re main)"], rows, text_cols=2))
 
     parts.append("<h2>Spectrograms</h2>")
-    parts.append(_figure("fig-spectrograms", F.spectrogram_figure(runs),
-                         "Spectrogram of the acoustic pressure (dB re 20 \u00b5Pa); the right-hand axis "
-                         "numbers the pipe modes at their frequencies.", dpi))
+    parts.append(_figure("fig-spectrograms", F.spectrogram_figure(runs), F.SPECTROGRAM_CAPTION, dpi))
 
     parts.append("<h2>Regulation quality</h2>")
-    parts.append("<p>Tracking error measured &minus; target after the first "
-                 "0.5 s; &theta; scatter at a transition = &theta;&middot;rms/(2&middot;Pm) from the "
+    parts.append("<p>Tracking error measured &minus; target over each run's window: after the first "
+                 "0.5 s, up to the run's end (the fail-safe tail after it, target 0 Pa, left out): "
+                 + "; ".join(f"{_e(s.label)} {s.run.regulation.window_s[0]:.2f}&ndash;"
+                             f"{s.run.regulation.window_s[1]:.2f} s" for s in cmp.runs)
+                 + ". &theta; scatter at a transition = &theta;&middot;rms/(2&middot;Pm) from the "
                  "rms error within &plusmn;0.5 s of it. A regulation scatter comparable with a "
                  "threshold difference would make that difference untrustworthy.</p>")
     rows = []

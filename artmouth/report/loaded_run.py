@@ -57,6 +57,9 @@ class RegulationQuality:
     true_rms_error_pa: float | None
     relative_rms_error: float  #: rms error / mean target over the analysed part
     transitions: list[TransitionRegulation] = field(default_factory=list)
+    #: the window (s, recording time) the statistics cover: after SKIP_START_S, up to the run's end
+    #: (the fail-safe tail after it left out)
+    window_s: tuple[float, float] = (SKIP_START_S, math.inf)
 
     @property
     def max_theta_jitter(self) -> float:
@@ -82,6 +85,9 @@ class RunAnalysis:
     recording: Recording
     result: AnalysisResult
     regulation: RegulationQuality
+    #: stretches left out of the thresholds and statistics, ``(name, t_start_s, t_stop_s)``
+    #: (recording time): the start ramp and the fail-safe tail (:func:`run_spans`)
+    spans: tuple[tuple[str, float, float], ...] = ()
 
     @property
     def instrument(self) -> dict:
@@ -127,15 +133,41 @@ def _run_error(path: Path, exc: ArtmouthError) -> ArtmouthError:
     return cls(f"{path}: {msg}")
 
 
+def run_spans(events, metadata: dict, t0_s: float, duration_s: float) -> tuple[tuple[str, float, float], ...]:
+    """The stretches of a run that are not its protocol's quasi-static measurement, from its
+    events (a DataFrame with ``t_s``, ``kind``, ``index``; run time) and metadata, in recording
+    time (s, ``t0_s`` subtracted): the start ramp (a first trajectory segment of type ``ramp``
+    from 0 Pa, followed by others) and the fail-safe tail (after the last segment's end, up to
+    ``duration_s``). Empty without events."""
+    if events is None or len(events) == 0 or "kind" not in events:
+        return ()
+    kinds = events["kind"].astype(str).to_numpy()
+    t = events["t_s"].to_numpy(dtype=float) - t0_s
+    idx = events["index"].to_numpy() if "index" in events else np.full(len(t), np.nan)
+    traj = list(((metadata.get("protocol") or {}).get("trajectory")) or [])
+    out = []
+    ends = t[kinds == "segment_end"]
+    first = traj[0] if traj else {}
+    if (len(traj) > 1 and first.get("type") == "ramp" and float(first.get("from_pa", 0.0) or 0.0) == 0.0):
+        end0 = t[(kinds == "segment_end") & (idx == 0)]
+        if len(end0):
+            out.append(("start ramp", 0.0, float(end0[0])))
+    if len(ends) and duration_s > float(ends.max()):
+        out.append(("fail-safe tail", float(ends.max()), float(duration_s)))
+    return tuple(out)
+
+
 def regulation_quality(recording: Recording, result: AnalysisResult,
-                       true_pa: np.ndarray | None = None) -> RegulationQuality:
-    """Tracking error of ``recording`` (needs its target) and around each transition."""
+                       true_pa: np.ndarray | None = None, stop_s: float = math.inf) -> RegulationQuality:
+    """Tracking error of ``recording`` (needs its target) and around each transition, from
+    SKIP_START_S to ``stop_s`` (s, recording time: the run's end, so the fail-safe tail's
+    target of 0 Pa is left out)."""
     if recording.target_pa is None:
         raise ArtmouthError(f"{recording.source}: the run has no pressure target; "
                             "its regulation quality cannot be measured")
     meas, rate = recording.pressure()
     target = recording.target_pa
-    n = min(len(meas), len(target))
+    n = min(len(meas), len(target), int(math.floor(stop_s * rate - 0.5)) + 1 if math.isfinite(stop_s) else len(meas))
     err = meas[:n] - target[:n]
     k0 = min(int(round(SKIP_START_S * rate)), max(n - 1, 0))
     e = err[k0:]
@@ -165,7 +197,7 @@ def regulation_quality(recording: Recording, result: AnalysisResult,
         p95_abs_error_pa=float(np.percentile(np.abs(e), 95)),
         true_mean_error_pa=true_mean, true_rms_error_pa=true_rms,
         relative_rms_error=float(np.sqrt(np.mean(e ** 2)) / tmean) if tmean > 0 else math.nan,
-        transitions=trs)
+        transitions=trs, window_s=(k0 / rate, (n - 1) / rate))
 
 
 def load_run(path: str | Path, settings: AnalysisSettings | None = None,
@@ -201,10 +233,14 @@ def analyse_run(run, path: Path, settings: AnalysisSettings | None = None,
             i0 = int(np.searchsorted(ct["t_s"], t0 - 1e-12))
             true = np.asarray(ct["pm_true_pa"][i0:], dtype=np.float64)
         result = analyze(rec, settings)
-        quality = regulation_quality(rec, result, true)
         meta = dict(run.metadata or {})
+        get_events = getattr(run, "events", None)
+        spans = run_spans(get_events() if callable(get_events) else None, meta,
+                          float(rec.meta.get("t0_s", 0.0)), rec.duration_s)
+        tail = [a for name, a, _ in spans if name == "fail-safe tail"]
+        quality = regulation_quality(rec, result, true, tail[0] if tail else math.inf)
         return RunAnalysis(p, label or p.stem, meta, run.status, float(run.duration_s), rec, result,
-                           quality)
+                           quality, spans)
     except ArtmouthError as e:
         raise _run_error(p, e) from None
 
