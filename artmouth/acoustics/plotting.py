@@ -135,20 +135,6 @@ def transition_labels(result: AnalysisResult, direction: str, spans=()) -> list[
     return sorted(marks, key=lambda m: m[0])
 
 
-def _label_rows(xs: list[float], span: float, min_gap: float = 0.09) -> list[int]:
-    """Row (0, 1, 2, ...) of each label so that labels closer than ``min_gap`` of the
-    axis span never share a row (the first guess; :class:`LabelLayout` settles them at draw time)."""
-    rows: list[int] = []
-    last: dict[int, float] = {}
-    for x in xs:
-        r = 0
-        while r in last and (x - last[r]) < min_gap * span:
-            r += 1
-        last[r] = x
-        rows.append(r)
-    return rows
-
-
 class LabelLayout(Artist):
     """Places its annotations when the axes is drawn, after the layout engine fixed the axes'
     size, so that no two label boxes intersect whatever the figure's layout: each label keeps
