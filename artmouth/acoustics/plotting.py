@@ -295,12 +295,13 @@ def spectrogram_band(result: AnalysisResult, top_mode: int = 4) -> tuple[float, 
 
 
 def plot_spectrogram(result: AnalysisResult, ax=None, dynamic_range_db: float = 80.0, spans=(),
-                     spec=None):
+                     spec=None, max_columns: int = 800):
     """Fig. 20: spectrogram of the acoustic pressure (dB re 20 uPa, or dB FS uncalibrated) on a
     log-frequency axis over :func:`spectrogram_band`, from :func:`.spectrogram.display_spectrogram`
     (bin spacing f1/200, given as ``spec`` or computed here; a streamed recording, which keeps no signal,
     shows its detection spectrogram, bins f1/16), ``dynamic_range_db`` of colour range
-    under its maximum; the pipe modes numbered on a right-hand axis "pipe mode"; short cyan marks
+    under its maximum, at most ``max_columns`` time columns (each the loudest of the frames it covers: a
+    column narrower than a pixel shows nothing more); the pipe modes numbered on a right-hand axis "pipe mode"; short cyan marks
     at both edges at f2 +- f1 (:func:`combination_frequencies`); every regime change a dashed
     vertical line labelled with its regimes (grey inside one of ``spans``); the spans shaded."""
     from .spectrogram import display_spectrogram
@@ -316,7 +317,12 @@ def plot_spectrogram(result: AnalysisResult, ax=None, dynamic_range_db: float = 
     level = spec.level_db()[:, keep] + shift
     f = spec.f_hz[keep]
     top = float(np.max(level)) if level.size else 0.0
-    t_edges = np.concatenate([spec.t_s - spec.hop_s / 2, [spec.t_s[-1] + spec.hop_s / 2]])
+    k = max(1, int(np.ceil(len(spec.t_s) / max_columns)))  # frames per column: the loudest of them shown
+    m = len(spec.t_s) // k * k
+    if k > 1 and m:
+        level = level[:m].reshape(m // k, k, -1).max(axis=1)
+    t_start = spec.t_s[0] - spec.hop_s / 2
+    t_edges = t_start + k * spec.hop_s * np.arange(len(level) + 1)
     f_edges = np.concatenate([f - spec.df_hz / 2, [f[-1] + spec.df_hz / 2]])
     im = ax.pcolormesh(t_edges, f_edges, level.T, cmap="magma", vmin=top - dynamic_range_db, vmax=top,
                        shading="flat", rasterized=True)
