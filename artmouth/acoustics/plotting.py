@@ -141,7 +141,7 @@ class LabelLayout(Artist):
     its anchor x (its line) and takes the first row, counted from the top (``from_top``) or
     the bottom of the axes, where its box (plus ``gap_px``) meets no box placed before it;
     a label that would leave the axes on the right is drawn to the left of its line; the
-    ``fixed`` texts stay where they are and are avoided. Add it with ``ax.add_artist``; it draws
+    ``fixed`` texts and the axes' legend stay where they are and are avoided. Add it with ``ax.add_artist``; it draws
     nothing itself."""
 
     def __init__(self, labels: list[tuple[Annotation, bool]], gap_px: float = 2.0, row_pt: float = 12.0,
@@ -157,19 +157,24 @@ class LabelLayout(Artist):
         if not self.labels:
             return
         ax = self.labels[0][0].axes
+        if ax is None:
+            return
         right = ax.get_window_extent(renderer).x1
         placed: list = [t.get_window_extent(renderer) for t in self.fixed]
+        legend = ax.get_legend()
+        if legend is not None:  # its box is an obstacle too
+            placed.append(legend.get_window_extent(renderer))
         g = self.gap_px
         for ann, from_top in sorted(self.labels, key=lambda la: la[0].xy[0]):
             dx0 = abs(ann.xyann[0]) or 3.0
             dy0 = -4.0 if from_top else 3.0
             for row in range(200):
                 dy = dy0 - self.row_pt * row if from_top else dy0 + self.row_pt * row
-                ann.set_ha("left")
+                ann.set_horizontalalignment("left")
                 ann.xyann = (dx0, dy)
                 box = ann.get_window_extent(renderer)
                 if box.x1 > right:
-                    ann.set_ha("right")
+                    ann.set_horizontalalignment("right")
                     ann.xyann = (-dx0, dy)
                     box = ann.get_window_extent(renderer)
                 if not any(box.x0 - g < b.x1 and b.x0 < box.x1 + g and box.y0 - g < b.y1 and b.y0 < box.y1 + g
@@ -301,9 +306,9 @@ def plot_spectrogram(result: AnalysisResult, ax=None, dynamic_range_db: float = 
     (bin spacing f1/200, given as ``spec`` or computed here; a streamed recording, which keeps no signal,
     shows its detection spectrogram, bins f1/16), ``dynamic_range_db`` of colour range
     under its maximum, at most ``max_columns`` time columns (each the loudest of the frames it covers: a
-    column narrower than a pixel shows nothing more); the pipe modes numbered on a right-hand axis "pipe mode"; short cyan marks
-    at both edges at f2 +- f1 (:func:`combination_frequencies`); every regime change a dashed
-    vertical line labelled with its regimes (grey inside one of ``spans``); the spans shaded."""
+    column narrower than a pixel shows nothing more); the pipe modes numbered on a right-hand axis
+    "pipe mode"; short cyan marks at both edges at f2 +- f1 (:func:`combination_frequencies`); every
+    regime change a dashed vertical line labelled with its regimes (grey inside one of ``spans``); the spans shaded."""
     from .spectrogram import display_spectrogram
 
     ax = _axes(ax)

@@ -14,8 +14,8 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from artmouth.acoustics.plotting import (
-    PUBLICATION_PX,
     EXCLUDED_COLOUR,
+    PUBLICATION_PX,
     plot_pressure,
     plot_transition_diagram,
     present_regimes,

@@ -4,7 +4,6 @@ import sys
 
 import numpy as np
 import pytest
-
 from matplotlib.figure import Figure
 
 from artmouth.acoustics import analyze, plotting
@@ -114,6 +113,8 @@ def test_every_regime_change_has_a_label_and_no_two_labels_intersect(three_cycle
         assert len(boxes) >= 6 and _no_box_intersects(boxes)
         inside = ax.get_window_extent()
         assert all(b.x0 >= inside.x0 - 1 and b.x1 <= inside.x1 + 1 for b in boxes)  # none leaves the axes
+        legend = ax.get_legend().get_window_extent()
+        assert not any(b.overlaps(legend) for b in boxes)
     # the layout follows the figure: redrawn wider, still none intersects
     fig.set_size_inches(size[0] * 2, size[1])
     _draw(fig)
@@ -139,9 +140,8 @@ def test_every_regime_present_gets_a_curve(synth):
 def test_left_out_stretches_are_grey_and_named(synth):
     """Attacks, releases and the given spans are drawn grey and out of the mode curves; a regime change inside
     a span is grey and says so."""
-    from matplotlib.colors import to_hex
-
     from acoustics_synthetic import Truth
+    from matplotlib.colors import to_hex
 
     r = analyze(synth.ramp(Truth(), duration_s=16))
     onset = next(tr for tr in r.transitions if tr.from_regime == 0)
@@ -162,9 +162,8 @@ def test_spectrogram_reads_pitch_combination_marks_and_blowing(synth):
     """Fig. 20's contracts: bins of f1/200 on a log-frequency axis, >= 60 dB of colour, cyan marks at both
     edges at f2 +- f1 of the pipe modes, every regime change a dashed line, a Pm/theta panel sharing the time
     axis, a title naming the run."""
-    from matplotlib.collections import QuadMesh
-
     from acoustics_synthetic import Truth
+    from matplotlib.collections import QuadMesh
 
     r = analyze(synth.ramp(Truth(), duration_s=16))
     spec_ax, pm_ax = plotting.spectrogram_panels(r, title="run ramp_X")
@@ -174,7 +173,7 @@ def test_spectrogram_reads_pitch_combination_marks_and_blowing(synth):
     mesh = next(c for c in spec_ax.collections if isinstance(c, QuadMesh))
     lo, hi = mesh.get_clim()
     assert hi - lo >= 60
-    f_edges = np.unique(mesh.get_coordinates()[:, 0, 1])
+    f_edges = np.unique(np.asarray(mesh.get_coordinates())[:, 0, 1])
     assert np.median(np.diff(f_edges)) <= r.recording.f1_hz / 150
     f1, f2 = r.modes_hz[:2]
     marks = sorted(round(float(line.get_ydata()[0]), 6) for line in spec_ax.lines if line.get_gid() == "combination")
