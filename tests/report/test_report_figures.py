@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+import report_helpers as rh
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 from artmouth.io import open_run
@@ -16,8 +17,14 @@ from artmouth.report.loaded_run import SKIP_START_S, run_spans
 
 
 @pytest.fixture(scope="module")
-def pair(synthetic_pair):
-    return load_runs(list(synthetic_pair))
+def pair(tmp_path_factory):
+    """Two synthetic runs of three up/down cycles each: every threshold crossed three times at nearly the
+    same theta, labels a fixed stagger would pile up."""
+    d = tmp_path_factory.mktemp("cycles")
+    return load_runs([rh.write_synthetic_run(d / "chamfered.mcap", up=10.6, down=8.6, n_cycles=3, duration_s=24.0,
+                                             seed=4),
+                      rh.write_synthetic_run(d / "straight.mcap", up=8.9, down=8.4, geometry="straight", n_cycles=3,
+                                             duration_s=24.0, seed=5)])
 
 
 def _boxes(ax):
@@ -39,7 +46,7 @@ def test_two_column_transition_figure_labels_every_change_without_overlap(pair):
                                                                f"{tr['from_regime']}\u2192{tr['to_regime']}")
                 assert any(t.startswith(f"{name} \u03b8={tr['theta']:.2f}") for t in texts), (run.label, tr)
             boxes = _boxes(ax)
-            assert boxes and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
+            assert len(boxes) >= 6 and not any(a.overlaps(b) for i, a in enumerate(boxes) for b in boxes[i + 1:])
 
 
 def test_two_column_spectrogram_shares_time_with_its_blowing_panel(pair):
