@@ -86,9 +86,19 @@ def spectrogram_figure(runs: list[RunAnalysis]) -> Figure:
     return fig
 
 
+def _envelope(err: np.ndarray, step: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(first sample index, min, max)`` of ``err`` over consecutive buckets of ``step`` samples: a
+    decimated trace that keeps every extreme."""
+    n = len(err)
+    starts = np.arange(0, n, step)
+    return starts, np.minimum.reduceat(err, starts), np.maximum.reduceat(err, starts)
+
+
 def regulation_figure(runs: list[RunAnalysis], max_points: int = 20_000) -> Figure:
-    """Per run: mouth pressure and target (top), tracking error with the regime
-    transitions marked (bottom)."""
+    """Per run: mouth pressure and target (top); tracking error (bottom) as its min-max envelope over
+    buckets of samples (so no extreme is decimated away), the statistics' window in dark grey and the
+    left-out start and fail-safe tail light grey, the largest |error| of the window marked and quoted as
+    the regulation table quotes it, the regime transitions dashed."""
     n = len(runs)
     fig = Figure(figsize=(6.0 * n, 5.5), layout="constrained")
     axes = fig.subplots(2, n, squeeze=False, sharex="col")
@@ -101,24 +111,30 @@ def regulation_figure(runs: list[RunAnalysis], max_points: int = 20_000) -> Figu
         target_pa = cast(np.ndarray, rec.target_pa)  # the runs with a regulation analysis have a target
         pm, pm_rate = rec.pressure()
         m = min(len(pm), len(target_pa))
-        step = max(1, m // max_points)
         err = pm[:m] - target_pa[:m]
-        t = np.arange(0, m, step) / pm_rate
         q = run.regulation
         a, b = q.window_s
-        inside = (t >= a) & (t <= b)
-        ax.plot(np.where(inside, t, np.nan), err[::step], lw=0.5, color="0.3")
-        ax.plot(np.where(inside, np.nan, t), err[::step], lw=0.5, color=EXCLUDED_COLOUR, label="left out")
+        i0, i1 = int(round(a * pm_rate)), int(round(b * pm_rate)) + 1
+        for lo, hi, colour in ((0, i0, EXCLUDED_COLOUR), (i0, i1, "0.3"), (i1, m, EXCLUDED_COLOUR)):
+            if hi > lo:
+                starts, e_lo, e_hi = _envelope(err[lo:hi], max(1, (hi - lo) // max_points))
+                ax.fill_between((lo + starts) / pm_rate, e_lo, e_hi, color=colour, lw=0.5, step="post")
         for lo, hi in ((0.0, a), (b, m / pm_rate)):
             if hi > lo:
                 ax.axvspan(lo, hi, color=EXCLUDED_COLOUR, alpha=0.3, lw=0)
         for tr in q.transitions:
             ax.axvline(tr.time_s, color="tab:red" if tr.direction == "up" else "tab:blue", lw=0.8, ls="--")
-        lim = 1.15 * max(float(np.max(np.abs(err[(np.arange(m) >= a * pm_rate) & (np.arange(m) <= b * pm_rate)]),
-                                            initial=0.0)), 1e-3)
+        if i1 > i0:
+            worst = i0 + int(np.argmax(np.abs(err[i0:i1])))
+            ax.plot([worst / pm_rate], [err[worst]], marker="v" if err[worst] < 0 else "^", color="tab:red", ms=6,
+                    ls="none", gid="max-error")
+            ax.annotate(f"max |error| {q.max_abs_error_pa:.2f} Pa at {worst / pm_rate:.1f} s",
+                        (worst / pm_rate, err[worst]), xytext=(4, 0), textcoords="offset points", fontsize=7,
+                        color="tab:red", va="center")
+        lim = 1.2 * max(float(np.max(np.abs(err[i0:i1]), initial=0.0)), 1e-3)
         ax.set_ylim(-lim, lim)
         ax.set_title(f"error over {a:.2f}-{b:.2f} s: mean {q.mean_error_pa:+.2f} Pa, rms {q.rms_error_pa:.2f} Pa, "
-                     f"max |error| {q.max_abs_error_pa:.2f} Pa (grey: left out)", fontsize=8)
+                     f"max |error| {q.max_abs_error_pa:.2f} Pa", fontsize=8)
         ax.set_xlabel("time (s)")
         ax.set_ylabel("measured - target (Pa)")
     return fig

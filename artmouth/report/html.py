@@ -184,8 +184,10 @@ def build_html(cmp: Comparison, title: str = "artmouth comparison report", dpi: 
                                        "rms / target (%)", "max &theta; scatter at transitions",
                                        "non-periodic frames (%)"], rows))
     parts.append(_figure("fig-regulation", F.regulation_figure(runs),
-                         "Mouth pressure and target (top); tracking error with the transitions marked "
-                         "(bottom).", dpi))
+                         "Mouth pressure and target (top); tracking error (bottom: its min-max envelope, so no "
+                         "extreme is decimated away) over the statistics' window in dark grey, the left-out start "
+                         "and fail-safe tail light grey, the largest |error| of the window marked, the transitions "
+                         "dashed.", dpi))
 
     parts.append("<h2>Runs</h2>")
     rows = []

@@ -111,3 +111,15 @@ def test_report_states_its_windows_and_warnings_quote_the_tables(real_runs):
     w = a.regime_change.width
     assert f"{w:.3f} &plusmn;" in html and f"({w:.3f} - {w:.3f} = 0.000;" in warn
     assert cmp.to_dict()["runs"][0]["windows"].startswith(f"{a.label}: tracking error over")
+
+
+def test_regulation_figure_shows_the_maximum_the_table_quotes(real_runs):
+    fig = F.regulation_figure(real_runs[:1])
+    err_ax = fig.axes[1]
+    q = real_runs[0].regulation
+    mark = next(line for line in err_ax.lines if line.get_gid() == "max-error")
+    assert abs(mark.get_ydata()[0]) == pytest.approx(q.max_abs_error_pa)
+    assert q.window_s[0] <= mark.get_xdata()[0] <= q.window_s[1]
+    lo, hi = err_ax.get_ylim()
+    assert hi > q.max_abs_error_pa and lo < -q.max_abs_error_pa  # the axis does not hide it
+    assert any(f"max |error| {q.max_abs_error_pa:.2f} Pa" in t.get_text() for t in err_ax.texts)
