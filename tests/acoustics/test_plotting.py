@@ -135,6 +135,10 @@ def test_every_regime_present_gets_a_curve(synth):
     ax = plotting.plot_transition_diagram(r3, direction=tr.direction)
     assert {line.get_label() for line in ax.lines} >= {"mode 1", "mode 2", "mode 3"}
     assert "3 (green)" in plotting.transition_caption(plotting.present_regimes(r3))
+    # a change on a sweep that is neither up nor down is labelled in the up panel, named by its sweep
+    held = replace(r, transitions=[*r.transitions, replace(tr, direction="hold", theta=7.0)])
+    texts = [t.get_text() for t in plotting.plot_transition_diagram(held, direction="up").texts]
+    assert any(t.endswith("(hold)") for t in texts)
 
 
 def test_left_out_stretches_are_grey_and_named(synth):
