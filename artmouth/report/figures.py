@@ -119,9 +119,9 @@ def regulation_figure(runs: list[RunAnalysis], max_points: int = 20_000) -> Figu
             if hi > lo:
                 starts, e_lo, e_hi = _envelope(err[lo:hi], max(1, (hi - lo) // max_points))
                 ax.fill_between((lo + starts) / pm_rate, e_lo, e_hi, color=colour, lw=0.5, step="post")
-        for lo, hi in ((0.0, a), (b, m / pm_rate)):
-            if hi > lo:
-                ax.axvspan(lo, hi, color=EXCLUDED_COLOUR, alpha=0.3, lw=0)
+        for t_lo, t_hi in ((0.0, a), (b, m / pm_rate)):
+            if t_hi > t_lo:
+                ax.axvspan(t_lo, t_hi, color=EXCLUDED_COLOUR, alpha=0.3, lw=0)
         for tr in q.transitions:
             ax.axvline(tr.time_s, color="tab:red" if tr.direction == "up" else "tab:blue", lw=0.8, ls="--")
         if i1 > i0:
