@@ -41,6 +41,18 @@ class ArtmouthGroup(CommandList, click.Group):
     def list_commands(self, ctx):
         return sorted(set(super().list_commands(ctx)) | set(LAZY_COMMANDS))
 
+    def resolve_command(self, ctx, args):
+        """An unknown command is one error naming the closest commands (click suggests only among the
+        commands already imported, and older versions not at all): ``analyse`` -> ``analyze``."""
+        name = click.utils.make_str(args[0]) if args else ""
+        if name and not name.startswith("-") and self.get_command(ctx, name) is None:
+            import difflib
+
+            close = difflib.get_close_matches(name, self.list_commands(ctx), n=3, cutoff=0.6)
+            hint = (" Did you mean " + " or ".join(repr(c) for c in close) + "?") if close else ""
+            raise click.UsageError(f"No such command {name!r}.{hint}", ctx)
+        return super().resolve_command(ctx, args)
+
     def get_command(self, ctx, cmd_name):
         if cmd_name in LAZY_COMMANDS and cmd_name not in self.commands:
             import importlib
@@ -174,6 +186,9 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     plan = make_plan(protocol_for(params, settings, target, seed=seed, description="artmouth regulate",
                                   plant_variation=plant_variation, calibration=calibration))
     stats = HalfStats()
+    from artmouth.commands.jit_notice import compile_notice
+
+    compile_notice("sim", lambda m: click.echo(m, err=True))
     ended = run(plan, make_rig(plan, seed), [stats], stop=STOP)
     if ended.status == "interrupted":
         click.echo(f"{ended.reason}: stopped, valve in its fail-safe state", err=True)

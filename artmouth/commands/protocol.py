@@ -25,14 +25,66 @@ def list_protocols() -> None:
         click.echo(f"{name:<28} {desc}")
 
 
+SHIPPED_HELP = "A bare protocol name runs the installed (shipped) copy, even where ./protocols/ holds one."
+
+
+def protocol_file(file: str, shipped: bool = False):
+    """Where the protocol ``file`` is: an existing path as given; a bare name (no directory, with or without
+    ``.yaml``) is ``./protocols/NAME[.yaml]`` when the current directory holds one (a clone's edited copy),
+    else the shipped protocol of that name; ``shipped``: always the shipped one (a bare name only)."""
+    from pathlib import Path
+
+    from artmouth.errors import ParameterError
+
+    p = Path(file)
+    bare = p.parent == Path(".") and not file.startswith(".")
+    if shipped:
+        if not bare:
+            raise ParameterError("--shipped", file, "a bare protocol name (e.g. ramp_G4), not a path")
+        return _shipped_protocol(p.name)
+    if p.is_file() or not bare:
+        return p
+    for candidate in (Path("protocols") / p.name, Path("protocols") / f"{p.name}.yaml"):
+        if candidate.is_file():
+            return candidate.resolve()
+    return _shipped_protocol(p.name)
+
+
+def _shipped_protocol(name: str):
+    from artmouth.errors import InputFileError
+    from artmouth.paths import protocols_dir
+
+    shipped = protocols_dir()
+    for candidate in (shipped / name, shipped / f"{name}.yaml"):
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(sorted(f.name for f in shipped.glob("*.yaml"))) or "none"
+    raise InputFileError(f"{name}: no shipped protocol of that name (shipped protocols: {known})")
+
+
+def _where(path) -> str:
+    """``path`` and which copy it is (shipped, or a local one), for the line a run prints."""
+    from artmouth.paths import protocols_dir
+
+    try:
+        path.resolve().relative_to(protocols_dir().resolve())
+        return f"{path} (shipped)"
+    except ValueError:
+        return str(path)
+
+
 @protocol.command()
 @click.argument("file")
-def validate(file: str) -> None:
-    """Check a protocol file without running it."""
+@click.option("--shipped", is_flag=True, help=SHIPPED_HELP)
+def validate(file: str, shipped: bool) -> None:
+    """Check a protocol file without running it.
+
+    FILE is a path or a bare protocol name: ./protocols/NAME.yaml when the current
+    directory holds one, else the shipped protocol (--shipped: always the shipped one)."""
     from artmouth.protocol.loader import load_protocol
     from artmouth.protocol.plan import make_plan, plan_warnings
 
-    loaded = load_protocol(file)
+    loaded = load_protocol(protocol_file(file, shipped))
     plan = make_plan(loaded.protocol)
     for w in plan_warnings(plan):
         click.echo(f"warning: {w}", err=True)
@@ -70,26 +122,44 @@ def _human_size(n: float) -> str:
 @click.option("--calibration", type=click.Path(dir_okay=False), default=None,
               help="Rig calibration file (artmouth identify all): the controller's V0, K(Pm) and tau/K come "
                    "from it (overrides the protocol's controller.calibration); without one, the nominal model.")
+@click.option("--shipped", is_flag=True, help=SHIPPED_HELP)
+@click.option("--realtime", is_flag=True, help="Pace the run at the rig's real speed (1 s of run per second).")
+@click.option("--speed", type=float, default=None,
+              help="Pace the run at this multiple of real time (e.g. 0.5, 4); implies pacing.")
+@click.option("--wait-for-viewer", "wait_for_viewer", is_flag=True,
+              help="--live: hold the start until a Foxglove client subscribes (valve in its fail-safe state).")
+@click.option("--viewer-timeout", "viewer_timeout_s", type=float, default=None,
+              help="--wait-for-viewer: give up after this many seconds without a subscriber (error, exit 2).")
 def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, host, target, plant_variation,
-        calibration):
+        calibration, shipped, realtime, speed, wait_for_viewer, viewer_timeout_s):
     """Run a protocol on the simulated rig, logging everything to MCAP.
 
-    FILE is a path, or the name of a shipped protocol (see `artmouth protocol list`).
-    SIGINT/SIGTERM at any moment end it with the valve in its fail-safe state and the
-    file finished (exit 130/143); during start-up nothing is written.
+    FILE is a path, or a bare protocol name: ./protocols/NAME.yaml when the current
+    directory holds one (a clone's edited copy), else the shipped protocol (see
+    `artmouth protocol list`; --shipped: always the shipped one). The run prints the
+    file it used. SIGINT/SIGTERM at any moment end it with the valve in its fail-safe
+    state and the file finished (exit 130/143); during start-up nothing is written.
+
+    --realtime / --speed X pace a simulated run at (X times) the rig's speed;
+    --live --wait-for-viewer holds the start until a Foxglove client subscribes.
     """
     from artmouth.engine.interrupts import STOP
 
     STOP.guard()  # first: a signal from here on is a flag, never an exception mid-clean-up
-    from artmouth.engine.progress import ProgressBar
+    from artmouth.commands.jit_notice import compile_notice
+    from artmouth.engine.progress import ProgressBar, RunProgress
     from artmouth.protocol.loader import load_protocol
     from artmouth.protocol.plan import make_plan, plan_warnings
     from artmouth.runner import dry_run as describe
     from artmouth.runner import run_protocol, with_options
 
-    loaded = with_options(load_protocol(file), plant_variation=plant_variation, calibration=calibration)
+    loaded = with_options(load_protocol(protocol_file(file, shipped)), plant_variation=plant_variation,
+                          calibration=calibration)
     _check_outputs(loaded, output, json_summary, force)
     plan = make_plan(loaded.protocol)
+    pace = _pace(realtime, speed, plan)
+    _check_viewer_options(live, wait_for_viewer, viewer_timeout_s)
+    click.echo(f"protocol: {_where(loaded.path)}", err=True)
     for w in plan_warnings(plan, safety=dry_run):  # a run gives the safety warnings itself, at its start
         click.echo(f"warning: {w}", err=True)
     if dry_run:
@@ -109,17 +179,36 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
         return
     server = None
     if live:
-        from artmouth.engine.live import LiveServer
+        from artmouth.engine.live import SUBPROTOCOL, LiveServer
 
-        server = LiveServer(host=host, port=port)
-        click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket)", err=True)
+        server = LiveServer(host=host, port=port, pace=pace, wait_for_viewer=wait_for_viewer,
+                            viewer_timeout_s=viewer_timeout_s)
+        click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket; subprotocol "
+                   f"{SUBPROTOCOL})", err=True)
+        if wait_for_viewer:
+            limit = f", at most {viewer_timeout_s:g} s" if viewer_timeout_s is not None else ""
+            click.echo(f"live: waiting for a viewer to subscribe{limit} (valve in its fail-safe state; "
+                       "Ctrl-C ends the run)", err=True)
     bar = None if quiet else ProgressBar(loaded.name)
     end = _run_end()
+    subs = [RunProgress(bar)] if bar is not None else []
+    if pace is not None:
+        from artmouth.engine.pacing import Pacer
+
+        subs.append(Pacer(pace))
+    if server is not None:
+        subs.append(server)
+    subs.append(end)
+    compile_notice(target, lambda m: click.echo(m, err=True))
     try:
-        result = run_protocol(loaded, output=output, seed=seed, force=force, target=target, on_progress=bar,
+        result = run_protocol(loaded, output=output, seed=seed, force=force, target=target,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True),
-                              subscribers=(server, end) if server is not None else (end,))
+                              subscribers=tuple(subs))
     except ArtmouthError as exc:
+        if end.doc is not None and end.doc.end_s == 0.0:  # refused before its first block (no viewer in time)
+            refused = ArtmouthError(f"{exc} ({output or 'the run file'} records it, status aborted)")
+            refused.exit_code = exc.exit_code
+            raise refused from None
         if end.doc is None or end.doc.status != "aborted":
             raise
         if bar is not None:
@@ -156,6 +245,33 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
                    f"exit code {result.exit_code} as the file says", err=True)
     if result.exit_code:
         sys.exit(result.exit_code)
+
+
+def _pace(realtime: bool, speed: float | None, plan) -> float | None:
+    """The run's pace (run s per wall s) from --realtime / --speed; None: unpaced."""
+    from artmouth.engine.pacing import check_speed
+    from artmouth.errors import ParameterError
+
+    if realtime and speed is not None and speed != 1.0:
+        raise ParameterError("--speed", speed, "1 with --realtime (--realtime is --speed 1), or --speed alone")
+    if speed is None and not realtime:
+        return None
+    return check_speed(1.0 if speed is None else speed, plan.protocol.recording.block_ms,
+                       plan.protocol.safety.watchdog_s)
+
+
+def _check_viewer_options(live: bool, wait: bool, timeout_s: float | None) -> None:
+    import math
+
+    from artmouth.errors import ParameterError
+
+    if wait and not live:
+        raise ParameterError("--wait-for-viewer", True, "with --live (there is no viewer without it)")
+    if timeout_s is not None:
+        if not wait:
+            raise ParameterError("--viewer-timeout", timeout_s, "with --wait-for-viewer")
+        if not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise ParameterError("--viewer-timeout", timeout_s, "a finite number of seconds > 0")
 
 
 def _run_end():

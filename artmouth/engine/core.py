@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import signal
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Protocol, cast
 
@@ -33,7 +33,7 @@ import numpy.typing as npt
 from artmouth.engine import interrupts
 from artmouth.engine.safety import FaultAction, FaultSchedule, TrackingMonitor, ValveFollowWatch, Watchdog
 from artmouth.engine.stats import ErrorStats
-from artmouth.errors import ParameterError
+from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
 from artmouth.protocol.safety_notes import safety_notes, tracking_tolerance_pa
 from artmouth.regulate.profiles import evaluate_command
@@ -113,6 +113,15 @@ class Subscriber:
 
     def stop(self, doc: Stop) -> None:
         """The run ended (always called once the run has started)."""
+
+    #: True: :meth:`hold_start` holds the run's start (a live view waiting for its viewer)
+    holds_start = False
+
+    def hold_start(self, keep_alive: Callable[[], None], stop: interrupts.StopFlag) -> None:
+        """Hold the start after every subscriber started, before the first block (only when
+        :attr:`holds_start`): return to start, or when ``stop`` is set (the run then ends
+        ``interrupted``, its clean-up whole); raise to refuse it (a timeout). Call
+        ``keep_alive()`` at least every 0.1 s (a board's link). The watchdog is not armed yet."""
 
 
 @dataclass
@@ -199,15 +208,27 @@ def run(plan: Plan, rig: EngineRig, subscribers: Iterable[Subscriber] = (), *, m
             for s in subs:
                 s.start(doc)
                 started.append(s)
-        except BaseException:
+            _hold(subs, rig, stop)
+        except BaseException as exc:
             rig.close_valve()
+            why = str(exc) if isinstance(exc, ArtmouthError) else "a subscriber failed to start"
             for s in started:
-                s.stop(Stop("aborted", "a subscriber failed to start", 0.0, 0.0, EXIT_ABORTED))
+                s.stop(Stop("aborted", why, 0.0, 0.0, EXIT_ABORTED))
             raise
         return _loop(plan, rig, _Fanout(subs), stop)
     finally:
         if own:
             stop.uninstall()
+
+
+def _hold(subs: list[Subscriber], rig: EngineRig, stop: interrupts.StopFlag) -> None:
+    """Let the subscribers that hold the start (:attr:`Subscriber.holds_start`) hold it. No block runs
+    meanwhile: a simulated rig does not advance, a board waits for its first targets at the fail-safe
+    command (its link watchdog waits too); ``rig.keep_alive()``, where the rig has one, keeps a link alive."""
+    keep_alive = cast("Callable[[], None]", getattr(rig, "keep_alive", None) or (lambda: None))
+    for s in subs:
+        if s.holds_start and not stop.set:
+            s.hold_start(keep_alive, stop)
 
 
 def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:

@@ -23,6 +23,21 @@ worker's share of the CPU small. Message log times are run times (ns since the r
 start, offset by the wall clock at the start) so that a plot's time axis is the run's.
 Layout: ``layouts/artmouth.json``.
 
+Pacing and waiting (``--realtime``, ``--speed X``, ``--wait-for-viewer``): a paced run
+(:mod:`artmouth.engine.pacing`) tells the server its speed (``pace``), so the telemetry is
+decimated by the known pace rather than a measured one: at real time, 1000 telemetry and one
+regime message per detection frame go out per second of run. With ``wait_for_viewer`` the
+server holds the run's start (:meth:`LiveServer.hold_start`, after the MCAP file is open and
+before the first block, the watchdog not yet armed) until a client subscribes to one of its
+channels, or SIGINT/SIGTERM (the run then ends ``interrupted``, its file finished), or
+``viewer_timeout_s`` passes (:class:`ViewerTimeout`: one error line, exit 2).
+
+The WebSocket subprotocol is the SDK's: foxglove-sdk 0.30 accepts ``foxglove.sdk.v1`` only
+and refuses the legacy ``foxglove.websocket.v1`` (and a client offering none) with HTTP 400.
+The SDK logs every refused handshake; here it is one warning per client host (a viewer that
+retries from new ports every second would otherwise flood the terminal), naming the
+subprotocol to use.
+
 What never happens: slowing the control loop or losing logged data. The engine thread
 only puts the block on a bounded queue (``put_nowait``; when the queue is full the
 item is dropped and counted; the live analysis then restarts at the next block, keeping
@@ -53,7 +68,18 @@ from artmouth.errors import ArtmouthError
 from artmouth.signals import SignalBlock
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from artmouth.acoustics.stream import LiveFrame, LiveTransition
+    from artmouth.engine.interrupts import StopFlag
+
+#: the WebSocket subprotocol the Foxglove SDK's server accepts (foxglove-sdk 0.30: this one only)
+SUBPROTOCOL = "foxglove.sdk.v1"
+LEGACY_SUBPROTOCOL = "foxglove.websocket.v1"  #: refused by foxglove-sdk 0.30 (HTTP 400)
+
+
+class ViewerTimeout(ArtmouthError):
+    """--wait-for-viewer: no client subscribed within --viewer-timeout."""
 
 REGIME_TOPIC = "/regime"
 REGIME_TRANSITIONS_TOPIC = "/regime/transitions"
@@ -97,7 +123,7 @@ class _OneLinePerClient(logging.Handler):
     one line per client at most: a viewer that leaves while messages go out to it makes the SDK log every
     failed send ("Broken pipe"), thousands of lines."""
 
-    _CLIENT = re.compile(r"client (\[[^\]]*\]:\d+|[^\s\[\]:]+:\d+)")
+    _CLIENT = re.compile(r"client (\[[^\]]*\]|[^\s\[\]:]+):(\d+)")
 
     def __init__(self) -> None:
         super().__init__(logging.WARNING)
@@ -108,9 +134,17 @@ class _OneLinePerClient(logging.Handler):
             message = " ".join(record.getMessage().split())
             m = self._CLIENT.search(message)
             if m is not None:
-                if m.group(1) in self.reported:
+                # a refused handshake: once per host (a viewer retries from a new port every second);
+                # anything else once per connection (host:port)
+                handshake = "handshake" in message
+                key = f"handshake {m.group(1)}" if handshake else f"{m.group(1)}:{m.group(2)}"
+                if key in self.reported:
                     return
-                self.reported.add(m.group(1))
+                self.reported.add(key)
+                if handshake:
+                    message += (f" (this server accepts the WebSocket subprotocol {SUBPROTOCOL} only, not the "
+                                f"legacy {LEGACY_SUBPROTOCOL}: use a Foxglove app that speaks {SUBPROTOCOL}; "
+                                "further refusals from this host are not shown)")
             sys.stderr.write(f"warning: live view: {message}\n")
         except Exception:  # noqa: BLE001 - logging must never fail the server's thread
             self.handleError(record)
@@ -132,20 +166,28 @@ class LiveServer(Subscriber):
 
     The server starts at construction (so that its address can be shown before the
     run); ``port=0`` picks a free port (:attr:`port`). ``queue_items`` bounds what waits
-    for the worker; ``dropped`` counts what a full queue refused.
+    for the worker; ``dropped`` counts what a full queue refused. ``pace``: the run's known
+    speed (run s per wall s, a paced run), else measured. ``wait_for_viewer``: hold the run's
+    start until a client subscribes, at most ``viewer_timeout_s`` (s; None: no limit).
     """
 
     def __init__(self, host: str = "127.0.0.1", port: int = 8765, *, queue_items: int = 256,
                  backlog_messages: int = 4096, analysis: bool = True, name: str = "artmouth",
-                 max_telemetry_hz: float = 1000.0, max_regime_hz: float = 100.0):
+                 max_telemetry_hz: float = 1000.0, max_regime_hz: float = 100.0, pace: float | None = None,
+                 wait_for_viewer: bool = False, viewer_timeout_s: float | None = None):
         fg = _foxglove()
         self._fg = fg
         self.host = host
         self.context = fg.Context()
         self._make_channels()
+        self.subscribed = threading.Event()  #: set when a client first subscribes to a channel
+        self.holds_start = bool(wait_for_viewer)
+        self.viewer_timeout_s = viewer_timeout_s
+        self.pace = pace
         try:
             self.server = fg.start_server(name=name, host=host, port=port, context=self.context,
-                                          message_backlog_size=backlog_messages)
+                                          message_backlog_size=backlog_messages,
+                                          server_listener=_Subscriptions(self.subscribed))
         except Exception as e:  # the SDK raises its own error types (address in use, ...)
             raise ArtmouthError(f"--live: cannot serve on {host}:{port}: {e}") from None
         self.port = int(self.server.port)
@@ -158,8 +200,9 @@ class LiveServer(Subscriber):
         # worker batches: up to 2 s of run, waiting at most 50 ms of wall time for 1 s of it
         self.min_batch_s, self.max_batch_s, self.max_wait_s = 1.0, 2.0, 0.05
         self._wall0: tuple[float, float] | None = None  #: wall time and run time (s) of the first telemetry
-        self._speed = 1.0  # run seconds per wall second (a simulation runs faster than real time)
+        self._speed = 1.0 if pace is None else float(pace)  # run s per wall s (a simulation outruns real time)
         self._frame_count = 0
+        self.frames_hz: float | None = None  #: detection frames per second of run (the live analysis's hop)
         self._t0_ns = 0
         self._worker: threading.Thread | None = None
         self.error: str | None = None
@@ -169,6 +212,21 @@ class LiveServer(Subscriber):
         return f"ws://{self.host}:{self.port}"
 
     # ------------------------------------------------------------------ engine thread
+    def hold_start(self, keep_alive: Callable[[], None], stop: StopFlag) -> None:
+        """Wait until a client subscribes (or a signal arrives); :class:`ViewerTimeout` after
+        ``viewer_timeout_s``. ``keep_alive`` is called every 0.1 s (a board's link)."""
+        t0 = time.monotonic()
+        last_kept = t0
+        while not self.subscribed.wait(0.02) and not stop.set:
+            now = time.monotonic()
+            if self.viewer_timeout_s is not None and now - t0 >= self.viewer_timeout_s:
+                raise ViewerTimeout(f"--viewer-timeout {self.viewer_timeout_s:g} s: no Foxglove client "
+                                    f"subscribed to {self.url} in that time (subprotocol {SUBPROTOCOL}); "
+                                    "nothing was run")
+            if now - last_kept >= 0.1:
+                keep_alive()
+                last_kept = now
+
     def _put(self, item: tuple[Any, ...]) -> None:
         try:
             self.queue.put_nowait(item)
@@ -295,8 +353,10 @@ class LiveServer(Subscriber):
         rate = block.control_rate_hz
         t_end = (block.start_index + n) / rate
         now = time.perf_counter()
-        if self._wall0 is None:
-            self._wall0 = (now, block.start_index / rate)
+        if self.pace is not None:  # a paced run: its speed is known
+            pass
+        elif self._wall0 is None:
+            self._wall0 = (now, t_end)  # when the first block's data arrived: its end
         elif now > self._wall0[0]:
             self._speed = max(1.0, (t_end - self._wall0[1]) / (now - self._wall0[0]))
         stride = max(1, int(np.ceil(self._speed * 1000.0 / self.max_telemetry_hz)))
@@ -321,6 +381,7 @@ class LiveServer(Subscriber):
         self._frame_count += 1
         analysis = cast(AnalysisSubscriber, self.analysis)  # frames come from the live analysis
         frames_hz = 1.0 / max(analysis.analyzer.hop_s, 1e-6) if analysis.analyzer else 100.0
+        self.frames_hz = frames_hz
         every = max(1, int(np.ceil(self._speed * frames_hz / self.max_regime_hz)))
         if self._frame_count % every:
             return
@@ -332,6 +393,29 @@ class LiveServer(Subscriber):
     def _on_transition(self, tr: LiveTransition) -> None:
         self._channels["transitions"].log(tr.to_dict(), log_time=self._log_time(tr.t_s))
         self.published["transitions"] += 1
+
+
+class _Subscriptions:
+    """The SDK's server listener (``foxglove.websocket.ServerListener``'s methods: the SDK calls each one
+    that applies): sets ``event`` when a client subscribes to a channel; the rest are no-ops."""
+
+    def __init__(self, event: threading.Event):
+        self.event = event
+
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        self.event.set()
+
+    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+        return None
+
+    def on_client_advertise(self, client: Any, channel: Any) -> None:
+        return None
+
+    def on_client_unadvertise(self, client: Any, client_channel_id: int) -> None:
+        return None
+
+    def on_message_data(self, client: Any, client_channel_id: int, data: bytes) -> None:
+        return None
 
 
 def _join(parts: list[SignalBlock]) -> SignalBlock:
