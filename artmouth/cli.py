@@ -188,7 +188,7 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     stats = HalfStats()
     from artmouth.commands.jit_notice import compile_notice
 
-    compile_notice("sim", lambda m: click.echo(m, err=True))
+    compile_notice("sim", sys.stderr)
     ended = run(plan, make_rig(plan, seed), [stats], stop=STOP)
     if ended.status == "interrupted":
         click.echo(f"{ended.reason}: stopped, valve in its fail-safe state", err=True)

@@ -1,7 +1,8 @@
 """Where the shipped protocols and data files are, in a checkout or an installed package.
 
-In a checkout they are the top-level ``protocols/`` and ``data/``; an installed
-package carries copies as ``artmouth/shipped_protocols`` and ``artmouth/shipped_data``
+In a checkout they are the top-level ``protocols/``, ``data/``, ``campaigns/`` and
+``firmware/``; an installed package carries copies as ``artmouth/shipped_protocols``,
+``artmouth/shipped_data``, ``artmouth/shipped_campaigns`` and ``artmouth/shipped_firmware``
 (``setup.py`` maps them).
 """
 
@@ -33,3 +34,14 @@ def data_dir() -> Path:
 def campaigns_dir() -> Path:
     """Directory of the shipped campaign files (``campaigns/``)."""
     return _shipped("campaigns", "shipped_campaigns")
+
+
+def firmware_sources_dir() -> Path:
+    """Directory of the firmware's sources (``firmware/``: Makefile, src/, hal/), found in an installed
+    package through ``importlib.resources`` (a wheel ships them as ``artmouth.shipped_firmware``)."""
+    local = _CHECKOUT / "firmware"
+    if local.is_dir() and (_CHECKOUT / "pyproject.toml").is_file():
+        return local
+    from importlib.resources import files
+
+    return Path(str(files("artmouth") / "shipped_firmware"))

@@ -8,7 +8,7 @@ the entry kernel of a target (the simulated loop; the PIL plant) without compili
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from typing import TextIO
 
 #: the entry kernel each rig target compiles first: module, function
 ENTRY_KERNELS = {"sim": ("artmouth.kernels.loop", "run_block"), "pil": ("artmouth.kernels.pil_plant", "actuate")}
@@ -32,14 +32,16 @@ def kernels_cached(target: str = "sim") -> bool | None:
         return None
 
 
-def compile_notice(target: str, echo: Callable[[str], None]) -> bool:
-    """Print one line (``echo``) when ``target``'s kernels are not cached; True if printed."""
+def compile_notice(target: str, stream: TextIO) -> bool:
+    """Write one line to ``stream`` (a terminal only: a log or a pipe has nobody waiting) when ``target``'s
+    kernels are not cached; True if written."""
+    if target.split(":", 1)[0] not in ENTRY_KERNELS or not stream.isatty():
+        return False  # a board compiles nothing here
     cached = kernels_cached(target)
-    if cached is None and target.split(":", 1)[0] not in ENTRY_KERNELS:
-        return False  # a board: nothing to compile
     if cached:
         return False
-    echo("compiling the simulation kernels (numba, once per version of the sources: about 10-30 s; "
-         "cached for the next runs)" if cached is False else
-         "preparing the simulation kernels (numba: compiling them if they are not cached yet)")
+    stream.write("compiling the simulation kernels (numba: once per version of the sources, tens of seconds; "
+                 "cached for the next runs)\n" if cached is False else
+                 "preparing the simulation kernels (numba: compiling them unless they are cached)\n")
+    stream.flush()
     return True

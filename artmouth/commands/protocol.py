@@ -159,7 +159,6 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     plan = make_plan(loaded.protocol)
     pace = _pace(realtime, speed, plan)
     _check_viewer_options(live, wait_for_viewer, viewer_timeout_s)
-    click.echo(f"protocol: {_where(loaded.path)}", err=True)
     for w in plan_warnings(plan, safety=dry_run):  # a run gives the safety warnings itself, at its start
         click.echo(f"warning: {w}", err=True)
     if dry_run:
@@ -199,7 +198,8 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     if server is not None:
         subs.append(server)
     subs.append(end)
-    compile_notice(target, lambda m: click.echo(m, err=True))
+    if not quiet:
+        compile_notice(target, sys.stderr)
     try:
         result = run_protocol(loaded, output=output, seed=seed, force=force, target=target,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True),
@@ -225,6 +225,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
             server.close()
     click.echo(f"{result.status}: {result.duration_s:g} s simulated in {result.wall_s:.2f} s"
                + (f" ({result.reason})" if result.reason else ""))
+    click.echo(f"  protocol: {_where(loaded.path)}")
     if not plan.controller.open_loop:
         click.echo(f"  {_model_line(plan)}")
     if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing

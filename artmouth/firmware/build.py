@@ -1,5 +1,9 @@
 """Build the firmware with ``make`` (firmware/Makefile) and find the tools it needs.
 
+The sources ship with the package (``artmouth/shipped_firmware``), so a build works from any
+directory; where the installed copy cannot be written, it is built in a copy under the user's
+cache directory (:func:`build_tree`).
+
 A missing tool raises one :class:`ToolMissing` (an :class:`~artmouth.errors.ArtmouthError`)
 naming what to install.
 """
@@ -43,16 +47,47 @@ class BuildError(ArtmouthError):
 
 
 def firmware_dir() -> Path:
-    """The firmware sources: $ARTMOUTH_FIRMWARE_DIR, else the repository's ``firmware/``."""
+    """The firmware sources: $ARTMOUTH_FIRMWARE_DIR, else the checkout's ``firmware/``, else the copy the
+    installed package ships (``artmouth/shipped_firmware``, :func:`artmouth.paths.firmware_sources_dir`):
+    wherever the command runs from."""
+    from artmouth.paths import firmware_sources_dir
+
     candidates = []
     if os.environ.get("ARTMOUTH_FIRMWARE_DIR"):
         candidates.append(Path(os.environ["ARTMOUTH_FIRMWARE_DIR"]))
-    candidates += [Path(__file__).resolve().parents[2] / "firmware", Path.cwd() / "firmware"]
+    candidates.append(firmware_sources_dir())
     for c in candidates:
         if (c / "Makefile").is_file() and (c / "src" / "law.c").is_file():
             return c
     raise ArtmouthError("firmware sources not found (looked in " + ", ".join(map(str, candidates))
                         + "): set ARTMOUTH_FIRMWARE_DIR to the repository's firmware/ directory")
+
+
+#: what of the firmware directory a build needs (the Makefile's inputs); copied for a read-only install
+SOURCE_PATTERNS = ("Makefile", "src/*.c", "src/*.h", "hal/*.c", "hal/*.h", "hal/*.ld", "tests/*.c", "tools/*.c")
+
+
+def build_tree(d: Path) -> Path:
+    """Where ``make`` runs for the sources in ``d``: ``d`` itself when its ``build/`` can be written, else
+    (an installed package in a read-only site-packages) a copy of the sources under the user's cache
+    directory, keyed by their build id (same sources, same copy; nothing is deleted)."""
+    out = d / "build"
+    if os.access(out if out.is_dir() else d, os.W_OK):
+        return d
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    tree = base / "artmouth" / f"firmware-{build_id(d)}"
+    if not (tree / "Makefile").is_file():
+        tmp = tree.with_name(tree.name + f".tmp{os.getpid()}")
+        for pattern in SOURCE_PATTERNS:
+            for src in d.glob(pattern):
+                dst = tmp / src.relative_to(d)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dst)
+        try:
+            tmp.rename(tree)
+        except OSError:  # another process made it meanwhile: theirs is the same
+            shutil.rmtree(tmp, ignore_errors=True)
+    return tree
 
 
 def _have(tool: str) -> str | None:
@@ -102,7 +137,7 @@ def build(target: str, fw_dir: Path | None = None) -> Path | None:
     if target not in TARGETS:
         raise ArtmouthError(f"unknown firmware target {target!r}: one of {', '.join(TARGETS)}")
     require_tools(target)
-    d = fw_dir or firmware_dir()
+    d = build_tree(fw_dir or firmware_dir())
     (d / "build").mkdir(exist_ok=True)
     with open(d / "build" / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
