@@ -228,8 +228,10 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     click.echo(f"  protocol: {_where(loaded.path)}")
     if not plan.controller.open_loop:
         click.echo(f"  {_model_line(plan)}")
+    measured = None
     if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing
-        for line in _open_loop_lines(loaded, result):
+        lines, measured = _open_loop_lines(loaded, result)
+        for line in lines:
             click.echo(f"  {line}")
     else:
         click.echo(f"  {'segment':<22}{'mean err':>10}{'rms err':>10}{'max |err|':>11}  (Pa, measured - target)")
@@ -240,7 +242,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
                        f"{d['max_abs_error_pa']:>11.3f}{extra}")
     click.echo(f"output: {result.output} ({_human_size(result.size_bytes)})")
     if json_summary:
-        _write_json(json_summary, result.to_dict(), force, inputs=(loaded.path, result.output))
+        _write_json(json_summary, _summary(result, loaded, measured), force, inputs=(loaded.path, result.output))
     if result.status != "interrupted" and STOP.set:
         click.echo(f"note: a signal arrived after the run's file was finished ({result.status}); "
                    f"exit code {result.exit_code} as the file says", err=True)
@@ -313,9 +315,23 @@ def _command_text(seg) -> str:
     return f"chirp {seg.bias_v:g} ± {seg.amplitude_v:g} V {seg.f0_hz:g}-{seg.f1_hz:g} Hz {seg.duration_s:g} s"
 
 
-def _open_loop_lines(loaded, result) -> list[str]:
+ERROR_KEYS = ("mean_error_pa", "rms_error_pa", "max_abs_error_pa")  #: a segment's tracking statistics
+
+
+def _summary(result, loaded, measured: dict | None) -> dict:
+    """The run summary (--json-summary): the protocol file used; an open-loop run's segments without tracking
+    statistics (no target is tracked) and with what it measured instead (``open_loop``)."""
+    d = {**result.to_dict(), "protocol_file": str(loaded.path)}
+    if measured is not None:
+        d["segments"] = [{k: v for k, v in seg.items() if k not in ERROR_KEYS} for seg in d["segments"]]
+        d["open_loop"] = measured
+    return d
+
+
+def _open_loop_lines(loaded, result) -> tuple[list[str], dict]:
     """What an open-loop run did: the command profile, and the command and mouth-pressure
-    ranges measured in its file over the trajectory (the closing log excluded)."""
+    ranges measured in its file over the trajectory (the closing log excluded); the lines and
+    the same as a dict (``command_v`` and ``pm_measured_pa`` ranges, ``pm_mean_pa``; None: not recorded)."""
     from artmouth.errors import ArtmouthError
     from artmouth.io import open_run
 
@@ -337,15 +353,18 @@ def _open_loop_lines(loaded, result) -> list[str]:
                     n += arrays["pm_measured_pa"].size
             t0 = t1
     except (ArtmouthError, OSError, ValueError) as e:
-        return lines + [f"(ranges not read back from {result.output}: {e})"]
+        return lines + [f"(ranges not read back from {result.output}: {e})"], {"profile": profile, "error": str(e)}
+    measured: dict = {"profile": profile, "pm_mean_pa": total / n if n else None}
     for k, label, unit, fmt in (("command_v", "command sent  ", "V", ".3f"),
                                 ("pm_measured_pa", "mouth pressure", "Pa", ".1f")):
         if lo[k] <= hi[k]:
             mean = f" measured, mean {total / n:.1f} Pa" if k == "pm_measured_pa" and n else ""
             lines.append(f"{label}  {lo[k]:{fmt}} .. {hi[k]:{fmt}} {unit}{mean}")
+            measured[k] = [lo[k], hi[k]]
         else:
             lines.append(f"{label}  not recorded")
-    return lines
+            measured[k] = None
+    return lines, measured
 
 
 def _check_outputs(loaded, output, json_summary, force: bool) -> None:

@@ -23,9 +23,9 @@ ROOT = Path(__file__).resolve().parents[2]
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory):
     """The package as a wheel would install it (setup.py build_py), in a site directory of its own."""
-    site = tmp_path_factory.mktemp("site")
-    r = subprocess.run([sys.executable, "setup.py", "-q", "build_py", "--build-lib", str(site)], cwd=ROOT,
-                       capture_output=True, text=True)
+    site, meta = tmp_path_factory.mktemp("site"), tmp_path_factory.mktemp("egg-info")
+    r = subprocess.run([sys.executable, "setup.py", "-q", "egg_info", "--egg-base", str(meta), "build_py",
+                        "--build-lib", str(site)], cwd=ROOT, capture_output=True, text=True)  # nothing left in ROOT
     assert r.returncode == 0, r.stderr
     return site
 
