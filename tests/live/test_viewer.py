@@ -136,26 +136,27 @@ def test_realtime_run_paces_wall_time_and_messages_per_simulated_second(tmp_path
 
 @pytest.mark.realtime
 def test_speed_multiple_decimates_by_the_known_pace(tmp_path):
-    """--speed 4: the wall time is a quarter of the run's; telemetry averaged over 4 ms (250 per second of
-    run, 1000 per wall second)."""
+    """--speed 2: the wall time is half the run's (never less: pacing never runs ahead); telemetry averaged
+    over 2 ms (500 per second of run, 1000 per wall second)."""
     from artmouth.engine.live import LiveServer
     from artmouth.engine.pacing import Pacer
     from artmouth.protocol.loader import load_protocol
     from artmouth.runner import run_protocol
 
-    live = LiveServer(port=0, pace=4.0, wait_for_viewer=True, viewer_timeout_s=30.0, analysis=False)
+    live = LiveServer(port=0, pace=2.0, wait_for_viewer=True, viewer_timeout_s=30.0, analysis=False)
     viewer = Viewer(live.url)
     try:
-        res = run_protocol(load_protocol(hold_protocol(tmp_path, duration_s=4.0)), output=tmp_path / "run.mcap",
-                           subscribers=(Pacer(4.0), live))
+        res = run_protocol(load_protocol(hold_protocol(tmp_path, duration_s=3.0)), output=tmp_path / "run.mcap",
+                           subscribers=(Pacer(2.0), live))
         _wait_for_all(live, viewer)
     finally:
         viewer.close()
         live.close()
     assert res.status == "complete"
-    assert res.wall_s == pytest.approx((res.duration_s + 0.1) / 4.0, rel=0.10), res.wall_s
+    paced = (res.duration_s + 0.1) / 2.0
+    assert paced * 0.99 <= res.wall_s <= paced * 1.10, res.wall_s
     tele = np.array([t for t, _ in viewer.got["/telemetry"]], np.int64)
-    assert (len(tele) - 1) / ((tele[-1] - tele[0]) * 1e-9) == pytest.approx(250.0, rel=0.10)
+    assert (len(tele) - 1) / ((tele[-1] - tele[0]) * 1e-9) == pytest.approx(500.0, rel=0.10)
 
 
 @pytest.mark.realtime
@@ -290,3 +291,75 @@ def test_one_line_per_client_keys(capsys):
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 5, err
     assert sum("handshake" in e for e in err) == 2 and sum("Broken pipe" in e for e in err) == 2
+
+
+@pytest.mark.realtime
+def test_the_engine_keeps_the_link_alive_while_waiting_and_a_timeout_ends_every_subscriber():
+    """The hold calls the rig's keep_alive() every 0.1 s; a refusal (the timeout) reaches every started
+    subscriber as an aborted Stop with its reason, after the valve was commanded to its fail-safe state."""
+    from artmouth.engine.core import Subscriber, run
+    from artmouth.engine.live import LiveServer, ViewerTimeout
+    from artmouth.experiments.plans import protocol_for
+    from artmouth.protocol.plan import make_plan
+    from artmouth.regulate import controller_preset
+    from artmouth.regulate import targets as tg
+    from artmouth.rig import RigParameters
+    from artmouth.rig.factory import make_rig
+
+    plan = make_plan(protocol_for(RigParameters(), controller_preset("adaptive"), tg.constant(100.0, 0.1)))
+    rig = make_rig(plan, 0)
+    kept: list[float] = []
+    closed: list[bool] = []
+    rig.keep_alive = lambda: kept.append(time.monotonic())
+    close = rig.close_valve
+    rig.close_valve = lambda: (closed.append(True), close())[1]
+
+    class Last(Subscriber):
+        doc = None
+        blocks = 0
+
+        def block(self, block, segment):
+            self.blocks += 1
+
+        def stop(self, doc):
+            self.doc = doc
+
+    last = Last()
+    live = LiveServer(port=0, wait_for_viewer=True, viewer_timeout_s=0.6, analysis=False)
+    try:
+        with pytest.raises(ViewerTimeout, match="no Foxglove client subscribed"):
+            run(plan, rig, [live, last])
+    finally:
+        live.close()
+    assert 4 <= len(kept) <= 7, kept  # every 0.1 s over 0.6 s
+    assert closed and last.blocks == 0
+    assert last.doc.status == "aborted" and "--viewer-timeout 0.6 s" in last.doc.reason
+
+
+@pytest.mark.slow
+@pytest.mark.qemu
+@pytest.mark.realtime
+def test_a_pil_run_waits_longer_than_its_link_timeout_for_the_viewer(tmp_path):
+    """The firmware in QEMU (semihosting, link timeout 2 s) holds 3 s for the viewer, then runs whole."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "firmware"))
+    from fw_helpers import skip_unless
+
+    from artmouth.engine.live import LiveServer
+    from artmouth.protocol.loader import load_protocol
+    from artmouth.runner import run_protocol
+
+    skip_unless("pil-sh")
+    live = LiveServer(port=0, wait_for_viewer=True, viewer_timeout_s=60.0, analysis=False)
+    viewer = Viewer(live.url, delay_s=3.0)
+    t0 = time.perf_counter()
+    try:
+        res = run_protocol(load_protocol(hold_protocol(tmp_path, duration_s=0.2)), output=tmp_path / "r.mcap",
+                           target="pil", subscribers=(live,))
+    finally:
+        viewer.close()
+        live.close()
+    assert time.perf_counter() - t0 > 3.0
+    assert res.status == "complete" and res.exit_code == 0, res.reason
