@@ -12,6 +12,7 @@ import pytest
 
 pytest.importorskip("foxglove")
 websockets = pytest.importorskip("websockets")
+from fixtures.foxglove_ws import messages  # noqa: E402 - after the skips
 
 SHORT = """\
 version: 1
@@ -36,15 +37,9 @@ def short_protocol(directory, ramp_s=5.0):
 async def _client(url, got, subscribed, done):
     async with websockets.connect(url, subprotocols=["foxglove.sdk.v1"], max_size=None) as ws:
         channels, subs = {}, {}
-        while not done.is_set():
-            try:
-                raw = await asyncio.wait_for(ws.recv(), timeout=0.2)
-            except TimeoutError:
-                continue
-            except websockets.ConnectionClosed:
-                return
-            if isinstance(raw, str):
-                msg = json.loads(raw)
+        async for raw in messages(ws, done, poll_s=0.2):
+            if isinstance(raw, dict):
+                msg = raw
                 if msg.get("op") == "status" and "Unknown channel" in msg.get("message", ""):
                     await asyncio.sleep(0.05)  # advertised a moment before it accepts subscriptions
                     await ws.send(json.dumps({"op": "subscribe", "subscriptions": [

@@ -31,7 +31,7 @@ def _block(start: int, n: int, rate: float = 1000.0) -> SignalBlock:
 def test_blocks_are_held_until_their_end_at_the_pace():
     clock = Clock()
     p = Pacer(2.0, clock=clock, sleep=clock.sleep)
-    p.start(None)  # type: ignore[arg-type]  # the pacer reads nothing of the Start
+    p.start(None)  # the pacer reads nothing of the Start
     p.block(_block(0, 40), 0)  # 40 ms of run at x2: held 20 ms from the first block's arrival
     assert clock.waits == [pytest.approx(0.02)]
     clock.t += 0.005  # the next block took 5 ms to compute
@@ -43,7 +43,7 @@ def test_blocks_are_held_until_their_end_at_the_pace():
 def test_a_late_loop_goes_on_from_where_it_is_without_a_burst():
     clock = Clock()
     p = Pacer(1.0, clock=clock, sleep=clock.sleep, max_lag_s=0.5)
-    p.start(None)  # type: ignore[arg-type]
+    p.start(None)
     p.block(_block(0, 100), 0)  # held 0.1 s
     clock.t += 2.0  # a 2 s stall
     p.block(_block(100, 100), 0)  # 1.9 s behind: no wait, the pacing restarts from here

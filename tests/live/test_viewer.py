@@ -20,6 +20,7 @@ import pytest
 
 pytest.importorskip("foxglove")
 websockets = pytest.importorskip("websockets")
+from fixtures.foxglove_ws import messages  # noqa: E402 - after the skips
 
 HOLD = """\
 version: 1
@@ -55,15 +56,8 @@ class Viewer:
     async def _run(self) -> None:
         async with websockets.connect(self.url, subprotocols=[self.subprotocol], max_size=None) as ws:
             subs: dict[int, str] = {}
-            while not self.done.is_set():
-                try:
-                    raw = await asyncio.wait_for(ws.recv(), timeout=0.1)
-                except TimeoutError:
-                    continue
-                except websockets.ConnectionClosed:
-                    return
-                if isinstance(raw, str):
-                    msg = json.loads(raw)
+            async for msg in messages(ws, self.done):
+                if isinstance(msg, dict):
                     if msg.get("op") == "advertise":
                         await asyncio.sleep(self.delay_s)
                         new = []
@@ -73,10 +67,10 @@ class Viewer:
                         await ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
                         self.subscribed_at = time.perf_counter()
                     continue
-                if raw[0] == 1:  # message data: opcode, subscription id, log time (ns), payload
-                    sid, log_ns = struct.unpack_from("<IQ", raw, 1)
+                if msg[0] == 1:  # message data: opcode, subscription id, log time (ns), payload
+                    sid, log_ns = struct.unpack_from("<IQ", msg, 1)
                     if sid in subs:
-                        self.got.setdefault(subs[sid], []).append((log_ns, bytes(raw[13:])))
+                        self.got.setdefault(subs[sid], []).append((log_ns, msg[13:]))
 
     def close(self) -> None:
         self.done.set()
