@@ -272,7 +272,9 @@ def virtual_board_command(link, protocol, seed, speed, lib, fault, status):
         from artmouth.protocol.plan import make_plan
         from artmouth.rig.factory import make_rig
 
-        plan = make_plan(load_protocol(protocol).protocol)
+        from artmouth.commands.protocol import protocol_file
+
+        plan = make_plan(load_protocol(protocol_file(protocol)).protocol)
         params, instrument = plan.rig, make_rig(plan, seed, "sim").instrument
     if lib is None:
         fwbuild.build("host-lib")
@@ -295,8 +297,11 @@ def verify_command(protocol, seconds, transport, no_count, as_json):
     """Run PROTOCOL's first seconds on the simulated rig and on the firmware in QEMU; compare sample by sample.
 
     Exit 0 when the commands agree within 1 LSB and the mean errors within 0.05 Pa, 1 otherwise.
+    PROTOCOL as for `artmouth protocol run`: a bare name is ./protocols/NAME.yaml where one is.
     """
-    r = verify(protocol, seconds, transport=transport, count_instructions=not no_count)
+    from artmouth.commands.protocol import protocol_file
+
+    r = verify(str(protocol_file(protocol)), seconds, transport=transport, count_instructions=not no_count)
     ok = r["max_command_diff_lsb"] <= 1.0 and abs(r["mean_error_diff_pa"]) <= 0.05 and r["same_trip"]
     if as_json:
         click.echo(json.dumps(_json_ready(r), indent=2, allow_nan=False))

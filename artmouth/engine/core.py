@@ -246,6 +246,9 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
     faults = FaultSchedule(list(plan.protocol.faults), rate)
     tolerance = tracking_tolerance_pa(plan)  # None: the regulation-lost monitor is off (off, or open loop)
     tracking = TrackingMonitor(tolerance or 0.0, safety.track_time_s, rate)
+    # its compiled check is compiled (a cold cache: seconds on a loaded machine) or loaded now, before the
+    # watchdog is armed: an empty block changes nothing in the monitor
+    tracking.update(np.zeros(0), np.zeros(0))
     valve_follow = ValveFollowWatch(safety.track_time_s, rate, plan.rig.safety.stuck_command_v)
     abort: list[str] = []
     command = [c.model_dump() for c in plan.protocol.command]

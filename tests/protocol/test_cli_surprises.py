@@ -199,3 +199,32 @@ def test_an_open_loop_run_shows_what_it_measures_not_a_tracking_error(tmp_path):
     assert d["open_loop"]["pm_measured_pa"] == pytest.approx([lo, hi], abs=1e-3)
     assert d["open_loop"]["pm_mean_pa"] == pytest.approx(float(np.mean(ctl["pm_measured_pa"])), rel=1e-6)
     assert not any(k.endswith("error_pa") for seg in d["segments"] for k in seg), d["segments"]
+
+
+def test_the_monitors_compiled_check_is_ready_before_the_watchdog_is_armed(monkeypatch):
+    """A cold numba cache compiles the regulation-lost monitor's kernel in seconds on a loaded machine: done
+    before the stall watchdog starts counting, so a first run is not aborted as stalled."""
+    from artmouth.engine import core
+    from artmouth.experiments.plans import protocol_for
+    from artmouth.protocol.plan import make_plan
+    from artmouth.regulate import controller_preset
+    from artmouth.regulate import targets as tg
+    from artmouth.rig import RigParameters
+    from artmouth.rig.factory import make_rig
+
+    order: list[str] = []
+    update, watchdog = core.TrackingMonitor.update, core.Watchdog
+
+    def recorded_update(self, error_pa, target_pa):
+        order.append(f"update {len(error_pa)}")
+        return update(self, error_pa, target_pa)
+
+    def recorded_watchdog(*args, **kwargs):
+        order.append("watchdog")
+        return watchdog(*args, **kwargs)
+
+    monkeypatch.setattr(core.TrackingMonitor, "update", recorded_update)
+    monkeypatch.setattr(core, "Watchdog", recorded_watchdog)
+    plan = make_plan(protocol_for(RigParameters(), controller_preset("adaptive"), tg.constant(100.0, 0.05)))
+    assert core.run(plan, make_rig(plan, 0)).status == "complete"
+    assert order[:2] == ["update 0", "watchdog"] and len(order) > 2, order[:4]
