@@ -268,11 +268,10 @@ def virtual_board_command(link, protocol, seed, speed, lib, fault, status):
 
     params = instrument = None
     if protocol:
+        from artmouth.commands.protocol import protocol_file
         from artmouth.protocol.loader import load_protocol
         from artmouth.protocol.plan import make_plan
         from artmouth.rig.factory import make_rig
-
-        from artmouth.commands.protocol import protocol_file
 
         plan = make_plan(load_protocol(protocol_file(protocol)).protocol)
         params, instrument = plan.rig, make_rig(plan, seed, "sim").instrument
