@@ -25,14 +25,66 @@ def list_protocols() -> None:
         click.echo(f"{name:<28} {desc}")
 
 
+SHIPPED_HELP = "A bare protocol name runs the installed (shipped) copy, even where ./protocols/ holds one."
+
+
+def protocol_file(file: str, shipped: bool = False):
+    """Where the protocol ``file`` is: an existing path as given; a bare name (no directory, with or without
+    ``.yaml``) is ``./protocols/NAME[.yaml]`` when the current directory holds one (a clone's edited copy),
+    else the shipped protocol of that name; ``shipped``: always the shipped one (a bare name only)."""
+    from pathlib import Path
+
+    from artmouth.errors import ParameterError
+
+    p = Path(file)
+    bare = p.parent == Path(".") and not file.startswith(".")
+    if shipped:
+        if not bare:
+            raise ParameterError("--shipped", file, "a bare protocol name (e.g. ramp_G4), not a path")
+        return _shipped_protocol(p.name)
+    if p.is_file() or not bare:
+        return p
+    for candidate in (Path("protocols") / p.name, Path("protocols") / f"{p.name}.yaml"):
+        if candidate.is_file():
+            return candidate.resolve()
+    return _shipped_protocol(p.name)
+
+
+def _shipped_protocol(name: str):
+    from artmouth.errors import InputFileError
+    from artmouth.paths import protocols_dir
+
+    shipped = protocols_dir()
+    for candidate in (shipped / name, shipped / f"{name}.yaml"):
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(sorted(f.name for f in shipped.glob("*.yaml"))) or "none"
+    raise InputFileError(f"{name}: no shipped protocol of that name (shipped protocols: {known})")
+
+
+def _where(path) -> str:
+    """``path`` and which copy it is (shipped, or a local one), for the line a run prints."""
+    from artmouth.paths import protocols_dir
+
+    try:
+        path.resolve().relative_to(protocols_dir().resolve())
+        return f"{path} (shipped)"
+    except ValueError:
+        return str(path)
+
+
 @protocol.command()
 @click.argument("file")
-def validate(file: str) -> None:
-    """Check a protocol file without running it."""
+@click.option("--shipped", is_flag=True, help=SHIPPED_HELP)
+def validate(file: str, shipped: bool) -> None:
+    """Check a protocol file without running it.
+
+    FILE is a path or a bare protocol name: ./protocols/NAME.yaml when the current
+    directory holds one, else the shipped protocol (--shipped: always the shipped one)."""
     from artmouth.protocol.loader import load_protocol
     from artmouth.protocol.plan import make_plan, plan_warnings
 
-    loaded = load_protocol(file)
+    loaded = load_protocol(protocol_file(file, shipped))
     plan = make_plan(loaded.protocol)
     for w in plan_warnings(plan):
         click.echo(f"warning: {w}", err=True)
@@ -70,26 +122,43 @@ def _human_size(n: float) -> str:
 @click.option("--calibration", type=click.Path(dir_okay=False), default=None,
               help="Rig calibration file (artmouth identify all): the controller's V0, K(Pm) and tau/K come "
                    "from it (overrides the protocol's controller.calibration); without one, the nominal model.")
+@click.option("--shipped", is_flag=True, help=SHIPPED_HELP)
+@click.option("--realtime", is_flag=True, help="Pace the run at the rig's real speed (1 s of run per second).")
+@click.option("--speed", type=float, default=None,
+              help="Pace the run at this multiple of real time (e.g. 0.5, 4); implies pacing.")
+@click.option("--wait-for-viewer", "wait_for_viewer", is_flag=True,
+              help="--live: hold the start until a Foxglove client subscribes (valve in its fail-safe state).")
+@click.option("--viewer-timeout", "viewer_timeout_s", type=float, default=None,
+              help="--wait-for-viewer: give up after this many seconds without a subscriber (error, exit 2).")
 def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, host, target, plant_variation,
-        calibration):
+        calibration, shipped, realtime, speed, wait_for_viewer, viewer_timeout_s):
     """Run a protocol on the simulated rig, logging everything to MCAP.
 
-    FILE is a path, or the name of a shipped protocol (see `artmouth protocol list`).
-    SIGINT/SIGTERM at any moment end it with the valve in its fail-safe state and the
-    file finished (exit 130/143); during start-up nothing is written.
+    FILE is a path, or a bare protocol name: ./protocols/NAME.yaml when the current
+    directory holds one (a clone's edited copy), else the shipped protocol (see
+    `artmouth protocol list`; --shipped: always the shipped one). The run prints the
+    file it used. SIGINT/SIGTERM at any moment end it with the valve in its fail-safe
+    state and the file finished (exit 130/143); during start-up nothing is written.
+
+    --realtime / --speed X pace a simulated run at (X times) the rig's speed;
+    --live --wait-for-viewer holds the start until a Foxglove client subscribes.
     """
     from artmouth.engine.interrupts import STOP
 
     STOP.guard()  # first: a signal from here on is a flag, never an exception mid-clean-up
-    from artmouth.engine.progress import ProgressBar
+    from artmouth.commands.jit_notice import compile_notice
+    from artmouth.engine.progress import ProgressBar, RunProgress
     from artmouth.protocol.loader import load_protocol
     from artmouth.protocol.plan import make_plan, plan_warnings
     from artmouth.runner import dry_run as describe
     from artmouth.runner import run_protocol, with_options
 
-    loaded = with_options(load_protocol(file), plant_variation=plant_variation, calibration=calibration)
+    loaded = with_options(load_protocol(protocol_file(file, shipped)), plant_variation=plant_variation,
+                          calibration=calibration)
     _check_outputs(loaded, output, json_summary, force)
     plan = make_plan(loaded.protocol)
+    pace = _pace(realtime, speed, plan)
+    _check_viewer_options(live, wait_for_viewer, viewer_timeout_s)
     for w in plan_warnings(plan, safety=dry_run):  # a run gives the safety warnings itself, at its start
         click.echo(f"warning: {w}", err=True)
     if dry_run:
@@ -109,17 +178,37 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
         return
     server = None
     if live:
-        from artmouth.engine.live import LiveServer
+        from artmouth.engine.live import SUBPROTOCOL, LiveServer
 
-        server = LiveServer(host=host, port=port)
-        click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket)", err=True)
+        server = LiveServer(host=host, port=port, pace=pace, wait_for_viewer=wait_for_viewer,
+                            viewer_timeout_s=viewer_timeout_s)
+        click.echo(f"live: {server.url} (Foxglove: open connection, Foxglove WebSocket; subprotocol "
+                   f"{SUBPROTOCOL})", err=True)
+        if wait_for_viewer:
+            limit = f", at most {viewer_timeout_s:g} s" if viewer_timeout_s is not None else ""
+            click.echo(f"live: waiting for a viewer to subscribe{limit} (valve in its fail-safe state; "
+                       "Ctrl-C ends the run)", err=True)
     bar = None if quiet else ProgressBar(loaded.name)
     end = _run_end()
+    subs = [RunProgress(bar)] if bar is not None else []
+    if pace is not None:
+        from artmouth.engine.pacing import Pacer
+
+        subs.append(Pacer(pace))
+    if server is not None:
+        subs.append(server)
+    subs.append(end)
+    if not quiet:
+        compile_notice(target, sys.stderr)
     try:
-        result = run_protocol(loaded, output=output, seed=seed, force=force, target=target, on_progress=bar,
+        result = run_protocol(loaded, output=output, seed=seed, force=force, target=target,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True),
-                              subscribers=(server, end) if server is not None else (end,))
+                              subscribers=tuple(subs))
     except ArtmouthError as exc:
+        if end.doc is not None and end.doc.end_s == 0.0:  # refused before its first block (no viewer in time)
+            refused = ArtmouthError(f"{exc} ({output or 'the run file'} records it, status aborted)")
+            refused.exit_code = exc.exit_code
+            raise refused from None
         if end.doc is None or end.doc.status != "aborted":
             raise
         if bar is not None:
@@ -136,10 +225,13 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
             server.close()
     click.echo(f"{result.status}: {result.duration_s:g} s simulated in {result.wall_s:.2f} s"
                + (f" ({result.reason})" if result.reason else ""))
+    click.echo(f"  protocol: {_where(loaded.path)}")
     if not plan.controller.open_loop:
         click.echo(f"  {_model_line(plan)}")
+    measured = None
     if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing
-        for line in _open_loop_lines(loaded, result):
+        lines, measured = _open_loop_lines(loaded, result)
+        for line in lines:
             click.echo(f"  {line}")
     else:
         click.echo(f"  {'segment':<22}{'mean err':>10}{'rms err':>10}{'max |err|':>11}  (Pa, measured - target)")
@@ -150,12 +242,39 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
                        f"{d['max_abs_error_pa']:>11.3f}{extra}")
     click.echo(f"output: {result.output} ({_human_size(result.size_bytes)})")
     if json_summary:
-        _write_json(json_summary, result.to_dict(), force, inputs=(loaded.path, result.output))
+        _write_json(json_summary, _summary(result, loaded, measured), force, inputs=(loaded.path, result.output))
     if result.status != "interrupted" and STOP.set:
         click.echo(f"note: a signal arrived after the run's file was finished ({result.status}); "
                    f"exit code {result.exit_code} as the file says", err=True)
     if result.exit_code:
         sys.exit(result.exit_code)
+
+
+def _pace(realtime: bool, speed: float | None, plan) -> float | None:
+    """The run's pace (run s per wall s) from --realtime / --speed; None: unpaced."""
+    from artmouth.engine.pacing import check_speed
+    from artmouth.errors import ParameterError
+
+    if realtime and speed is not None and speed != 1.0:
+        raise ParameterError("--speed", speed, "1 with --realtime (--realtime is --speed 1), or --speed alone")
+    if speed is None and not realtime:
+        return None
+    return check_speed(1.0 if speed is None else speed, plan.protocol.recording.block_ms,
+                       plan.protocol.safety.watchdog_s)
+
+
+def _check_viewer_options(live: bool, wait: bool, timeout_s: float | None) -> None:
+    import math
+
+    from artmouth.errors import ParameterError
+
+    if wait and not live:
+        raise ParameterError("--wait-for-viewer", True, "with --live (there is no viewer without it)")
+    if timeout_s is not None:
+        if not wait:
+            raise ParameterError("--viewer-timeout", timeout_s, "with --wait-for-viewer")
+        if not (math.isfinite(timeout_s) and timeout_s > 0):
+            raise ParameterError("--viewer-timeout", timeout_s, "a finite number of seconds > 0")
 
 
 def _run_end():
@@ -196,9 +315,23 @@ def _command_text(seg) -> str:
     return f"chirp {seg.bias_v:g} ± {seg.amplitude_v:g} V {seg.f0_hz:g}-{seg.f1_hz:g} Hz {seg.duration_s:g} s"
 
 
-def _open_loop_lines(loaded, result) -> list[str]:
+ERROR_KEYS = ("mean_error_pa", "rms_error_pa", "max_abs_error_pa")  #: a segment's tracking statistics
+
+
+def _summary(result, loaded, measured: dict | None) -> dict:
+    """The run summary (--json-summary): the protocol file used; an open-loop run's segments without tracking
+    statistics (no target is tracked) and with what it measured instead (``open_loop``)."""
+    d = {**result.to_dict(), "protocol_file": str(loaded.path)}
+    if measured is not None:
+        d["segments"] = [{k: v for k, v in seg.items() if k not in ERROR_KEYS} for seg in d["segments"]]
+        d["open_loop"] = measured
+    return d
+
+
+def _open_loop_lines(loaded, result) -> tuple[list[str], dict]:
     """What an open-loop run did: the command profile, and the command and mouth-pressure
-    ranges measured in its file over the trajectory (the closing log excluded)."""
+    ranges measured in its file over the trajectory (the closing log excluded); the lines and
+    the same as a dict (``command_v`` and ``pm_measured_pa`` ranges, ``pm_mean_pa``; None: not recorded)."""
     from artmouth.errors import ArtmouthError
     from artmouth.io import open_run
 
@@ -220,15 +353,18 @@ def _open_loop_lines(loaded, result) -> list[str]:
                     n += arrays["pm_measured_pa"].size
             t0 = t1
     except (ArtmouthError, OSError, ValueError) as e:
-        return lines + [f"(ranges not read back from {result.output}: {e})"]
+        return lines + [f"(ranges not read back from {result.output}: {e})"], {"profile": profile, "error": str(e)}
+    measured: dict = {"profile": profile, "pm_mean_pa": total / n if n else None}
     for k, label, unit, fmt in (("command_v", "command sent  ", "V", ".3f"),
                                 ("pm_measured_pa", "mouth pressure", "Pa", ".1f")):
         if lo[k] <= hi[k]:
             mean = f" measured, mean {total / n:.1f} Pa" if k == "pm_measured_pa" and n else ""
             lines.append(f"{label}  {lo[k]:{fmt}} .. {hi[k]:{fmt}} {unit}{mean}")
+            measured[k] = [lo[k], hi[k]]
         else:
             lines.append(f"{label}  not recorded")
-    return lines
+            measured[k] = None
+    return lines, measured
 
 
 def _check_outputs(loaded, output, json_summary, force: bool) -> None:
