@@ -172,7 +172,8 @@ def regulate(target_pa, duration_s, ramp_from_pa, controller, dither_amplitude_v
     else:
         target = tg.ramp(ramp_from_pa, target_pa, duration_s)
     plan = make_plan(protocol_for(params, settings, target, seed=seed, description="artmouth regulate",
-                                  plant_variation=plant_variation, calibration=calibration))
+                                  plant_variation=plant_variation, calibration=calibration,
+                                  preset=(controller, ctrl_overrides)))
     stats = HalfStats()
     ended = run(plan, make_rig(plan, seed), [stats], stop=STOP)
     if ended.status == "interrupted":

@@ -148,6 +148,31 @@ def true_calibration_values(params) -> dict[str, float]:
             "tau_per_k_s_v_per_kpa": sm.tau_per_k_s_v_per_kpa(params)}
 
 
+def exact_calibration(params) -> Calibration:
+    """The calibration a perfect identification of ``params`` would write (no fit error, stderr 0): the
+    known answer of tests and the oracle of benches. The process law is eq. 17's, ri = (2 / alpha) Pm^0.5."""
+    from artmouth.plant import static_model as sm
+
+    t = true_calibration_values(params)
+    ksv, c, n = t["ksv_m3s_per_v"], 2.0 / params.load_alpha, 0.5
+    exact = lambda v, unit="": _e(v, 0.0, unit)  # noqa: E731
+    data = {
+        "artmouth_calibration": CALIBRATION_VERSION,
+        "description": "exact calibration of simulated rig parameters (artmouth.experiments.calibrate)",
+        "controller": {"opening_command_v": exact(t["opening_command_v"], "V"),
+                       "k_at_1pa_kpa_per_v": exact(1e-3 * ksv * c * (1 - n), "kPa/V/Pa^n"),
+                       "k_exponent": exact(n), "tau_per_k_s_v_per_kpa": exact(sm.tau_per_k_s_v_per_kpa(params))},
+        "kv": {"kv": exact(t["kv"], "m^3/h")},
+        "valve": {"p1_rel_bar": params.supply.p1_rel_bar, "onset_ma": exact(t["onset_ma"], "mA"),
+                  "hysteresis_ma": exact(t["hysteresis_ma"], "mA"), "ksv_m3s_per_v": exact(ksv, "m^3/s/V")},
+        "armature": {"frequency_hz": exact(t["frequency_hz"], "Hz"), "damping": exact(t["damping"])},
+        "process": {"exponent": exact(n), "coefficient": exact(c), "nu_m3_per_pa": exact(t["nu_m3_per_pa"], "m^3/Pa")},
+        "amplifier": {"gain_ma_per_v": exact(t["gain_ma_per_v"], "mA/V"), "offset_ma": exact(t["offset_ma"], "mA")},
+    }
+    validate_calibration(data)
+    return Calibration(data)
+
+
 def calibration_values(cal: Calibration) -> dict[str, tuple[float, float]]:
     """The same quantities from a calibration: name -> (value, stderr)."""
     d = cal.data
@@ -162,4 +187,5 @@ def calibration_values(cal: Calibration) -> dict[str, tuple[float, float]]:
     return out
 
 
-__all__ = ["KINDS", "experiment_of", "amplifier_fit", "calibrate", "true_calibration_values", "calibration_values"]
+__all__ = ["KINDS", "experiment_of", "amplifier_fit", "calibrate", "true_calibration_values", "exact_calibration",
+           "calibration_values"]

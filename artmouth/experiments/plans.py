@@ -37,7 +37,8 @@ def trajectory(target: PiecewiseLinear) -> list[dict]:
 def protocol_for(params: RigParameters, controller: ControllerSettings, target: PiecewiseLinear | list[dict], *,
                  command: Sequence[dict] = (), equilibrium_pa: float | None = None, seed: int = 0,
                  description: str = "", track_error_pa: float | str | None = None, block_ms: float = 40.0,
-                 plant_variation: int | None = None, calibration: str | None = None) -> Protocol:
+                 plant_variation: int | None = None, calibration: str | None = None,
+                 preset: tuple[str, dict] | None = None) -> Protocol:
     """The protocol that runs ``target`` (or trajectory segments) on ``params`` with ``controller``.
 
     The load's kind becomes the instrument (quiet: no acoustic model); the safety
@@ -46,6 +47,9 @@ def protocol_for(params: RigParameters, controller: ControllerSettings, target: 
     that measure large errors or oscillations on purpose; None: off for an open-loop
     controller (it tracks no target), else 20 Pa. ``plant_variation`` and
     ``calibration`` become ``rig.plant_variation`` and ``controller.calibration``.
+    ``preset``: (name, overrides) that made ``controller``, written as the protocol's controller
+    type and settings instead of every field, so that a calibration's tuning rules
+    (:func:`artmouth.regulate.tuning.tune_from_identification`) know which fields were set.
     """
     if track_error_pa is None:
         track_error_pa = "off" if controller.open_loop else 20.0
@@ -60,7 +64,8 @@ def protocol_for(params: RigParameters, controller: ControllerSettings, target: 
         "version": 1, "description": description,
         "rig": {"overrides": d},
         "instrument": instrument,
-        "controller": {"type": "fixed", "settings": controller.to_dict()},
+        "controller": ({"type": preset[0], "settings": dict(preset[1])} if preset is not None
+                       else {"type": "fixed", "settings": controller.to_dict()}),
         "trajectory": trajectory(target) if isinstance(target, PiecewiseLinear) else list(target),
         "recording": {"block_ms": block_ms, "acoustic": False},
         "safety": {"max_pressure_pa": sa["max_pressure_pa"], "max_rate_pa_s": 1e9, "interlocks": sa["interlocks"],

@@ -58,6 +58,12 @@ class PlannedSegment:
         return f"{self.index}:{self.kind}"
 
 
+def _target_pressures(segments: list[PlannedSegment]) -> list[float]:
+    """Every target pressure of the trajectory (Pa): the targets' breakpoints and the held values."""
+    values = [p for s in segments if s.target is not None for p in s.target.pressures_pa]
+    return values + [s.hold_pa for s in segments]
+
+
 @dataclass(frozen=True)
 class Plan:
     """Everything a run needs, derived from a protocol."""
@@ -84,8 +90,7 @@ class Plan:
 
     @property
     def pressure_range_pa(self) -> tuple[float, float]:
-        values = [p for s in self.segments if s.target is not None for p in s.target.pressures_pa]
-        values += [s.hold_pa for s in self.segments]
+        values = _target_pressures(self.segments)
         return min(values), max(values)
 
     def theta_range(self) -> tuple[float, float] | None:
@@ -272,12 +277,28 @@ def plan_warnings(plan: Plan, safety: bool = True) -> list[str]:
     return out
 
 
+def _tuned(protocol: Protocol, controller: ControllerSettings, calibration: Any, segments: list[PlannedSegment],
+           rig: RigParameters) -> tuple[ControllerSettings, Any]:
+    """The controller tuned from its calibration (:func:`artmouth.regulate.tuning.tune_from_identification`) at
+    the trajectory's highest target, the protocol's own settings kept; the model records what the rules chose."""
+    import dataclasses
+
+    from artmouth.regulate.tuning import tune_from_identification
+
+    highest = 0.0 if controller.open_loop else max(_target_pressures(segments), default=0.0)
+    tuning = tune_from_identification(controller, calibration, highest, rig.loop.control_rate_hz,
+                                      keep=tuple(protocol.controller.settings),
+                                      max_pressure_pa=rig.safety.max_pressure_pa)
+    return tuning.settings, dataclasses.replace(calibration, tuning=tuning.to_dict())
+
+
 def make_plan(protocol: Protocol) -> Plan:
     """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`.
 
     The plan's controller has every plant-dependent default resolved
     (:func:`artmouth.regulate.resolve.resolve_settings`) from the protocol's
-    calibration file, or else from the nominal model of the declared rig; with
+    calibration file, or else from the nominal model of the declared rig; with a calibration
+    the paper's tuning rules then set its dither and beta from it (:func:`_tuned`); with
     ``rig.plant_variation`` the simulated plant (``plan.rig``) is drawn around the
     declared parameters, which the controller never sees. The run logs all of it.
     """
@@ -300,6 +321,8 @@ def make_plan(protocol: Protocol) -> Plan:
         variation = draw_plant(rig, protocol.rig.plant_variation, where="rig.plant_variation")
         nominal, rig = rig, variation.params
     segments = _segments(protocol, rig.loop.control_rate_hz)
+    if calibration is not None:  # the paper's tuning rules on the identified plant (dither, beta)
+        controller, model = _tuned(protocol, controller, calibration, segments, rig)
     total = sum(seg.duration_s for seg in segments)
     if total > MAX_DURATION_S:
         raise ParameterError("trajectory", total, f"a total duration <= {MAX_DURATION_S:g} s (24 h) of simulated "

@@ -108,6 +108,8 @@ class Calibration(PlantModel):
     data: dict = field(repr=False)
     path: str | None = None
     source: str = "calibration"
+    #: what the tuning rules chose from it for a run (:meth:`artmouth.regulate.tuning.IdentificationTuning.to_dict`)
+    tuning: dict | None = field(default=None, repr=False, compare=False)
 
     def _c(self, key: str) -> float:
         return float(self.data["controller"][key]["value"])
@@ -122,8 +124,11 @@ class Calibration(PlantModel):
         return self._c("tau_per_k_s_v_per_kpa")
 
     def describe(self) -> dict:
-        return {**super().describe(), "file": self.path,
-                "controller": {k: dict(v) for k, v in self.data["controller"].items()}}
+        out = {**super().describe(), "file": self.path,
+               "controller": {k: dict(v) for k, v in self.data["controller"].items()}}
+        if self.tuning is not None:
+            out["tuning"] = self.tuning
+        return out
 
     # ---------------------------------------------------------------- file
     def to_yaml(self) -> str:

@@ -38,12 +38,58 @@ import numpy as np
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
+from artmouth.regulate.calibration import Calibration
 from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import ControllerSettings
 
 
 class ModelError(ArtmouthError):
     """A model request that cannot be honoured (improper, unstable where stability is required)."""
+
+
+@dataclass(frozen=True)
+class IdentifiedPlant:
+    """The linear model of a plant known through its identification (a rig calibration file).
+
+    Eq. 17-19 with the identified numbers instead of the declared parameters: ri = c Pm0^n
+    (the process fit, Pa s/m^3), nu = tau / ri (m^3/Pa), Ksv (m^3/s per V, the valve fit through the
+    identified amplifier gain), the armature's frequency (Hz) and damping, and the controller's own
+    V0 and K(Pm) (the calibration's controller section). Every function of this module that takes a
+    rig takes one of these too (no windway: the windway is an instrument's, not identified).
+    """
+
+    ksv_m3s_per_v: float
+    armature_hz: float
+    armature_damping: float
+    nu_m3_per_pa: float
+    ri_coefficient: float  #: c of ri = c Pm^n (Pa^(1-n) s/m^3)
+    ri_exponent: float  #: n
+    calibration: Calibration
+    #: safety limit of the rig it identifies (Pa): operating points above it are refused
+    max_pressure_pa: float = math.inf
+
+    @classmethod
+    def of(cls, calibration: Calibration, max_pressure_pa: float = math.inf) -> IdentifiedPlant:
+        """The linear model of ``calibration``; ParameterError naming a fit the file lacks."""
+        d = calibration.data
+
+        def get(section: str, key: str) -> float:
+            try:
+                return float(d[section][key]["value"])
+            except (KeyError, TypeError):
+                raise ParameterError(f"calibration.{section}.{key}", "missing",
+                                     "a value (artmouth identify all writes it; the linear model needs it)") from None
+
+        return cls(get("valve", "ksv_m3s_per_v"), get("armature", "frequency_hz"), get("armature", "damping"),
+                   get("process", "nu_m3_per_pa"), get("process", "coefficient"), get("process", "exponent"),
+                   calibration, float(max_pressure_pa))
+
+    def ri(self, pm0_pa: float) -> float:
+        """Differential flow resistance at Pm0 (Pa s/m^3), the process fit's power law."""
+        return self.ri_coefficient * pm0_pa ** self.ri_exponent
+
+
+Plant = RigParameters | IdentifiedPlant
 
 
 @dataclass(frozen=True)
@@ -65,7 +111,7 @@ class OperatingPoint:
         return 1e-3 * self.ri_pa_s_per_m3 * self.ksv_m3s_per_v
 
 
-def check_points(points: Iterable[float], rig: RigParameters | None = None) -> tuple[float, ...]:
+def check_points(points: Iterable[float], rig: Plant | None = None) -> tuple[float, ...]:
     """Validate operating points: finite, > 0 Pa and (with a rig) within its safety limit."""
     pts = tuple(points)
     if not pts:
@@ -74,15 +120,36 @@ def check_points(points: Iterable[float], rig: RigParameters | None = None) -> t
     for p in pts:
         if isinstance(p, bool) or not isinstance(p, (int, float)) or not math.isfinite(p) or p <= 0:
             raise ParameterError("operating point", p, "a finite pressure > 0 Pa")
-        if rig is not None and p > rig.safety.max_pressure_pa:
-            raise ParameterError("operating point", p, f"<= the rig's safety limit {rig.safety.max_pressure_pa:g} Pa")
+        limit = _max_pressure(rig)
+        if p > limit:
+            raise ParameterError("operating point", p, f"<= the rig's safety limit {limit:g} Pa")
         out.append(float(p))
     return tuple(out)
 
 
-def operating_point(rig: RigParameters, pm0_pa: float) -> OperatingPoint:
-    """Linearisation data of ``rig`` at ``pm0_pa`` (eq. 17-19)."""
+def _max_pressure(rig: Plant | None) -> float:
+    if rig is None:
+        return math.inf
+    return rig.max_pressure_pa if isinstance(rig, IdentifiedPlant) else rig.safety.max_pressure_pa
+
+
+def _armature(rig: Plant) -> tuple[float, float]:
+    """Armature frequency (Hz) and damping of a rig or an identified plant."""
+    if isinstance(rig, IdentifiedPlant):
+        return rig.armature_hz, rig.armature_damping
+    return rig.valve.armature_frequency_hz, rig.valve.armature_damping
+
+
+def operating_point(rig: Plant, pm0_pa: float) -> OperatingPoint:
+    """Linearisation data of ``rig`` (or an identified plant) at ``pm0_pa`` (eq. 17-19)."""
     (pm0,) = check_points([pm0_pa], rig)
+    if isinstance(rig, IdentifiedPlant):
+        model = rig.calibration
+        ri, k = rig.ri(pm0), model.k_static_kpa_per_v(pm0)
+        return OperatingPoint(
+            pm0_pa=pm0, ri_pa_s_per_m3=ri, tau_s=rig.nu_m3_per_pa * ri, ksv_m3s_per_v=rig.ksv_m3s_per_v,
+            armature_hz=rig.armature_hz, armature_damping=rig.armature_damping,
+            command_v=model.opening_command_v() + 1e-3 * pm0 / k, k_kpa_per_v=k)
     ri = sm.process_gain_pa_s_per_m3(rig, pm0)
     return OperatingPoint(
         pm0_pa=pm0, ri_pa_s_per_m3=ri, tau_s=rig.nu_m3_per_pa * ri,
@@ -92,10 +159,15 @@ def operating_point(rig: RigParameters, pm0_pa: float) -> OperatingPoint:
 
 
 # ------------------------------------------------------------------ transfer functions
-def armature_tf(rig: RigParameters) -> ct.TransferFunction:
+def _tag(pm0_pa: float) -> str:
+    """An operating point in a system's name (python-control refuses '.' in names): 26.3 Pa -> 26p3."""
+    return f"{pm0_pa:g}".replace(".", "p")
+
+
+def armature_tf(rig: Plant) -> ct.TransferFunction:
     """A(s), eq. 5 (unit static gain)."""
-    w = 2.0 * math.pi * rig.valve.armature_frequency_hz
-    xi = rig.valve.armature_damping
+    f, xi = _armature(rig)
+    w = 2.0 * math.pi * f
     return ct.tf([w * w], [1.0, 2.0 * xi * w, w * w], name="A", inputs="i", outputs="y")
 
 
@@ -128,19 +200,21 @@ def with_windway(model, rig: RigParameters) -> tuple[Windway, RigParameters]:
     return Windway.of(model), rig.with_overrides({"load": {"recorder_area_m2": model.flue_area_m2}})
 
 
-def process_tf(rig: RigParameters, pm0_pa: float, windway: Windway | None = None) -> ct.TransferFunction:
+def process_tf(rig: Plant, pm0_pa: float, windway: Windway | None = None) -> ct.TransferFunction:
     """P(s) = pm / qi (Pa per m^3/s): ri / (1 + nu ri s), eq. 18; with a windway Z / (1 + nu s Z)."""
     op = operating_point(rig, pm0_pa)
     if windway is None:
-        return ct.tf([op.ri_pa_s_per_m3], [op.tau_s, 1.0], name=f"P({op.pm0_pa:g} Pa)", inputs="qi", outputs="pm")
+        return ct.tf([op.ri_pa_s_per_m3], [op.tau_s, 1.0], name=f"P({_tag(op.pm0_pa)} Pa)", inputs="qi", outputs="pm")
+    if isinstance(rig, IdentifiedPlant):
+        raise ModelError("windway: an identified plant has no windway branch (the linear model is the identified one)")
     s = ct.tf("s")
     tv = windway.viscous_time_s
     z = op.ri_pa_s_per_m3 + windway.resistance_pa_s_per_m3 * tv * s / (1 + tv * s) + windway.inertance_pa_s2_per_m3 * s
     p = ct.minreal(z / (1 + rig.nu_m3_per_pa * s * z), verbose=False)
-    return ct.tf(p, name=f"P({op.pm0_pa:g} Pa, windway)", inputs="qi", outputs="pm")
+    return ct.tf(p, name=f"P({_tag(op.pm0_pa)} Pa, windway)", inputs="qi", outputs="pm")
 
 
-def plant_tf(rig: RigParameters, pm0_pa: float, delay_s: float = 0.0,
+def plant_tf(rig: Plant, pm0_pa: float, delay_s: float = 0.0,
              windway: Windway | None = None) -> ct.TransferFunction:
     """H(s) = pm / Vdac (kPa/V), eq. 19; ``delay_s`` > 0 appends a 3rd-order Pade delay."""
     op = operating_point(rig, pm0_pa)
@@ -149,7 +223,7 @@ def plant_tf(rig: RigParameters, pm0_pa: float, delay_s: float = 0.0,
         if not (math.isfinite(delay_s) and delay_s > 0):
             raise ParameterError("delay_s", delay_s, "a finite delay >= 0 s")
         h = h * ct.tf(*ct.pade(delay_s, 3))
-    return ct.tf(h, name=f"H({op.pm0_pa:g} Pa)", inputs="u", outputs="pm")
+    return ct.tf(h, name=f"H({_tag(op.pm0_pa)} Pa)", inputs="u", outputs="pm")
 
 
 @dataclass(frozen=True)
@@ -164,7 +238,7 @@ class PIGains:
     notch_q: float = 0.7
 
 
-def controller_gains(settings: ControllerSettings | PIGains, rig: RigParameters, pm0_pa: float) -> PIGains:
+def controller_gains(settings: ControllerSettings | PIGains, rig: Plant, pm0_pa: float) -> PIGains:
     """Gains of a controller at Pm0, its gain schedule frozen at its steady value there."""
     if isinstance(settings, PIGains):
         return settings
@@ -176,9 +250,10 @@ def controller_gains(settings: ControllerSettings | PIGains, rig: RigParameters,
         notch = {"notch_hz": s.dither_frequency_hz, "notch_q": s.dither_notch_q}
     if s.gain_schedule == "fixed":
         return PIGains(s.kp_v_per_kpa, s.ki_v_per_kpa_s, **notch)
-    s = resolve_settings(s, rig)  # the plant-dependent defaults, as the rig resolves them
+    # the plant-dependent defaults, as the rig resolves them (an identified plant: from its calibration)
+    s = resolve_settings(s, rig.calibration if isinstance(rig, IdentifiedPlant) else rig)
     # resolve_settings fills k_floor_kpa_per_v, k_ref_kpa_per_v and tau_per_k_s (never None after it)
-    k = max(sm.k_static_kpa_per_v(rig, pm0_pa), cast(float, s.k_floor_kpa_per_v))
+    k = max(operating_point(rig, pm0_pa).k_kpa_per_v, cast(float, s.k_floor_kpa_per_v))
     if s.gain_schedule == "adaptive_ki":
         ki = s.beta * s.ki_v_per_kpa_s * cast(float, s.k_ref_kpa_per_v) / k
     else:
@@ -219,20 +294,20 @@ def _check_proper(sys: ct.TransferFunction, what: str) -> None:
         raise ModelError(f"{what} is improper (numerator degree {num.size - 1} > denominator degree {den.size - 1})")
 
 
-def open_loop_tf(rig: RigParameters, pm0_pa: float, controller: ControllerSettings | PIGains,
+def open_loop_tf(rig: Plant, pm0_pa: float, controller: ControllerSettings | PIGains,
                  delay_s: float = 0.0, windway: Windway | None = None) -> ct.TransferFunction:
     """L(s) = C(s) H(s), eq. 22."""
     c = controller_tf(controller_gains(controller, rig, pm0_pa))
-    loop = ct.tf(c * plant_tf(rig, pm0_pa, delay_s, windway), name=f"L({pm0_pa:g} Pa)", inputs="e", outputs="pm")
+    loop = ct.tf(c * plant_tf(rig, pm0_pa, delay_s, windway), name=f"L({_tag(pm0_pa)} Pa)", inputs="e", outputs="pm")
     _check_proper(loop, "L(s)")
     return loop
 
 
-def closed_loop_tf(rig: RigParameters, pm0_pa: float, controller: ControllerSettings | PIGains,
+def closed_loop_tf(rig: Plant, pm0_pa: float, controller: ControllerSettings | PIGains,
                    delay_s: float = 0.0, require_stable: bool = False) -> ct.TransferFunction:
     """G(s) = L / (1 + L), eq. 23; ``require_stable`` raises :class:`ModelError` if it is not."""
     g = ct.tf(ct.feedback(open_loop_tf(rig, pm0_pa, controller, delay_s), 1),
-              name=f"G({pm0_pa:g} Pa)", inputs="target", outputs="pm")
+              name=f"G({_tag(pm0_pa)} Pa)", inputs="target", outputs="pm")
     if require_stable and not is_stable(g):
         worst = max(g.poles(), key=lambda p: p.real)
         raise ModelError(f"closed loop at {pm0_pa:g} Pa is unstable (pole {worst.real:.4g}{worst.imag:+.4g}j rad/s): "
@@ -266,7 +341,7 @@ class LoopMargins:
         return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in self.__dict__.items()}
 
 
-def loop_margins(rig: RigParameters, pm0_pa: float, controller: ControllerSettings | PIGains,
+def loop_margins(rig: Plant, pm0_pa: float, controller: ControllerSettings | PIGains,
                  delay_s: float = 0.0, windway: Windway | None = None) -> LoopMargins:
     """Gain and phase margins (python-control ``stability_margins``) and closed-loop bandwidth.
 
@@ -292,7 +367,7 @@ def loop_margins(rig: RigParameters, pm0_pa: float, controller: ControllerSettin
         plant_dc_gain_db=20.0 * math.log10(abs(float(ct.dcgain(h)))), kp=gains.kp, ki=gains.ki)
 
 
-def margins_table(rig: RigParameters, points: Sequence[float], controller: ControllerSettings | PIGains,
+def margins_table(rig: Plant, points: Sequence[float], controller: ControllerSettings | PIGains,
                   delay_s: float = 0.0, windway: Windway | None = None) -> list[LoopMargins]:
     """:func:`loop_margins` for each operating point."""
     return [loop_margins(rig, p, controller, delay_s, windway) for p in check_points(points, rig)]
@@ -317,7 +392,8 @@ def low_frequency_gain_difference_db(rig: RigParameters, low_pa: float = 10.0, h
 
 
 __all__ = [
-    "ModelError", "OperatingPoint", "PIGains", "Windway", "with_windway", "LoopMargins", "check_points",
+    "ModelError", "IdentifiedPlant", "Plant", "OperatingPoint", "PIGains", "Windway", "with_windway", "LoopMargins",
+    "check_points",
     "operating_point",
     "armature_tf", "process_tf", "plant_tf", "controller_gains", "controller_tf", "open_loop_tf",
     "closed_loop_tf", "is_stable", "loop_margins", "margins_table", "low_frequency_gain_difference_db",

@@ -9,7 +9,7 @@ import yaml
 from click.testing import CliRunner
 
 from artmouth.cli import main
-from artmouth.experiments.calibrate import calibration_values, true_calibration_values
+from artmouth.experiments.calibrate import calibration_values, exact_calibration, true_calibration_values
 from artmouth.io import open_run
 from artmouth.kernels.loop import friction_play
 from artmouth.plant import static_model as sm
@@ -41,15 +41,18 @@ def one_line_error(result, *needles):
 
 
 def nominal_calibration(rig=None, **changes) -> dict:
-    """A calibration file's content holding the nominal model's numbers (with ``changes`` to the controller section)."""
+    """A calibration file's content holding the nominal model's numbers (with ``changes`` to the controller
+    section), and the fits the tuning rules read (the rig's exact values)."""
     m = NominalModel(rig or RigParameters())
     k10, k3000 = m.k_static_kpa_per_v(10.0), m.k_static_kpa_per_v(3000.0)
     n = math.log(k3000 / k10) / math.log(300.0)
     ctrl = {"opening_command_v": m.opening_command_v(), "k_at_1pa_kpa_per_v": k10 / 10.0 ** n, "k_exponent": n,
             "tau_per_k_s_v_per_kpa": m.tau_per_k()}
     ctrl.update(changes)
+    fits = {k: v for k, v in exact_calibration(rig or RigParameters()).data.items()
+            if k in ("valve", "armature", "process", "amplifier")}
     return {"artmouth_calibration": CALIBRATION_VERSION,
-            "controller": {k: {"value": float(v), "stderr": 0.0, "unit": ""} for k, v in ctrl.items()}}
+            "controller": {k: {"value": float(v), "stderr": 0.0, "unit": ""} for k, v in ctrl.items()}, **fits}
 
 
 @pytest.fixture()
