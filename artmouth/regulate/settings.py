@@ -138,7 +138,8 @@ class ControllerSettings:
 #: amplifies the square's fundamental about 2.1x, so 0.08 V already removes the
 #: hysteresis (~400x) while 0.15 V leaves a 20-80 Pa rms ripple at 240 Hz in the mouth.
 #: The notch keeps the loop from amplifying what ripple remains; the 20 ms low-pass on
-#: K_hat keeps the dither from modulating ki (modelling notes).
+#: K_hat keeps the dither from modulating ki (modelling notes). With a calibration the run's
+#: dither and beta come from the identification instead (artmouth.regulate.tuning.TUNING_RULES).
 _DITHER = {"dither_shape": "square", "dither_amplitude_v": 0.08, "dither_frequency_hz": 240.0,
            "dither_notch": True, "estimator_lowpass_s": 0.02}
 
