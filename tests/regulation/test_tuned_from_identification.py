@@ -6,6 +6,7 @@ import json
 
 import pytest
 from click.testing import CliRunner
+from test_identified_plant import one_line_error  # the one-error-line check of the calibration tests
 
 from artmouth.cli import main
 from artmouth.errors import ParameterError
@@ -97,14 +98,6 @@ def test_an_experiment_given_as_a_preset_is_tuned_too(tmp_path, cal_file):
         tuning.tune_dither(5.0, 20.0, 240.0, 0.3).amplitude_v, rel=1e-12)
     full = make_plan(protocol_for(rig, s, tg.constant(500.0, 0.1), calibration=str(cal)))  # every field set
     assert full.controller.dither_amplitude_v == 0.08 and full.controller.beta == 0.7
-
-
-def one_line_error(result, *needles):
-    assert result.exit_code == 2, result.output
-    lines = [line for line in result.output.splitlines() if line.strip()]
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.output
-    for n in needles:
-        assert n in lines[0], lines[0]
 
 
 def test_bad_inputs_are_one_line(tmp_path, cal_file):
