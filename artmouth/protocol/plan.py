@@ -265,6 +265,10 @@ def plan_warnings(plan: Plan, safety: bool = True) -> list[str]:
     if not plan.controller.open_loop and 0.0 < hi < KPA_SUSPECT_PA:
         out.append(f"the highest target pressure is {hi:g} Pa: pressures are in Pa (3 kPa is 3000), "
                    "did you write kPa?")
+    from artmouth.regulate.calibration import Calibration
+
+    if isinstance(plan.model, Calibration) and plan.model.tuning and plan.model.tuning.get("warning"):
+        out.append(plan.model.tuning["warning"])
     inst = plan.protocol.instrument
     if inst.model == "recorder":
         from artmouth.instruments.parameter_table import outside_range

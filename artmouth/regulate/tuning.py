@@ -310,11 +310,28 @@ class IdentificationTuning:
     dither: DitherTuning | None  #: None: the controller has no dither, or the protocol sets its own
     beta: BetaChoice | None  #: None: no adaptive ki, an open loop, or the protocol sets its own beta
     kept: tuple[str, ...] = ()  #: fields the protocol set itself, left as they are
+    #: the tuned loop's margins at the lower targets (:func:`beta_points` grid) that miss the spec: the
+    #: rule checks only the highest target (paper IV.A.4), so these are reported, not corrected
+    short_of_spec: tuple[lin.LoopMargins, ...] = ()
 
     def to_dict(self) -> dict:
         return {"rules": TUNING_RULES, "highest_pa": self.highest_pa,
                 "dither": self.dither.to_dict() if self.dither else None,
-                "beta": self.beta.to_dict() if self.beta else None, "kept": list(self.kept)}
+                "beta": self.beta.to_dict() if self.beta else None, "kept": list(self.kept),
+                "short_of_spec": [m.to_dict() for m in self.short_of_spec], "warning": self.warning()}
+
+    def warning(self, spec: MarginSpec | None = None) -> str | None:
+        """One line when the tuned loop misses the margin spec below the rule's operating point, else None."""
+        if not self.short_of_spec:
+            return None
+        spec = spec or MarginSpec()
+        worst = min(self.short_of_spec, key=lambda m: (m.closed_loop_stable, m.gain_margin_db))
+        return (f"controller tuned from the identification: beta = {self.settings.beta:.4g} keeps GM >= "
+                f"{spec.gain_margin_db:g} dB / PM >= {spec.phase_margin_deg:g} deg at {self.highest_pa:g} Pa (the "
+                f"paper's rule) but not at {len(self.short_of_spec)} lower target(s): at {worst.pm0_pa:.3g} Pa GM "
+                f"{worst.gain_margin_db:.2f} dB, PM {worst.phase_margin_deg:.1f} deg"
+                f"{'' if worst.closed_loop_stable else ', closed loop unstable'} on the identified model; "
+                "set controller.settings.beta lower to keep them")
 
 
 def beta_points(settings: ControllerSettings, highest_pa: float, all_points: bool) -> tuple[float, ...]:
@@ -362,7 +379,10 @@ def tune_from_identification(settings: ControllerSettings, calibration: Calibrat
                 f"{plant.armature_damping:.3g}); none does: lower controller.settings.kp_v_per_kpa or set "
                 "controller.settings.beta") from None
         s = beta.settings
-    return IdentificationTuning(s, float(highest_pa), dither, beta, kept)
+        short = tuple(m for m in lin.margins_table(plant, beta_points(s, highest_pa, True), s) if not spec.met(m))
+    else:
+        short = ()
+    return IdentificationTuning(s, float(highest_pa), dither, beta, kept, short)
 
 
 __all__ = ["MarginSpec", "PITuning", "tune_pi", "BetaChoice", "choose_beta", "StepPrediction", "predict_steps",

@@ -130,3 +130,24 @@ def test_a_run_uses_and_logs_the_tuned_controller(tmp_path, cal_file):
                                   "--json"])
     assert r.exit_code == 0, r.output
     assert json.loads(r.output)["controller_model"] == "calibration"
+
+
+def test_margins_missed_below_the_rule_point_are_a_warning(tmp_path, cal_file):
+    """The paper's rule checks only the highest target; on the declared plant at 3 kPa its beta (no dither, no
+    notch) leaves the loop short of the spec at the low end, which the plan must say, with the numbers."""
+    from artmouth.protocol.plan import plan_warnings
+
+    plan = plan_of(tmp_path, cal_file(), ctrl="adaptive", top=3000.0)
+    t = plan.model.tuning
+    assert t["short_of_spec"], "the declared plant's 3 kPa beta should miss the spec at low pressure"
+    spec = tuning.MarginSpec()
+    for m in t["short_of_spec"]:  # each listed point really misses the spec, recomputed independently
+        again = lin.loop_margins(lin.IdentifiedPlant.of(plan.model), m["pm0_pa"], plan.controller)
+        assert not spec.met(again)
+        assert m["pm0_pa"] < 3000.0
+    line = [w for w in plan_warnings(plan, safety=False) if "tuned from the identification" in w]
+    assert len(line) == 1 and f"{plan.controller.beta:.4g}" in line[0] and "Pa GM" in line[0]
+    # with the dither's notch the 3 kPa beta keeps the spec down to 10 Pa: nothing to say
+    low = plan_of(tmp_path, cal_file(), ctrl="adaptive-dither", top=3000.0)
+    assert not low.model.tuning["short_of_spec"]
+    assert not [w for w in plan_warnings(low, safety=False) if "tuned from the identification" in w]
