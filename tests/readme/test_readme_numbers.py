@@ -133,8 +133,8 @@ LEFT_OUT: list[LeftOut] = [
     LeftOut("A PIL run writes the same MCAP file", "20", SETTING),
     LeftOut("A PIL run writes the same MCAP file", "174 194 2", LONG),
     LeftOut("`serial_hold.yaml` (a 0.3 s ramp to 500 Pa", "0.3 500 1.2 3000 2.5 1000 500", SETTING),
-    LeftOut("The board runs the control periods", "25 0.1 10 2.5 70 921_600 2 3 0.25 480", SETTING),
-    LeftOut("The board runs the control periods", "342 1.8", LONG),
+    LeftOut("The board runs the control periods", "25 0.1 10 2.5 70 921_600 2 3 0.25", SETTING),
+    LeftOut("376 M7 instructions per streaming period", "480", SETTING),
     LeftOut("The quick start's `python -m pytest` runs", "2 240", SETTING),
     LeftOut("The quick start's `python -m pytest` runs", "3 5 50 50", COUNT),
     LeftOut("The quick start's `python -m pytest` runs", "198", TIMING),
@@ -164,7 +164,7 @@ def classify(readme: rn.Readme, left_out: list[LeftOut]) -> tuple[list[str], dic
         if block.paragraph is None:
             continue
         left = remaining[block.paragraph.line]
-        ranges = set()
+        ranges: set[str] = set()
         for item in block.items:
             expr = item[2] if isinstance(item, tuple) else item.expr
             try:

@@ -64,25 +64,51 @@ def run_group(run: rn.Run, work: Path, env: dict[str, str]) -> tuple[str, float,
     out, codes, groups = [], [], []
     t0 = time.perf_counter()
     try:
-        for cmd in run.commands:
-            p = subprocess.Popen(["bash", "-c", cmd], cwd=work, env=env, stdout=subprocess.PIPE,
-                                 stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        for k, cmd in enumerate(run.commands):
+            log = work.parent / f"{run.name}.{k}.log"  # a file, not a pipe: a background job keeps it open
+            with open(log, "w") as sink:
+                p = subprocess.Popen(["bash", "-c", cmd], cwd=work, env=env, stdout=sink,
+                                     stderr=subprocess.STDOUT, start_new_session=True)
             groups.append(p.pid)
             try:
-                text, _ = p.communicate(timeout=COMMAND_TIMEOUT_S)
+                p.wait(timeout=COMMAND_TIMEOUT_S)
+                note = ""
             except subprocess.TimeoutExpired:
                 os.killpg(p.pid, signal.SIGKILL)
-                text, _ = p.communicate()
-                text += f"\n[timed out after {COMMAND_TIMEOUT_S:.0f} s]"
-            out.append(f"$ {cmd}\n{text}")
+                p.wait()
+                note = f"\n[timed out after {COMMAND_TIMEOUT_S:.0f} s]"
+            out.append(f"$ {cmd}\n{log.read_text(errors='replace')}{note}")
             codes.append(p.returncode)
     finally:
-        for pgid in groups:
+        _end_sessions(groups)
+    return "\n".join(out), time.perf_counter() - t0, codes
+
+
+def _end_sessions(pgids: list[int], grace_s: float = 5.0) -> None:
+    """SIGTERM each process group the group started, then SIGKILL what is still there after grace_s."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        alive = []
+        for pgid in pgids:
             try:
-                os.killpg(pgid, signal.SIGTERM)
+                os.killpg(pgid, sig)
+                alive.append(pgid)
             except ProcessLookupError:
                 pass
-    return "\n".join(out), time.perf_counter() - t0, codes
+        deadline = time.monotonic() + grace_s
+        while alive and time.monotonic() < deadline:
+            time.sleep(0.1)
+            alive = [g for g in alive if _exists(g)]
+        if not alive:
+            return
+        pgids = alive
+
+
+def _exists(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
 
 
 class Outputs:
@@ -167,7 +193,7 @@ def test_every_readme_number_is_reproduced_by_its_command(reproduced):
                 failures.append(f"{where}: {item.expr}: {type(err).__name__}: {err}")
                 continue
             if item.low is not None:
-                if not float(item.low) <= value <= float(item.high):
+                if not float(rn.normalise(item.low)) <= value <= float(rn.normalise(item.high)):
                     failures.append(f"{where}: measured {value:.4g}, outside the printed range "
                                     f"{item.low}-{item.high}")
             elif not rn.agrees(item.literal, value):
