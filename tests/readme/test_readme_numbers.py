@@ -146,13 +146,14 @@ LEFT_OUT: list[LeftOut] = [
 
 
 def _tokens(literals: str) -> list[str]:
-    return [rn.normalise_token(t.replace("_", " ")) for t in literals.split()]
+    return [rn.normalise(t.replace("_", " ")) for t in literals.split()]
 
 
 def classify(readme: rn.Readme, left_out: list[LeftOut]) -> tuple[list[str], dict[int, Counter]]:
     """(problems, untied tokens by paragraph line) of a parsed README against a LEFT_OUT list."""
     problems = list(readme.errors)
-    remaining = {p.line: Counter(p.numbers) for p in readme.paragraphs}
+    # numbers compared as plain strings: "4 400" and "4400", "−0.3" and "-0.3" are the same number
+    remaining = {p.line: Counter(rn.normalise(t) for t in p.numbers) for p in readme.paragraphs}
     names = set()
     for run in readme.runs:
         if run.name in names:
@@ -173,18 +174,18 @@ def classify(readme: rn.Readme, left_out: list[LeftOut]) -> tuple[list[str], dic
                 problems.append(f"README check {block.group} (line {block.line}): {expr!r}: {err.msg}")
             if isinstance(item, tuple):
                 continue
-            lit = rn.normalise_token(item.literal)
+            lit = rn.normalise(item.literal)
             if left[lit] > 0:
                 left[lit] -= 1
             else:
                 problems.append(f"README line {item.line}: check {block.group} ties {item.literal}, which its "
                                 f"paragraph ({block.paragraph}) does not write (or not that often)")
             if item.low is not None:
-                ranges.update((item.low, item.high))
+                ranges.update((rn.normalise(item.low), rn.normalise(str(item.high))))
         for end in ranges:
             if left[end] > 0:
                 left[end] -= 1
-            elif end not in block.paragraph.numbers:
+            elif end not in {rn.normalise(t) for t in block.paragraph.numbers}:
                 problems.append(f"README check {block.group} (line {block.line}): the range end {end} is not "
                                 f"printed in its paragraph ({block.paragraph})")
     for entry in left_out:
