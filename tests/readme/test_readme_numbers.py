@@ -133,7 +133,8 @@ LEFT_OUT: list[LeftOut] = [
     LeftOut("A PIL run writes the same MCAP file", "20", SETTING),
     LeftOut("A PIL run writes the same MCAP file", "174 194 2", LONG),
     LeftOut("`serial_hold.yaml` (a 0.3 s ramp to 500 Pa", "0.3 500 1.2 3000 2.5 1000 500", SETTING),
-    LeftOut("The board runs the control periods", "25 0.1 10 2.5 70 921_600 2 3 0.25", SETTING),
+    LeftOut("The board runs the control periods", "25 0.1 10 2.5 921_600 2 3 0.25", SETTING),
+    LeftOut("The board runs the control periods", "70", TESTED),  # test_serial_rig.py: board_to_host_load < 0.8
     LeftOut("376 M7 instructions per streaming period", "480", SETTING),
     LeftOut("The quick start's `python -m pytest` runs", "2 240", SETTING),
     LeftOut("The quick start's `python -m pytest` runs", "3 5 50 50", COUNT),
