@@ -162,3 +162,10 @@ def span_of(manifest: dict) -> float | None:
     """The pressure span of the extrapolation segment (Pa), when all points share one."""
     spans = {p.get("span_pa") for p in manifest["points"]}
     return spans.pop() if len(spans) == 1 else None
+
+
+def grid_shape(n_panels: int, max_cols: int) -> tuple[int, int]:
+    """(rows, columns) of a grid of ``n_panels`` with at most ``max_cols`` per row (the extrapolation figure's
+    regime pairs, two per row, instead of all in one row)."""
+    cols = max(1, min(n_panels, max_cols))
+    return max(1, math.ceil(n_panels / cols)), cols

@@ -137,10 +137,12 @@ class _Progress:
 @campaign.command()
 @click.argument("directory", type=click.Path(file_okay=False))
 @click.option("-o", "--output", default="report.html", show_default=True, type=click.Path(dir_okay=False),
-              help="HTML report; the table is written next to it as CSV (same name, .csv).")
+              help="HTML report; beside it the table of all points (same name, .csv and .parquet), the "
+              "summary (NAME_summary.csv) and the figures (NAME_*.png).")
 @click.option("--force", is_flag=True, help="Replace existing output files.")
 def report(directory, output, force):
-    """Maps of each quantity against each axis (with uncertainty bars), the table as CSV."""
+    """One page: the summary table (seed scatter against the stated uncertainty), the maps that matter, the
+    table of all points beside it (CSV, Parquet). A directory with no finished point is an error."""
     from pathlib import Path
 
     from artmouth.campaign import store
@@ -151,11 +153,11 @@ def report(directory, output, force):
         shown = "; ".join(f"point {i}: {why}" for i, why in stale[:3]) + ("; ..." if len(stale) > 3 else "")
         click.echo(f"warning: {len(stale)} point(s) are stale, their inputs changed since the run ({shown}): "
                    f"`artmouth campaign run` into {directory} reruns them", err=True)
-    html_path, csv_path, figures = write_report(directory, output, force=force)
+    html_path, csv_path, others = write_report(directory, output, force=force)
     click.echo(f"report: {html_path}")
     click.echo(f"table: {csv_path}")
-    for f in figures:
-        click.echo(f"figure: {f}")
+    for f in others:
+        click.echo(f"{'figure' if f.suffix == '.png' else 'table'}: {f}")
 
 
 @campaign.command()

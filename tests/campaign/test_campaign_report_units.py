@@ -7,6 +7,8 @@ write them; these tests write both by hand, so every number the report shows is 
 
 from __future__ import annotations
 
+import base64
+import html as _html
 import itertools
 import json
 import math
@@ -15,16 +17,19 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 import pytest
 from click.testing import CliRunner
 
-from artmouth.campaign import report, store
-from artmouth.campaign.extrapolate import extrapolate_table, measured_shift
+from artmouth.campaign import figures, report, store
+from artmouth.campaign.extrapolate import RateFit, extrapolate_table, grid_shape, measured_shift
 from artmouth.campaign.points import POINT_FORMAT
+from artmouth.campaign.summary import seed_cell, seed_summary
 from artmouth.campaign.task import result_path
 from artmouth.cli import main
 
-UNITS = {"theta_up": "", "theta_down": "", "pressure_up_pa": "Pa", "rms_error_pa": "Pa"}
+UNITS = {"theta_up": "", "theta_down": "", "width": "", "pressure_up_pa": "Pa", "rms_error_pa": "Pa",
+         "max_abs_error_pa": "Pa"}
 
 
 def _q(name: str, value: float, u: float = math.nan) -> dict:
@@ -84,34 +89,64 @@ def _report(*args: str):
     return CliRunner().invoke(main, ["campaign", "report", *args])
 
 
-def test_report_table_is_one_row_per_point_and_quantity_with_units(tmp_path):
+def png_width(data: bytes) -> int:
+    """The width (px) in a PNG's IHDR chunk."""
+    assert data.startswith(b"\x89PNG\r\n\x1a\n") and data[12:16] == b"IHDR"
+    return int.from_bytes(data[16:20], "big")
+
+
+def embedded_pngs(html: str) -> dict[str, bytes]:
+    """Figure id -> the PNG embedded in the page."""
+    return {i: base64.b64decode(d) for i, d in
+            re.findall(r'<figure id="([^"]+)"><img alt="[^"]*" src="data:image/png;base64,([^"]+)"', html)}
+
+
+def summary_rows(html: str) -> list[list[str]]:
+    """The summary table's cells as text (header rows included)."""
+    table = re.search(r'<table id="summary">.*?</table>', html, re.S)
+    assert table is not None
+    return [[_html.unescape(re.sub("<[^>]+>", "", c)) for c in re.findall(r"<t[dh][^>]*>(.*?)</t[dh]>", tr)]
+            for tr in re.findall(r"<tr>(.*?)</tr>", table.group(0))]
+
+
+def test_report_is_one_page_with_the_points_table_beside_it(tmp_path):
     out = _grid_campaign(tmp_path)
     html_path = tmp_path / "rep.html"
     r = _report(str(out), "-o", str(html_path))
     assert r.exit_code == 0, r.output
-    assert r.stdout.splitlines() == [f"report: {html_path}", f"table: {tmp_path / 'rep.csv'}"]  # no extrapolation
-    csv = pd.read_csv(tmp_path / "rep.csv")
-    done = csv[csv["status"] == "done"]
-    assert len(csv) == 6 * 3 + 2 and len(done) == 6 * 3
-    assert not done.duplicated(["point", "quantity"]).any()
-    assert set(done["point"]) == set(range(6))
-    units = done.groupby(done["quantity"].str.split("[").str[0])["unit"].apply(lambda u: set(u.fillna("")))
-    assert units.to_dict() == {"pressure_up_pa": {"Pa"}, "rms_error_pa": {"Pa"}, "theta_up": {""}}
-    theta = done[done["quantity"] == "theta_up[1<->2]"].set_index("point")["value"]
-    assert theta.to_dict() == pytest.approx({k: _theta(*v) for k, v in enumerate(DONE)})
-    other = csv[csv["status"] != "done"].set_index("point")
-    assert other.loc[6, "status"] == "failed" and other.loc[6, "reason"] == "run aborted: pressure sensor stuck"
-    assert other.loc[7, "status"] == "missing" and other.loc[7, "reason"] == "not run yet"
-    assert other["quantity"].isna().all()
+    beside = {s: tmp_path / f"rep{s}" for s in (".csv", ".parquet", "_summary.csv", "_thresholds.png", "_axis.png")}
+    assert r.stdout.splitlines() == [f"report: {html_path}", f"table: {beside['.csv']}",
+                                     f"table: {beside['.parquet']}", f"table: {beside['_summary.csv']}",
+                                     f"figure: {beside['_thresholds.png']}", f"figure: {beside['_axis.png']}"]
+    # the table of all points: one row per point (done, failed, not run), read back from CSV and Parquet alike
+    manifest = store.read_manifest(out)
+    csv = pd.read_csv(beside[".csv"])
+    parquet = pq.read_table(beside[".parquet"]).to_pandas()
+    for t in (csv, parquet):
+        assert list(t["point"]) == [p["index"] for p in manifest["points"]] == list(range(8))
+        assert list(t.columns[:4]) == ["point", "hash", "seed", "instrument.fingering"]
+        assert list(t["seed"]) == [p["values"]["seed"] for p in manifest["points"]]
+        assert list(t["status"]) == ["done"] * 6 + ["failed", "missing"]
+        assert t.loc[6, "reason"] == "run aborted: pressure sensor stuck" and t.loc[7, "reason"] == "not run yet"
+        assert list(t["theta_up[1<->2]"][:6]) == pytest.approx([_theta(*v) for v in DONE])
+        assert list(t["theta_up[1<->2] uncertainty"][:6]) == pytest.approx([0.02] * 6)
+        assert t["theta_up[1<->2]"][6:].isna().all() and t["rms_error_pa uncertainty"].isna().all()
+    pd.testing.assert_frame_equal(csv[["point", "status", "theta_up[1<->2]"]],
+                                  parquet[["point", "status", "theta_up[1<->2]"]])
 
     html = html_path.read_text()
     assert "8 point(s): 6 done, 1 failed, 1 not run" in html and 'class="warning"' in html
-    assert "axes seed, instrument.fingering" in html
-    # one figure per quantity, in the report's order (thresholds first, then pressures, the rest after)
-    captions = re.findall(r'<figure id="fig-q\d+"><img alt="([^ "]+) against each axis', html)
-    assert captions == ["theta_up[1&lt;-&gt;2]", "pressure_up_pa[1&lt;-&gt;2]", "rms_error_pa"]
-    # two axes: a 2-D map of the threshold only
-    assert re.findall(r'<figure id="(fig-map\d+)">', html) == ["fig-map0"]
+    # the page opens with the summary table, before any figure; then at most a few maps
+    assert html.index('<table id="summary">') < html.index("<figure")
+    pngs = embedded_pngs(html)
+    assert list(pngs) == ["fig-thresholds", "fig-axis"]
+    for fig_id, data in pngs.items():  # the PNGs beside the page are the embedded ones
+        assert data == beside[f"_{fig_id.removeprefix('fig-')}.png"].read_bytes()
+        assert png_width(data) <= figures.MAX_WIDTH_PX
+    for name in ("rep.csv", "rep.parquet", "rep_summary.csv"):
+        assert f'href="{name}"' in html
+    # no internal field path as a label; seeds never an axis
+    assert "fingering" in html and "noise seed" not in html
     failed = re.search(r'<table id="failed">.*?</table>', html, re.S)
     assert failed is not None
     rows = re.findall(r"<tr>(.*?)</tr>", failed.group(0))
@@ -123,59 +158,11 @@ def test_report_table_is_one_row_per_point_and_quantity_with_units(tmp_path):
     r = _report(str(out), "-o", str(html_path))
     assert r.exit_code == 2 and len(r.stderr.splitlines()) == 1 and r.stderr.startswith("error: "), r.output
     assert html_path.read_text() == html
+    beside[".csv"].unlink()
+    r = _report(str(out), "-o", str(html_path))  # any existing output: refused, nothing written
+    assert r.exit_code == 2 and not beside[".csv"].exists(), r.output
     r = _report(str(out), "-o", str(html_path), "--force")
     assert r.exit_code == 0, r.output
-
-
-def test_integer_axis_is_sorted_numerically(tmp_path):
-    df = store.table(_grid_campaign(tmp_path))
-    done = df[df["status"] == "done"]
-    fig = report.quantity_figure(done, "theta_up[1<->2]", ["seed", "instrument.fingering"])
-    seed_ax, fing_ax = fig.axes[:2]
-    assert [t.get_text() for t in seed_ax.get_xticklabels()] == ["1", "2", "10"]
-    assert seed_ax.get_xscale() == "log"  # 10/1 >= 10
-    assert seed_ax.get_xlabel() == "seed" and seed_ax.get_ylabel() == "theta_up[1<->2]"  # theta has no unit
-    # one line per fingering, through its points at the seed values
-    lines = {c.get_label(): c.lines[0] for c in seed_ax.containers}
-    assert set(lines) == {"instrument.fingering=G4", "instrument.fingering=A4"}
-    for fing in FINGERINGS:
-        line = lines[f"instrument.fingering={fing}"]
-        assert list(line.get_xdata()) == [1.0, 2.0, 10.0]
-        assert list(line.get_ydata()) == pytest.approx([_theta(s, fing) for s in (1, 2, 10)])
-    # a text axis: its values sorted as text, at 0, 1, ...
-    assert [t.get_text() for t in fing_ax.get_xticklabels()] == ["A4", "G4"]
-    assert list(fing_ax.containers[0].lines[0].get_xdata()) == [0, 1]
-    pressure = report.quantity_figure(done, "pressure_up_pa[1<->2]", ["seed"])
-    assert pressure.axes[0].get_ylabel() == "pressure_up_pa[1<->2] (Pa)"
-
-    grid = report.map_figure(done, "theta_up[1<->2]", "seed", "instrument.fingering")
-    ax = grid.axes[0]
-    assert [t.get_text() for t in ax.get_xticklabels()] == ["1", "2", "10"]
-    assert [t.get_text() for t in ax.get_yticklabels()] == ["A4", "G4"]
-    cells = {(round(t.get_position()[0]), round(t.get_position()[1])): t.get_text() for t in ax.texts}
-    assert cells == {(i, j): f"{_theta(s, f):.3g}" for i, s in enumerate((1, 2, 10))
-                     for j, f in enumerate(("A4", "G4"))}
-
-
-def test_points_sharing_a_value_are_their_mean_with_own_and_scatter_uncertainty(tmp_path):
-    # seed 1: two points (1 +- 0.3, 3 +- 0.4); seed 2: 5 without uncertainty and a point without a value;
-    # seed 3: only a point without a value
-    spec = [(1, 1.0, 0.3), (1, 3.0, 0.4), (2, 5.0, math.nan), (2, math.nan, 0.1), (3, math.nan, math.nan)]
-    points = [{"values": {"seed": s}, "quantities": [_q("theta_up[1<->2]", v, u)]} for s, v, u in spec]
-    df = store.table(write_campaign(tmp_path / "c", ["seed"], points))
-    ax = report.quantity_figure(df, "theta_up[1<->2]", ["seed"]).axes[0]
-    (container,) = ax.containers
-    assert list(container.lines[0].get_xdata()) == [1.0, 2.0, 3.0]
-    y = container.lines[0].get_ydata()
-    assert y[0] == pytest.approx(2.0) and y[1] == pytest.approx(5.0) and math.isnan(y[2])
-    half = {round(seg[0][0]): (seg[1][1] - seg[0][1]) / 2 for seg in container.lines[2][0].get_segments()
-            if len(seg)}  # (no bar at the point without a value)
-    own = math.sqrt((0.3 ** 2 + 0.4 ** 2) / 2) / math.sqrt(2)  # rms of the own uncertainties / sqrt(n)
-    scatter = np.std([1.0, 3.0], ddof=1) / math.sqrt(2)  # standard error of the mean
-    assert half[1] == pytest.approx(math.hypot(own, scatter))
-    assert half[2] == 0.0  # one value, no uncertainty of its own: a bar of zero
-    assert set(half) == {1, 2}
-    assert ax.get_legend() is None  # a single axis: no series to tell apart
 
 
 SPAN = 250.0
@@ -205,7 +192,7 @@ def test_extrapolation_recovers_known_thresholds_and_biases(tmp_path):
     r = _report(str(out), "-o", str(html_path))
     assert r.exit_code == 0, r.output
     png, fit_csv = tmp_path / "rate_extrapolation.png", tmp_path / "rate_extrapolation.csv"
-    assert r.stdout.splitlines()[2:] == [f"figure: {png}", f"figure: {fit_csv}"]
+    assert r.stdout.splitlines()[-2:] == [f"figure: {png}", f"table: {fit_csv}"]
     assert png.read_bytes().startswith(b"\x89PNG")
     fits = pd.read_csv(fit_csv)
     assert len(fits) == 4  # 2 fingerings x (up, down); the pressures are not thresholds
@@ -260,3 +247,250 @@ def test_report_of_a_campaign_with_nothing_done_is_one_error_line(tmp_path):
     r = _report(str(tmp_path), "-o", str(tmp_path / "r.html"))  # a directory without campaign.json
     assert r.exit_code == 2 and r.stderr.splitlines() == [
         f"error: {tmp_path}: not a campaign directory (campaign.json missing)"]
+
+
+# --- the summary table: seed scatter against the stated uncertainty ----------------------------------------
+
+def _seeds_campaign(tmp_path: Path) -> Path:
+    """Two fingerings x 3 seeds: G4's theta scatters 0.05 over its seeds with 0.01 stated (flagged), A4's
+    0.001 with 0.01 stated (covered); A4 seed 3 misses the down threshold; one more fingering, C5, has a
+    single seed."""
+    th = {"G4": [10.0, 10.05, 10.10], "A4": [11.0, 11.001, 11.002]}
+    points: list[dict] = []
+    for fing, values in th.items():
+        for seed, v in zip((1, 2, 3), values, strict=True):
+            qs = [_q("theta_up[1<->2]", v, 0.01), _q("rms_error_pa", 1.0 + 0.1 * seed)]
+            if not (fing == "A4" and seed == 3):
+                qs.append(_q("theta_down[1<->2]", v - 2.0, 0.02 if seed == 1 else 0.04))
+            points.append({"values": {"instrument.fingering": fing, "seed": seed}, "quantities": qs})
+    points.append({"values": {"instrument.fingering": "C5", "seed": 1},
+                   "quantities": [_q("theta_up[1<->2]", 12.0, 0.01)]})
+    return write_campaign(tmp_path / "seeds", ["instrument.fingering", "seed"], points)
+
+
+def test_summary_flags_seed_scatter_over_the_stated_uncertainty(tmp_path):
+    out = _seeds_campaign(tmp_path)
+    df = store.table(out)
+    cells = {(c.group, c.quantity): c for c in seed_summary(df[df["status"] == "done"], ["instrument.fingering",
+                                                                                         "seed"])}
+    g4 = cells[(("G4",), "theta_up[1<->2]")]
+    assert (g4.n, g4.of) == (3, 3) and g4.mean == pytest.approx(10.05)
+    assert g4.scatter == pytest.approx(0.05) and g4.stated == pytest.approx(0.01)  # std ddof 1; rms of the own
+    assert g4.flag and g4.ratio == pytest.approx(5.0)
+    a4 = cells[(("A4",), "theta_up[1<->2]")]
+    assert a4.scatter == pytest.approx(0.001) and not a4.flag
+    down = cells[(("A4",), "theta_down[1<->2]")]  # seed 3 has none: 2 of 3, stated = rms(0.02, 0.04)
+    assert (down.n, down.of) == (2, 3) and down.stated == pytest.approx(math.sqrt((0.02 ** 2 + 0.04 ** 2) / 2))
+    c5 = cells[(("C5",), "theta_up[1<->2]")]
+    assert c5.n == 1 and math.isnan(c5.scatter) and not c5.flag
+    rms = cells[(("G4",), "rms_error_pa")]
+    assert math.isnan(rms.stated) and not rms.flag  # no stated uncertainty: nothing to flag
+
+    r = _report(str(out), "-o", str(tmp_path / "s.html"))
+    assert r.exit_code == 0, r.output
+    html = (tmp_path / "s.html").read_text()
+    rows = summary_rows(html)
+    assert rows[0] == ["quantity", "G4", "A4", "C5"]  # the groups in the campaign's order, not sorted as text
+    assert rows[1] == ["mean ± stated", "seed scatter"] * 3
+    by_label = {row[0]: row[1:] for row in rows[2:]}
+    assert by_label["θ up threshold, regimes 1↔2"] == ["10.050 ± 0.010", "0.050 ▲ ×5.0", "11.001 ± 0.010",
+                                                        "0.001", "12.000 ± 0.010", "not estimated (1 seed)"]
+    assert by_label["θ down threshold, regimes 1↔2"][2] == "9.000 ± 0.032 (2/3 seeds)"
+    assert by_label["rms regulation error (Pa)"][:2] == ["1.20", "0.10"]
+    flagged = re.findall(r'<td class="scatter flag" data-scatter="([^"]+)" data-stated="([^"]+)"', html)
+    g4_down = math.sqrt((0.02 ** 2 + 2 * 0.04 ** 2) / 3)
+    assert [float(x) for pair in flagged for x in pair] == pytest.approx([0.05, 0.01, 0.05, g4_down], rel=1e-5)
+    assert "<b>2 of 4</b> scatters with a stated uncertainty exceed it" in html
+    # the summary CSV: every (group, quantity), the flag as a column
+    summary = pd.read_csv(tmp_path / "s_summary.csv")
+    assert len(summary) == len(cells)
+    row = summary[(summary["instrument.fingering"] == "G4") & (summary["quantity"] == "theta_up[1<->2]")].iloc[0]
+    assert (row["seeds"], row["mean"], row["seed_scatter"], row["stated_uncertainty"]) == pytest.approx(
+        (3, 10.05, 0.05, 0.01))
+    assert bool(row["scatter_exceeds_stated"]) and summary["scatter_exceeds_stated"].sum() == 2
+
+
+def test_seed_cell_of_no_value_and_of_a_stated_zero():
+    empty = seed_cell((), "q", "", [math.nan], [math.nan])
+    assert empty.n == 0 and math.isnan(empty.mean) and not empty.flag and math.isnan(empty.ratio)
+    zero = seed_cell((), "q", "", [1.0, 2.0], [0.0, 0.0])
+    assert zero.flag and zero.ratio == math.inf
+    assert report._scatter_cell(zero).count("&infin;") == 1
+    assert report._value_cell(empty) == '<td class="na">&ndash;</td>'
+
+
+# --- the maps: categories, numbers, seeds as error bars, labels, legend, width -----------------------------
+
+PLANTS = [1, 2, 10, 11, 20, 3]  # listed out of order: as text they would sort 1 10 11 2 20 3
+CONTROLLERS = ["adaptive-dither", "pole-compensating-dither"]
+
+
+def _plants_campaign(tmp_path: Path, seeds=(1, 2)) -> Path:
+    """rms error = plant + 0.5 for the second controller + 0.1 seed; plant 11 with the first controller failed."""
+    points: list[dict] = []
+    for plant, ctrl, seed in itertools.product(PLANTS, CONTROLLERS, seeds):
+        values = {"rig.plant_variation": plant, "controller.type": ctrl, "seed": seed}
+        if (plant, ctrl) == (11, CONTROLLERS[0]):
+            points.append({"values": values, "reason": "run aborted: regulation lost"})
+            continue
+        rms = plant + 0.5 * CONTROLLERS.index(ctrl) + 0.1 * seed
+        points.append({"values": values, "quantities": [_q("rms_error_pa", rms), _q("max_abs_error_pa", 3 * rms)]})
+    return write_campaign(tmp_path / "plants", ["rig.plant_variation", "controller.type", "seed"], points)
+
+
+def _bars_of(ax) -> list:
+    """The capped error bars (the seed scatter) of a panel, in drawing order."""
+    return [c for c in ax.containers if c.lines[0] is not None]
+
+
+def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_path):
+    out = _plants_campaign(tmp_path)
+    r = _report(str(out), "-o", str(tmp_path / "p.html"))
+    assert r.exit_code == 0, r.output
+    df = store.table(out)
+    manifest = store.read_manifest(out)
+    drawn = dict((i, f) for i, f, _ in report.figures(df, manifest, [], seed_summary(df[df["status"] == "done"],
+                                                                                      manifest["axes"])))
+    assert list(drawn) == ["fig-axis"]  # no thresholds: no threshold figure
+    fig = drawn["fig-axis"]
+    rms_ax = fig.axes[0]
+    assert [t.get_text() for t in rms_ax.get_xticklabels()] == ["1", "2", "3", "10", "11", "20"]
+    assert rms_ax.get_xscale() == "linear" and rms_ax.get_xlabel() == "drawn plant (index)"
+    assert rms_ax.get_ylabel() == "rms regulation error (Pa)"
+    # one series per controller; a marker per plant at its value (markers only: plants are no continuum);
+    # its bar the seed scatter (std of plant + 0.1, plant + 0.2 = 0.0707)
+    bars = _bars_of(rms_ax)
+    assert [b.get_label() for b in bars] == CONTROLLERS
+    for k, b in enumerate(bars):
+        x = list(b.lines[0].get_xdata())
+        assert x == ([1.0, 2.0, 3.0, 10.0, 20.0] if k == 0 else [1.0, 2.0, 3.0, 10.0, 11.0, 20.0])
+        assert list(b.lines[0].get_ydata()) == pytest.approx([p + 0.5 * k + 0.15 for p in x])
+        assert b.lines[0].get_linestyle() == "None"
+        half = [(seg[1][1] - seg[0][1]) / 2 for seg in b.lines[2][0].get_segments()]
+        assert half == pytest.approx([math.sqrt(0.005)] * len(x))
+    # the failed plant: a cross at the bottom, in its series' colour
+    crosses = [ln for ln in rms_ax.lines if ln.get_marker() == "x"]
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [11.0]
+    # no axis is the seed; the legend (2 entries) outside every panel
+    for ax in fig.axes:
+        assert "seed" not in ax.get_xlabel() and "seed" not in ax.get_ylabel()
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    renderer = FigureCanvasAgg(fig).get_renderer()
+    fig.draw(renderer)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == CONTROLLERS and legend.get_title().get_text() == "controller"
+    box = legend.get_window_extent(renderer)
+    for ax in fig.axes:
+        assert not box.overlaps(ax.get_window_extent(renderer))
+    png = (tmp_path / "p_axis.png").read_bytes()
+    assert png_width(png) <= figures.MAX_WIDTH_PX
+
+    # the summary: per controller the spread over the 6 plants, the failed one counted; then one row per group
+    html = (tmp_path / "p.html").read_text()
+    assert html.index('<table id="population">') < html.index('<table id="summary">') < html.index("<figure")
+    pop = re.search(r'<table id="population">.*?</table>', html, re.S).group(0)
+    rows = [re.findall(r"<td[^>]*>(.*?)</td>", tr) for tr in re.findall(r"<tr>(.*?)</tr>", pop)][1:]
+    first = [r for r in rows if r[0] == CONTROLLERS[0] and r[1] == "rms regulation error (Pa)"][0]
+    means = [p + 0.15 for p in PLANTS if p != 11]
+    assert first[2:] == ["5 (+1 failed)", f"{np.mean(means):.2f}", f"{np.std(means, ddof=1):.2f}",
+                         f"{min(means):.2f}", f"{np.median(means):.2f}", f"{max(means):.2f}"]
+    groups = [row[0] for row in summary_rows(html)[2:]]
+    assert groups[:4] == ["1, adaptive-dither", "1, pole-compensating-dither", "2, adaptive-dither",
+                          "2, pole-compensating-dither"]
+    assert groups[6:8] == ["10, adaptive-dither", "10, pole-compensating-dither"]  # 3 before 10
+    failed_row = summary_rows(html)[2 + groups.index("11, adaptive-dither")]
+    assert failed_row[1:] == ["failed"] * 4
+
+
+def test_a_campaign_without_seeds_says_the_scatter_is_not_estimated(tmp_path):
+    out = _plants_campaign(tmp_path, seeds=(1,))
+    r = _report(str(out), "-o", str(tmp_path / "p.html"))
+    assert r.exit_code == 0, r.output
+    html = (tmp_path / "p.html").read_text()
+    rows = summary_rows(html)
+    assert rows[1] == ["mean ± stated"] * 2  # no scatter column
+    assert "No group has two seeds: the seed scatter is <b>not estimated</b>" in html
+
+
+def test_categorical_axis_is_categories_never_joined(tmp_path):
+    df = store.table(_grid_campaign(tmp_path))
+    done = df[df["status"] == "done"]
+    fig = figures.axis_figure(done, ["theta_up[1<->2]"], ["instrument.fingering"], None)
+    ax = fig.axes[0]
+    assert [t.get_text() for t in ax.get_xticklabels()] == FINGERINGS  # the campaign's order
+    assert ax.get_xlabel() == "fingering" and ax.get_ylabel() == "θ up threshold, regimes 1↔2"
+    (bar,) = _bars_of(ax)
+    assert list(bar.lines[0].get_xdata()) == [0.0, 1.0] and bar.lines[0].get_linestyle() == "None"
+    # the mean over the seeds 10, 1, 2 of each fingering (seed 3 failed or was not run)
+    assert list(bar.lines[0].get_ydata()) == pytest.approx([np.mean([_theta(s, f) for s in (10, 1, 2)])
+                                                            for f in FINGERINGS])
+    assert not fig.legends  # one series: nothing to tell apart
+    # more series than a legend holds: no figure
+    many = pd.concat([done, done.assign(point=done["point"] + 100)])
+    many = many.assign(**{"instrument.fingering": many["point"].astype(str)})  # 12 series
+    assert figures.axis_figure(many, ["theta_up[1<->2]"], ["seed"], ["instrument.fingering"]) is None
+
+
+def test_ramp_rate_map_marks_the_papers_leg(tmp_path):
+    out = _rate_campaign(tmp_path)
+    r = _report(str(out), "-o", str(tmp_path / "rate.html"))
+    assert r.exit_code == 0, r.output
+    df = store.table(out)
+    manifest = store.read_manifest(out)
+    fits = extrapolate_table(df, manifest)
+    drawn = {i: f for i, f, _ in report.figures(df, manifest, fits, seed_summary(
+        df[df["status"] == "done"], ["trajectory[1].up_s", "instrument.fingering", "seed"]))}
+    assert list(drawn) == ["fig-thresholds", "fig-axis", "fig-extrapolation"]
+    ax = drawn["fig-axis"].axes[0]
+    assert ax.get_xlabel() == "segment 1 legs, up = down (s)" and ax.get_xscale() == "linear"  # 12/1.5 < 10
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1.5", "3", "6", "12"]
+    marks = [ln for ln in ax.lines if list(ln.get_xdata()) == [3.0, 3.0]]
+    assert len(marks) == 1 and [t.get_text() for t in ax.texts] == ["paper: 3 s leg"]
+    # joined along the duration (a continuous parameter), one series per fingering
+    assert all(b.lines[0].get_linestyle() == "-" for b in _bars_of(ax))
+    ext = drawn["fig-extrapolation"].axes[0]
+    assert [list(ln.get_xdata()) for ln in ext.lines if len(ln.get_xdata()) == 2] == [[SPAN / 3.0] * 2]
+    html = (tmp_path / "rate.html").read_text()
+    for data in embedded_pngs(html).values():
+        assert png_width(data) <= figures.MAX_WIDTH_PX
+
+
+def _fit(pair: str, group: str = "all points") -> RateFit:
+    return RateFit(group, f"theta_up[{pair}]", 4, 4, 10.0, 0.01, 0.001, 0.0001, 1.0, 0.0, 1.0, False)
+
+
+def test_extrapolation_figure_is_two_panels_a_row_within_1600_px():
+    assert grid_shape(5, 2) == (3, 2) and grid_shape(1, 2) == (1, 1) and grid_shape(0, 3) == (1, 1)
+    pairs = ["2<->3", "0<->1", "1<->2", "1<->3", "0<->2"]
+    rows = [{"point": k, "quantity": f"theta_up[{p}]", "status": "done", "value": 10.0 + k, "uncertainty": 0.01,
+             "ramp_rate_up_pa_s": 1.0 + k} for k, p in enumerate(pairs)]
+    fig = figures.extrapolation_figure(pd.DataFrame(rows), [_fit(p) for p in pairs], [], (2.0, "paper: 60 s leg"))
+    visible = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_title(loc="left") for ax in visible] == [f"regimes {p}" for p in
+                                                            ("0<->1", "0<->2", "1<->2", "1<->3", "2<->3")]
+    assert fig.get_figwidth() * figures.DPI <= figures.MAX_WIDTH_PX
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=figures.DPI)
+    assert png_width(buf.getvalue()) <= figures.MAX_WIDTH_PX
+    columns = {round(ax.get_position().x0, 3) for ax in visible}
+    assert len(columns) == 2
+
+
+def test_labels_are_readable_with_units():
+    from artmouth.campaign import labels
+
+    assert labels.axis_label("trajectory[1].up_s") == "segment 1 up leg (s)"
+    assert labels.axis_label("rig.plant_variation") == "drawn plant (index)"
+    assert labels.axis_label("controller.settings.kp_v_per_kpa") == "controller kp v per kpa"
+    assert labels.axis_label("faults") == "faults"  # no rule: the path itself
+    assert labels.entry_label(["trajectory[2].up_s", "trajectory[2].down_s"]) == "segment 2 legs, up = down (s)"
+    assert labels.entry_label(["seed", "instrument.geometry"]) == "noise seed = flue geometry"
+    assert labels.quantity_label("pressure_down_pa[0<->2]") == "down threshold pressure, regimes 0↔2 (Pa)"
+    assert labels.quantity_label("whistle_level_db[up]") == "loudest whistle level (up) (dB re main)"
+    assert labels.quantity_label("something_new") == "something_new"
+    assert labels.ordered([10, 1, 2, 1]) == [1, 2, 10] and labels.ordered(["b", "a", "b"]) == ["b", "a"]
+    assert labels.value_text(3.0) == "3" and labels.value_text(0.25) == "0.25" and labels.value_text(True) == "True"
+    assert not labels.is_numeric([True, 1]) and not labels.is_numeric([])

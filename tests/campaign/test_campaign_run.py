@@ -65,13 +65,47 @@ def test_run_resume_and_table(tmp_path):
     f.write_text(f.read_text().replace("[1, 2]", "[1, 2, 3]"))
     r, _ = _run(f, out, "--workers", "1")
     assert r.exit_code == 0 and "3 points: 2 already done, 1 run" in r.output, r.output
-    # the report: HTML with the maps, the table as CSV
-    r = CliRunner().invoke(main, ["campaign", "report", str(out), "-o", str(tmp_path / "rep.html")])
+    # the report: the summary table first, the points beside it (CSV and Parquet, a row per point)
+    check_report(out, tmp_path / "rep.html", 3)
+
+
+def check_report(out: Path, html_path: Path, n_points: int) -> None:
+    """The report of a seed-only campaign of the short ramp: its summary (one group, the seed scatter of every
+    threshold next to its stated uncertainty), one figure (seeds are error bars, never an axis; <= 1600 px),
+    the table of all points beside it."""
+    import pyarrow.parquet as pq
+    from test_campaign_report_units import embedded_pngs, png_width, summary_rows
+
+    r = CliRunner().invoke(main, ["campaign", "report", str(out), "-o", str(html_path)])
     assert r.exit_code == 0, r.output
-    html = (tmp_path / "rep.html").read_text()
-    assert html.count("<img") >= 5 and "theta_up[1&lt;-&gt;2]" in html
-    csv = pd.read_csv(tmp_path / "rep.csv")
-    assert len(csv) == len(pd.read_parquet(out / "results.parquet")) and set(csv["point"]) == {0, 1, 2}
+    html = html_path.read_text()
+    assert html.index('<table id="summary">') < html.index("<figure")
+    rows = summary_rows(html)
+    assert rows[0] == ["quantity", "all points"] and rows[1] == ["mean ± stated", "seed scatter"]
+    tidy = pd.read_parquet(out / "results.parquet")
+    up = tidy[tidy["quantity"] == "theta_up[1<->2]"]
+    shown = {row[0]: row[1:] for row in rows[2:]}["θ up threshold, regimes 1↔2"]
+    assert shown[0].startswith(f"{up['value'].mean():.3f} ± ")
+    assert shown[1].split()[0] == f"{up['value'].std(ddof=1):.3f}"
+    flagged = up["value"].std(ddof=1) > ((up["uncertainty"] ** 2).mean()) ** 0.5
+    assert ("▲" in shown[1]) == flagged
+    pngs = embedded_pngs(html)
+    assert list(pngs) == ["fig-thresholds"] and all(png_width(p) <= 1600 for p in pngs.values())
+    stem = html_path.with_suffix("")
+    for t in (pd.read_csv(f"{stem}.csv"), pq.read_table(f"{stem}.parquet").to_pandas()):
+        assert list(t["point"]) == list(range(n_points)) and list(t["seed"]) == sorted(set(tidy["seed"]))
+        assert list(t["theta_up[1<->2]"]) == pytest.approx(list(up.sort_values("point")["value"]))
+
+
+@pytest.mark.slow
+def test_report_of_the_short_campaign(tmp_path):
+    """tests/campaign/short.yaml as shipped (two seeds of the short ramp), run and reported."""
+    for name in ("short.yaml", "short_ramp.yaml"):
+        shutil.copy(HERE / name, tmp_path / name)
+    out = tmp_path / "out"
+    r, _ = _run(tmp_path / "short.yaml", out, "--workers", "1")
+    assert r.exit_code == 0, r.output
+    check_report(out, tmp_path / "short.html", 2)
 
 
 @pytest.mark.slow
