@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
 
 from .extrapolate import RateFit, grid_shape
 from .labels import entry_label, is_numeric, ordered, quantity_label, split_quantity, value_text
@@ -26,6 +27,7 @@ DPI = 100  #: dots per inch of every figure, embedded or written as PNG
 MAX_WIDTH_PX = 1600  #: no figure wider than this at DPI
 PANEL_W, PANEL_H = 4.6, 3.3  #: inches per panel
 MAX_COLS = 3  #: panels per row
+FAILED_LABEL = "failed point"  #: legend entry of the failed points' crosses
 MAX_SERIES = 8  #: more series than this: no legend of them is drawn (the figure is not made)
 
 
@@ -63,9 +65,10 @@ def _x_positions(values: list, numeric: bool) -> dict:
     return {v: float(v) for v in values} if numeric else {v: float(i) for i, v in enumerate(values)}
 
 
-def _dodge(k: int, m: int, numeric: bool, span: float) -> float:
-    """Offset of series k of m so that their bars do not hide each other (categories only)."""
-    return 0.0 if numeric or m == 1 else (k - (m - 1) / 2) * min(0.12, 0.6 / m) * span
+def _dodge(k: int, m: int, joined: bool, span: float) -> float:
+    """Offset of series k of m so that their markers do not hide each other (``span``: the spacing of the
+    x values; none along a joined line, whose x is a measured parameter)."""
+    return 0.0 if joined or m == 1 else (k - (m - 1) / 2) * min(0.15, 0.6 / m) * span
 
 
 def _format_x(ax, values: list, numeric: bool, label: str) -> None:
@@ -139,9 +142,11 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
     numeric = is_numeric(xs)
     join = numeric and not all(float(v).is_integer() for v in xs)  # a continuous parameter, not an index
     pos = _x_positions(xs, numeric)
-    span = 1.0
-    fig, axs = figure_for(len(quantities), legend_rows=1 if s_axis else 0)
+    steps = np.diff(sorted(pos.values()))
+    span = float(steps.min()) if steps.size else 1.0
+    fig, axs = figure_for(len(quantities), legend_rows=1 if s_axis or len(failed) else 0)
     handles: dict[str, object] = {}
+    failures = False
     for ax, q in zip(axs, quantities, strict=True):
         sub = done[done["quantity"] == q]
         for k, s in enumerate(series):
@@ -152,16 +157,18 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
                 if at.empty:
                     continue
                 cells.append(seed_cell((v,), q, "", at["value"], at["uncertainty"]))
-                x.append(pos[v] + _dodge(k, len(series), numeric, span))
+                x.append(pos[v] + _dodge(k, len(series), join, span))
             lost = failed if s is None else failed[failed[s_axis] == s]
             if len(lost):
-                fx = [pos[v] + _dodge(k, len(series), numeric, span) for v in ordered(lost[x_axis].tolist())]
+                fx = [pos[v] + _dodge(k, len(series), join, span) for v in ordered(lost[x_axis].tolist())]
                 ax.plot(fx, [0.03 + 0.04 * k] * len(fx), "x", color=f"C{k}", ms=6, mew=1.5,
                         transform=ax.get_xaxis_transform(), clip_on=False)
+                failures = True
             if not cells:
                 continue
             h = _bars(ax, x, cells, f"C{k}", None if s is None else value_text(s), join)
-            handles.setdefault(value_text(s), h)
+            if s is not None:
+                handles.setdefault(value_text(s), h)
         _format_x(ax, xs, numeric, entry_label(x_entry))
         for path in x_entry:
             ref = (references or {}).get(path)
@@ -172,8 +179,10 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
                 break
         ax.set_ylabel(quantity_label(q), fontsize=8)
         ax.grid(alpha=0.3)
-    if s_axis:
-        legend_below(fig, list(handles.values()), list(handles), entry_label(series_entry or []))
+    if failures:
+        handles[FAILED_LABEL] = Line2D([], [], ls="none", marker="x", color="0.3", ms=6, mew=1.5)
+    if handles:
+        legend_below(fig, list(handles.values()), list(handles), entry_label(series_entry) if series_entry else None)
     return fig
 
 

@@ -122,8 +122,9 @@ def _scatter_cell(c: Cell | None) -> str:
 def summary_html(cells: list[Cell], axes: list[str], entries: list[list[str]],
                  failed_groups: Sequence[tuple] = ()) -> tuple[str, list[Cell]]:
     """The summary table: groups as column pairs (value &plusmn; stated, seed scatter) when there are at
-    most :data:`WIDE_GROUPS`, else groups as rows and the headline quantities as column pairs (without the
-    scatter column when no group has two seeds); ``failed_groups``: groups whose every point failed, shown
+    most :data:`WIDE_GROUPS`, else groups as rows and the headline quantities as column pairs (with two group
+    axes, one of few values: the other's values as rows, a column pair per quantity and value of the first);
+    no scatter column when no group has two seeds; ``failed_groups``: groups whose every point failed, shown
     as such. Returns the table and the cells it shows."""
     groups = _groups(cells, axes, failed_groups)
     lost = set(failed_groups) - {c.group for c in cells}
@@ -132,7 +133,7 @@ def summary_html(cells: list[Cell], axes: list[str], entries: list[list[str]],
     shown = sorted({c.quantity for c in cells if split_quantity(c.quantity)[0] in SUMMARY}, key=_sort_key)
     group_head = ", ".join(entry_label(e) for e in entries if e[0] in gaxes) or "all points"
     seeds = any(c.n > 1 for c in cells)
-    sub = "<th>mean &plusmn; stated</th>" + ("<th>seed scatter</th>" if seeds else "")
+    sub = "<th>mean &plusmn; stated</th><th>seed scatter</th>" if seeds else "<th>value &plusmn; stated</th>"
     span = ' colspan="2"' if seeds else ""
 
     def gname(g: tuple) -> str:
@@ -153,13 +154,44 @@ def summary_html(cells: list[Cell], axes: list[str], entries: list[list[str]],
         key = main_pair(shown)
         shown = [q for q in shown if split_quantity(q)[1] in ("", key, "up", "down")
                  and split_quantity(q)[0] in HEADLINE]
-        head = (f'<tr><th class="text" rowspan="2">{_e(group_head)}</th>'
-                + "".join(f"<th{span}>{_e(quantity_label(q))}</th>" for q in shown) + "</tr><tr>"
-                + sub * len(shown) + "</tr>")
-        body = ["<tr>" + f'<td class="text">{gname(g)}</td>' + "".join(pair(g, q) for q in shown) + "</tr>"
-                for g in groups]
+        small = _column_axis(groups, len(gaxes))
+        if small is None:
+            head = (f'<tr><th class="text" rowspan="2">{_e(group_head)}</th>'
+                    + "".join(f"<th{span}>{_e(quantity_label(q))}</th>" for q in shown) + "</tr><tr>"
+                    + sub * len(shown) + "</tr>")
+            body = ["<tr>" + f'<td class="text">{gname(g)}</td>' + "".join(pair(g, q) for q in shown) + "</tr>"
+                    for g in groups]
+        else:  # two group axes, one with few values: its values as column blocks under each quantity
+            big = 1 - small
+            rows_v, cols_v = ordered([g[big] for g in groups]), ordered([g[small] for g in groups])
+
+            def at(rv, cv) -> tuple:
+                return (rv, cv) if big == 0 else (cv, rv)
+
+            width = len(cols_v) * (2 if seeds else 1)
+            head = (f'<tr><th class="text" rowspan="3">{_e(entry_label(entries_of(entries, gaxes[big])))}</th>'
+                    + "".join(f'<th colspan="{width}">{_e(quantity_label(q))}</th>' for q in shown) + "</tr><tr>"
+                    + "".join(f"<th{span}>{_e(value_text(cv))}</th>" for _ in shown for cv in cols_v)
+                    + "</tr><tr>" + sub * (len(shown) * len(cols_v)) + "</tr>")
+            body = ["<tr>" + f'<td class="text">{_e(value_text(rv))}</td>'
+                    + "".join(pair(at(rv, cv), q) for q in shown for cv in cols_v) + "</tr>" for rv in rows_v]
     table = f'<table id="summary"><thead>{head}</thead><tbody>{"".join(body)}</tbody></table>'
     return table, [c for c in cells if c.quantity in shown]
+
+
+def _column_axis(groups: list[tuple], n_axes: int) -> int | None:
+    """Of two group axes, the one whose few values (at most :data:`WIDE_GROUPS`) become column blocks of
+    the summary (the other's values its rows); None otherwise."""
+    if n_axes != 2:
+        return None
+    counts = [len(ordered([g[k] for g in groups])) for k in (0, 1)]
+    small = counts.index(min(counts))
+    return small if counts[small] <= WIDE_GROUPS and counts[1 - small] > 1 else None
+
+
+def entries_of(entries: list[list[str]], path: str) -> list[str]:
+    """The axis entry whose first path is ``path``."""
+    return next(e for e in entries if e[0] == path)
 
 
 def population_html(spreads: list[Spread], over_entry: list[str], by_axes: list[str]) -> str:
@@ -291,7 +323,7 @@ def figures(df, manifest: dict, fits: list[RateFit], cells: list[Cell]) -> list[
                         + (f", one series per {entry_label(series)}" if series else "")
                         + ": mean over the seeds" + (f" and over {', '.join(pooled)}" if pooled else "")
                         + ", their scatter (capped bar) and the stated uncertainty (wide pale bar)"
-                        + ("; &times; at the bottom: failed points." if len(failed) else ".")))
+                        + ("; × at the bottom: failed points." if len(failed) else ".")))
     if fits:
         spec = manifest["extrapolate"]
         out.append(("fig-extrapolation", extrapolation_figure(df, fits, spec.get("group_by") or [],
@@ -341,7 +373,7 @@ def build_html(df, manifest: dict, fits: list[RateFit], dpi: int = DPI,
         key = main_pair(qs)
         head = [q for b in HEADLINE for q in qs if split_quantity(q)[0] == b and split_quantity(q)[1] in ("", key)]
         spreads = population_spread(df[df["status"].isin(["done", "failed"])], axes, over, head)
-        parts.append(population_html(spreads, next(e for e in entries if e[0] == over),
+        parts.append(population_html(spreads, entries_of(entries, over),
                                      [a for a in gaxes if a != over]))
     table, shown = summary_html(cells, axes, entries, failed_groups)
     parts += [table, summary_note(shown, len(cells))]

@@ -338,6 +338,16 @@ def _plants_campaign(tmp_path: Path, seeds=(1, 2)) -> Path:
     return write_campaign(tmp_path / "plants", ["rig.plant_variation", "controller.type", "seed"], points)
 
 
+def _report_and_figures(out: Path, html_path: Path) -> dict:
+    """Report the campaign in ``out`` (exit 0) and return its figures by id, as the report draws them."""
+    r = _report(str(out), "-o", str(html_path))
+    assert r.exit_code == 0, r.output
+    df = store.table(out)
+    manifest = store.read_manifest(out)
+    cells = seed_summary(df[df["status"] == "done"], report._first_paths(manifest))
+    return {i: f for i, f, _ in report.figures(df, manifest, extrapolate_table(df, manifest), cells)}
+
+
 def _bars_of(ax) -> list:
     """The capped error bars (the seed scatter) of a panel, in drawing order."""
     return [c for c in ax.containers if c.lines[0] is not None]
@@ -345,12 +355,7 @@ def _bars_of(ax) -> list:
 
 def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_path):
     out = _plants_campaign(tmp_path)
-    r = _report(str(out), "-o", str(tmp_path / "p.html"))
-    assert r.exit_code == 0, r.output
-    df = store.table(out)
-    manifest = store.read_manifest(out)
-    drawn = dict((i, f) for i, f, _ in report.figures(df, manifest, [], seed_summary(df[df["status"] == "done"],
-                                                                                      manifest["axes"])))
+    drawn = _report_and_figures(out, tmp_path / "p.html")
     assert list(drawn) == ["fig-axis"]  # no thresholds: no threshold figure
     fig = drawn["fig-axis"]
     rms_ax = fig.axes[0]
@@ -362,15 +367,16 @@ def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_pa
     bars = _bars_of(rms_ax)
     assert [b.get_label() for b in bars] == CONTROLLERS
     for k, b in enumerate(bars):
-        x = list(b.lines[0].get_xdata())
-        assert x == ([1.0, 2.0, 3.0, 10.0, 20.0] if k == 0 else [1.0, 2.0, 3.0, 10.0, 11.0, 20.0])
-        assert list(b.lines[0].get_ydata()) == pytest.approx([p + 0.5 * k + 0.15 for p in x])
+        x = list(b.lines[0].get_xdata())  # the two series dodged by +-0.075 (the plants' spacing is 1)
+        plants = [1, 2, 3, 10, 20] if k == 0 else [1, 2, 3, 10, 11, 20]
+        assert x == pytest.approx([p + 0.15 * (k - 0.5) for p in plants])
+        assert list(b.lines[0].get_ydata()) == pytest.approx([p + 0.5 * k + 0.15 for p in plants])
         assert b.lines[0].get_linestyle() == "None"
         half = [(seg[1][1] - seg[0][1]) / 2 for seg in b.lines[2][0].get_segments()]
         assert half == pytest.approx([math.sqrt(0.005)] * len(x))
     # the failed plant: a cross at the bottom, in its series' colour
     crosses = [ln for ln in rms_ax.lines if ln.get_marker() == "x"]
-    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [11.0]
+    assert len(crosses) == 1 and list(crosses[0].get_xdata()) == [11.0 - 0.075]
     # no axis is the seed; the legend (2 entries) outside every panel
     for ax in fig.axes:
         assert "seed" not in ax.get_xlabel() and "seed" not in ax.get_ylabel()
@@ -379,7 +385,8 @@ def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_pa
     renderer = FigureCanvasAgg(fig).get_renderer()
     fig.draw(renderer)
     (legend,) = fig.legends
-    assert [t.get_text() for t in legend.get_texts()] == CONTROLLERS and legend.get_title().get_text() == "controller"
+    assert [t.get_text() for t in legend.get_texts()] == [*CONTROLLERS, "failed point"]
+    assert legend.get_title().get_text() == "controller"
     box = legend.get_window_extent(renderer)
     for ax in fig.axes:
         assert not box.overlaps(ax.get_window_extent(renderer))
@@ -395,12 +402,14 @@ def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_pa
     means = [p + 0.15 for p in PLANTS if p != 11]
     assert first[2:] == ["5 (+1 failed)", f"{np.mean(means):.2f}", f"{np.std(means, ddof=1):.2f}",
                          f"{min(means):.2f}", f"{np.median(means):.2f}", f"{max(means):.2f}"]
-    groups = [row[0] for row in summary_rows(html)[2:]]
-    assert groups[:4] == ["1, adaptive-dither", "1, pole-compensating-dither", "2, adaptive-dither",
-                          "2, pole-compensating-dither"]
-    assert groups[6:8] == ["10, adaptive-dither", "10, pole-compensating-dither"]  # 3 before 10
-    failed_row = summary_rows(html)[2 + groups.index("11, adaptive-dither")]
-    assert failed_row[1:] == ["failed"] * 4
+    # the summary: a row per plant (numeric order), a column pair per quantity and controller
+    rows = summary_rows(html)
+    assert rows[0] == ["drawn plant (index)", "rms regulation error (Pa)", "max |regulation error| (Pa)"]
+    assert rows[1] == CONTROLLERS * 2 and rows[2] == ["mean ± stated", "seed scatter"] * 4
+    assert [row[0] for row in rows[3:]] == ["1", "2", "3", "10", "11", "20"]
+    by_plant = {row[0]: row[1:] for row in rows[3:]}
+    assert by_plant["11"][:2] == ["failed", "failed"] and by_plant["11"][2:4] == ["11.65", "0.07"]
+    assert by_plant["3"][4:6] == [f"{3 * 3.15:.2f}", f"{3 * math.sqrt(0.005):.2f}"]
 
 
 def test_a_campaign_without_seeds_says_the_scatter_is_not_estimated(tmp_path):
@@ -409,7 +418,7 @@ def test_a_campaign_without_seeds_says_the_scatter_is_not_estimated(tmp_path):
     assert r.exit_code == 0, r.output
     html = (tmp_path / "p.html").read_text()
     rows = summary_rows(html)
-    assert rows[1] == ["mean ± stated"] * 2  # no scatter column
+    assert rows[2] == ["value ± stated"] * 4  # no scatter column
     assert "No group has two seeds: the seed scatter is <b>not estimated</b>" in html
 
 
@@ -434,13 +443,7 @@ def test_categorical_axis_is_categories_never_joined(tmp_path):
 
 def test_ramp_rate_map_marks_the_papers_leg(tmp_path):
     out = _rate_campaign(tmp_path)
-    r = _report(str(out), "-o", str(tmp_path / "rate.html"))
-    assert r.exit_code == 0, r.output
-    df = store.table(out)
-    manifest = store.read_manifest(out)
-    fits = extrapolate_table(df, manifest)
-    drawn = {i: f for i, f, _ in report.figures(df, manifest, fits, seed_summary(
-        df[df["status"] == "done"], ["trajectory[1].up_s", "instrument.fingering", "seed"]))}
+    drawn = _report_and_figures(out, tmp_path / "rate.html")
     assert list(drawn) == ["fig-thresholds", "fig-axis", "fig-extrapolation"]
     ax = drawn["fig-axis"].axes[0]
     assert ax.get_xlabel() == "segment 1 legs, up = down (s)" and ax.get_xscale() == "linear"  # 12/1.5 < 10
