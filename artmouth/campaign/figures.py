@@ -20,7 +20,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from .extrapolate import RateFit, grid_shape
-from .labels import entry_label, is_numeric, ordered, quantity_label, split_quantity, value_text
+from .labels import entry_label, is_integer_axis, is_numeric, ordered, quantity_label, split_quantity, value_text
 from .summary import Cell, seed_cell
 
 DPI = 100  #: dots per inch of every figure, embedded or written as PNG
@@ -47,7 +47,8 @@ def figure_for(n_panels: int, cols: int = MAX_COLS, panel_w: float = PANEL_W,
 def legend_below(fig: Figure, handles, labels, title: str | None = None) -> None:
     """The figure's legend outside the axes, centred below them."""
     if handles:
-        fig.legend(handles, labels, loc="outside lower center", ncol=min(len(labels), 4), fontsize=8,
+        ncol = min(len(labels), 4 if max(len(str(x)) for x in labels) <= 24 else 2)  # long labels: 2 a row
+        fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=8,
                    title=title, title_fontsize=8, frameon=False)
 
 
@@ -74,7 +75,7 @@ def _dodge(k: int, m: int, joined: bool, span: float) -> float:
 def _format_x(ax, values: list, numeric: bool, label: str) -> None:
     if numeric:
         vals = np.array(values, float)
-        integers = all(float(v).is_integer() for v in values)
+        integers = is_integer_axis(values)
         if not integers and vals.min() > 0 and vals.max() / vals.min() >= 10:
             ax.set_xscale("log")
             ax.minorticks_off()
@@ -129,7 +130,8 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
                 references: dict | None = None, failed=None) -> Figure | None:
     """Each of ``quantities`` (a panel) against the first path of ``x_entry``, one series per value of
     ``series_entry``'s first path (at most :data:`MAX_SERIES`, else None). Seeds and any other axis are
-    pooled into each marker's mean and scatter; markers are joined only along a non-integer numeric axis.
+    pooled into each marker's mean and scatter; markers are joined only along a numeric axis of floats
+    (not along an integer index).
     ``references`` maps an axis path to (value, label), drawn as a dashed line; ``failed`` (rows of failed
     points) are crosses at the bottom of every panel, in their series' colour."""
     x_axis = x_entry[0]
@@ -140,7 +142,7 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
     if not quantities or len(series) > MAX_SERIES:
         return None
     numeric = is_numeric(xs)
-    join = numeric and not all(float(v).is_integer() for v in xs)  # a continuous parameter, not an index
+    join = numeric and not is_integer_axis(xs)  # a continuous parameter, not an index
     pos = _x_positions(xs, numeric)
     steps = np.diff(sorted(pos.values()))
     span = float(steps.min()) if steps.size else 1.0
@@ -174,8 +176,9 @@ def axis_figure(done, quantities: list[str], x_entry: list[str], series_entry: l
             ref = (references or {}).get(path)
             if ref is not None and numeric:
                 ax.axvline(float(ref[0]), color="0.3", ls="--", lw=1)
-                ax.annotate(ref[1], (float(ref[0]), 1.0), xycoords=("data", "axes fraction"), xytext=(3, -10),
-                            textcoords="offset points", fontsize=7, color="0.3")
+                ax.annotate(ref[1], (float(ref[0]), 0.5), xycoords=("data", "axes fraction"), xytext=(-2, 0),
+                            textcoords="offset points", fontsize=7, color="0.3", rotation=90, ha="right",
+                            va="center")
                 break
         ax.set_ylabel(quantity_label(q), fontsize=8)
         ax.grid(alpha=0.3)
@@ -204,7 +207,7 @@ def extrapolation_figure(df, fits: list[RateFit], group_by: list[str],
             sub = sub[sub[g].astype(str) == v]
         color = colors[f.group]
         r = sub[f"ramp_rate_{direction}_pa_s"].to_numpy(float)
-        label = f"{f.group}: {direction}"
+        label = f"{_group_text(f.group)}: {direction}"
         h = ax.errorbar(r, sub["value"], yerr=sub["uncertainty"].fillna(0.0), fmt="o" if direction == "up" else "s",
                         ms=4, capsize=2, color=color, mfc=color if direction == "up" else "none", label=label)
         handles.setdefault(label, h)
@@ -212,15 +215,22 @@ def extrapolation_figure(df, fits: list[RateFit], group_by: list[str],
         ax.plot(rr, f.theta_0 + f.slope * rr ** f.exponent, color=color, lw=1,
                 ls="-" if direction == "up" else "--")
         ax.errorbar([0.0], [f.theta_0], yerr=[f.theta_0_uncertainty], fmt="*", ms=9, color=color, capsize=3)
-        ax.set_title(f"regimes {pair}", fontsize=9, loc="left")
+        ax.set_title(f"regimes {pair.replace('<->', '↔')}", fontsize=9, loc="left")
         ax.set_xlabel("ramp rate (Pa/s)")
         ax.set_ylabel("threshold θ")
         ax.grid(alpha=0.3)
     if reference:
         for ax in axs:
             ax.axvline(reference[0], color="0.3", ls="--", lw=1)
-            ax.annotate(reference[1], (reference[0], 1.0), xycoords=("data", "axes fraction"),
-                        xytext=(3, -10), textcoords="offset points", fontsize=7, color="0.3")
-    legend_below(fig, list(handles.values()), list(handles), None)
+            ax.annotate(reference[1], (reference[0], 0.5), xycoords=("data", "axes fraction"), xytext=(-2, 0),
+                        textcoords="offset points", fontsize=7, color="0.3", rotation=90, ha="right", va="center")
+    order = sorted(handles)  # each group's up and down together
+    legend_below(fig, [handles[k] for k in order], order, ", ".join(entry_label([g]) for g in group_by) or None)
     return fig
+
+
+def _group_text(group: str) -> str:
+    """``instrument.geometry=jetdrive_chamfered, seed=1`` -> ``jetdrive_chamfered, 1`` (the legend's title
+    names the axes)."""
+    return ", ".join(part.split("=", 1)[-1] for part in group.split(", "))
 

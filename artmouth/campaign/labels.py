@@ -108,6 +108,13 @@ def is_numeric(values) -> bool:
     return bool(vals) and all(is_number(v) for v in vals)
 
 
+def is_integer_axis(values) -> bool:
+    """Every (non-missing) value an integer by type (``1``, not ``1.0``): an index such as a drawn plant,
+    whose neighbours are not a continuum (a leg of 120.0 s is a measured parameter)."""
+    vals = [v for v in values if v is not None]
+    return bool(vals) and all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in vals)
+
+
 def ordered(values) -> list:
     """Distinct values: numbers sorted as numbers (1 2 10, never 1 10 2), the rest in first-seen order."""
     seen = list(dict.fromkeys(v for v in values if v is not None))

@@ -137,13 +137,10 @@ class Spread:
 def population_axis(df, axes: list[str], min_values: int = 5) -> str | None:
     """The integer group axis with the most values when it has at least ``min_values`` (drawn plants: a
     population whose spread is the result, not a parameter), else None."""
-    from .labels import is_numeric, ordered
-
-    def integers(values) -> bool:
-        return is_numeric(values) and all(float(v).is_integer() for v in values)
+    from .labels import is_integer_axis, ordered
 
     gaxes = group_axes(axes)
-    counts = {a: len(ordered(df[a].tolist())) for a in gaxes if integers(df[a].dropna().tolist())}
+    counts = {a: len(ordered(df[a].tolist())) for a in gaxes if is_integer_axis(df[a].dropna().tolist())}
     if not counts:
         return None
     best = max(counts, key=lambda a: counts[a])

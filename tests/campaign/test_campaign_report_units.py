@@ -232,7 +232,10 @@ def test_extrapolation_recovers_known_thresholds_and_biases(tmp_path):
 
     fig = report.extrapolation_figure(df, fitted, ["instrument.fingering"])
     (ax,) = fig.axes
-    assert ax.get_title(loc="left") == "regimes 1<->2" and ax.get_xlabel() == "ramp rate (Pa/s)"
+    assert ax.get_title(loc="left") == "regimes 1↔2" and ax.get_xlabel() == "ramp rate (Pa/s)"
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["A4: down", "A4: up", "G4: down", "G4: up"]
+    assert legend.get_title().get_text() == "fingering"
     starts = sorted(float(ln.get_ydata()[0]) for ln in ax.lines if len(ln.get_xdata()) == 200)
     assert starts == pytest.approx(sorted(f.theta_0 for f in fitted))  # each fit drawn from rate 0
 
@@ -471,7 +474,7 @@ def test_extrapolation_figure_is_two_panels_a_row_within_1600_px():
     fig = figures.extrapolation_figure(pd.DataFrame(rows), [_fit(p) for p in pairs], [], (2.0, "paper: 60 s leg"))
     visible = [ax for ax in fig.axes if ax.get_visible()]
     assert [ax.get_title(loc="left") for ax in visible] == [f"regimes {p}" for p in
-                                                            ("0<->1", "0<->2", "1<->2", "1<->3", "2<->3")]
+                                                            ("0↔1", "0↔2", "1↔2", "1↔3", "2↔3")]
     assert fig.get_figwidth() * figures.DPI <= figures.MAX_WIDTH_PX
     import io
 
@@ -497,3 +500,5 @@ def test_labels_are_readable_with_units():
     assert labels.ordered([10, 1, 2, 1]) == [1, 2, 10] and labels.ordered(["b", "a", "b"]) == ["b", "a"]
     assert labels.value_text(3.0) == "3" and labels.value_text(0.25) == "0.25" and labels.value_text(True) == "True"
     assert not labels.is_numeric([True, 1]) and not labels.is_numeric([])
+    assert labels.is_integer_axis([1, np.int64(2)]) and not labels.is_integer_axis([120.0, 240.0])
+    assert not labels.is_integer_axis([True]) and not labels.is_integer_axis([None])
