@@ -61,7 +61,8 @@ DIGITS = {"": 3, "Pa": 2, "dB re main": 1, "count": 1}
 
 CAMPAIGN_CSS = """
 td.flag { background: #f8d7da; font-weight: 600; } td.scatter { color: #333; }
-td.na { color: #888; } td.failed { color: #a00; } table#summary th { vertical-align: bottom; }
+td.na { color: #888; } td.failed { color: #a00; }
+table#summary td { white-space: nowrap; } table#summary th { vertical-align: bottom; }
 """
 
 
@@ -123,7 +124,8 @@ def summary_html(cells: list[Cell], axes: list[str], entries: list[list[str]],
                  failed_groups: Sequence[tuple] = ()) -> tuple[str, list[Cell]]:
     """The summary table: groups as column pairs (value &plusmn; stated, seed scatter) when there are at
     most :data:`WIDE_GROUPS`, else groups as rows and the headline quantities as column pairs (with two group
-    axes, one of few values: the other's values as rows, a column pair per quantity and value of the first);
+    axes, one of few values: the other's values as rows, a column pair per quantity and value of the first,
+    when that makes at most 12 columns);
     no scatter column when no group has two seeds; ``failed_groups``: groups whose every point failed, shown
     as such. Returns the table and the cells it shows."""
     groups = _groups(cells, axes, failed_groups)
@@ -155,6 +157,8 @@ def summary_html(cells: list[Cell], axes: list[str], entries: list[list[str]],
         shown = [q for q in shown if split_quantity(q)[1] in ("", key, "up", "down")
                  and split_quantity(q)[0] in HEADLINE]
         small = _column_axis(groups, len(gaxes))
+        if small is not None and len(shown) * len(ordered([g[small] for g in groups])) * (2 if seeds else 1) > 12:
+            small = None  # too wide as blocks: a row per group
         if small is None:
             head = (f'<tr><th class="text" rowspan="2">{_e(group_head)}</th>'
                     + "".join(f"<th{span}>{_e(quantity_label(q))}</th>" for q in shown) + "</tr><tr>"

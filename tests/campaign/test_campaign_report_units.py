@@ -415,6 +415,20 @@ def test_integer_axis_as_numbers_categories_as_series_seeds_as_error_bars(tmp_pa
     assert by_plant["3"][4:6] == [f"{3 * 3.15:.2f}", f"{3 * math.sqrt(0.005):.2f}"]
 
 
+def test_summary_too_wide_as_blocks_is_a_row_per_group():
+    """2 heads x 6 durations, 4 headline quantities with seeds: blocks per head would be 16 columns (> 12),
+    so each group is a row and each quantity a column pair."""
+    quantities = ["theta_up[1<->2]", "theta_down[1<->2]", "width[1<->2]", "rms_error_pa"]
+    cells = [seed_cell((head, d), q, "", [1.0, 1.1], [0.01, 0.01]) for head in ("chamfered", "straight")
+             for d in (15.0, 30.0, 60.0, 120.0, 240.0, 480.0) for q in quantities]
+    entries = [["instrument.geometry"], ["trajectory[1].up_s", "trajectory[1].down_s"], ["seed"]]
+    table, shown = report.summary_html(cells, [e[0] for e in entries], entries)
+    rows = summary_rows(table)
+    assert rows[0][0] == "flue geometry, segment 1 legs, up = down (s)" and len(rows[0]) == 1 + 4
+    assert [r[0] for r in rows[2:4]] == ["chamfered, 15", "chamfered, 30"] and len(rows) == 2 + 12
+    assert len(shown) == len(cells)
+
+
 def test_a_campaign_without_seeds_says_the_scatter_is_not_estimated(tmp_path):
     out = _plants_campaign(tmp_path, seeds=(1,))
     r = _report(str(out), "-o", str(tmp_path / "p.html"))
