@@ -1,5 +1,9 @@
 """Wire protocol codec, the Python twin of ``firmware/src/protocol.c`` (``docs/wire-protocol.md``).
 
+The constants, payload lengths and ``struct`` formats between ``# <wire>`` and ``# </wire>`` are
+generated from :mod:`artmouth.firmware.wire_spec` (``python -m artmouth.firmware.wire_gen``), as are
+the firmware's ``wire_gen.h``/``wire_gen.c`` and the tables of the docs: edit the declaration, not them.
+
 A frame on the wire is ``COBS(raw) + b"\\x00"`` where ``raw = type u8 | seq u32 | payload |
 crc16 u16`` (little-endian; CRC-16/CCITT-FALSE over type, seq and payload). The firmware's
 replies set bit 7 of the request type and echo its sequence number.
@@ -16,8 +20,10 @@ import numpy as np
 
 from artmouth.errors import ArtmouthError
 
-PROTOCOL_VERSION = 4  #: 2: board streaming (STREAM, TARGETS, TELEMETRY); 3: law state of 11 values (S_K_HOLD);
-#: 4: 25 safety parameters (the armature governor of the flow-limit interlock)
+# <wire> generated from artmouth/firmware/wire_spec.py by python -m artmouth.firmware.wire_gen
+#: 2: board streaming (STREAM, TARGETS, TELEMETRY); 3: law state of 11 values (S_K_HOLD); 4: 25 safety parameters
+#: (the armature governor of the flow-limit interlock)
+PROTOCOL_VERSION = 4
 HEADER_LEN = 5
 CRC_LEN = 2
 PAYLOAD_MAX = 480
@@ -25,69 +31,199 @@ RAW_MAX = HEADER_LEN + PAYLOAD_MAX + CRC_LEN
 WIRE_MAX = RAW_MAX + RAW_MAX // 254 + 2
 
 # frame types
-HELLO, SETTINGS, SET_STATE, GET_STATE, EXCHANGE, HEARTBEAT, CLOSE, STOP = 0x01, 0x02, 0x03, 0x04, 0x10, 0x20, 0x30, 0x31
+HELLO = 0x01  #: host: BANNER, or ERROR `VERSION`
+BANNER = 0x81  #: fw: sent once at boot (seq 0) and in reply to HELLO
+SETTINGS = 0x02  #: host: SETTINGS_ACK
+SETTINGS_ACK = 0x82  #: fw
+SET_STATE = 0x03  #: host: STATE_SET_ACK, ERROR `NOT_CONFIGURED`
+STATE_SET_ACK = 0x83  #: fw
+GET_STATE = 0x04  #: host: STATE
+STATE = 0x84  #: fw
+EXCHANGE = 0x10  #: host: EXCHANGE_REPLY, ERROR `NOT_CONFIGURED`
+EXCHANGE_REPLY = 0x90  #: fw
+STREAM = 0x12  #: host: STREAM_ACK, ERROR `NOT_CONFIGURED` / `STREAM` (board mode)
+STREAM_ACK = 0x92  #: fw
+TARGETS = 0x11  #: host: TARGETS_ACK, ERROR `STREAM` (no stream) / `LENGTH`
+TARGETS_ACK = 0x91  #: fw
+TELEMETRY = 0xC0  #: fw: unsolicited, seq 0
+HEARTBEAT = 0x20  #: host: HEARTBEAT_ACK
+HEARTBEAT_ACK = 0xA0  #: fw
+CLOSE = 0x30  #: host: CLOSE_ACK; latches the fail-safe state
+CLOSE_ACK = 0xB0  #: fw
+STOP = 0x31  #: host: STOP_ACK; clean stop
+STOP_ACK = 0xB1  #: fw
+ERROR = 0xFF  #: fw
 REPLY_BIT = 0x80
-BANNER, SETTINGS_ACK, STATE_SET_ACK, STATE = 0x81, 0x82, 0x83, 0x84
-EXCHANGE_REPLY, HEARTBEAT_ACK, CLOSE_ACK, STOP_ACK, ERROR = 0x90, 0xA0, 0xB0, 0xB1, 0xFF
-TARGETS, STREAM, TARGETS_ACK, STREAM_ACK, TELEMETRY = 0x11, 0x12, 0x91, 0x92, 0xC0  # board streaming
-TYPE_NAMES = {HELLO: "hello", SETTINGS: "settings", SET_STATE: "set_state", GET_STATE: "get_state",
-              EXCHANGE: "exchange", HEARTBEAT: "heartbeat", CLOSE: "close", STOP: "stop",
-              BANNER: "banner", SETTINGS_ACK: "settings_ack", STATE_SET_ACK: "state_set_ack", STATE: "state",
-              EXCHANGE_REPLY: "exchange_reply", HEARTBEAT_ACK: "heartbeat_ack", CLOSE_ACK: "close_ack",
-              STOP_ACK: "stop_ack", ERROR: "error", TARGETS: "targets", STREAM: "stream",
-              TARGETS_ACK: "targets_ack", STREAM_ACK: "stream_ack", TELEMETRY: "telemetry"}
+TYPE_NAMES = {
+    HELLO: "hello",
+    BANNER: "banner",
+    SETTINGS: "settings",
+    SETTINGS_ACK: "settings_ack",
+    SET_STATE: "set_state",
+    STATE_SET_ACK: "state_set_ack",
+    GET_STATE: "get_state",
+    STATE: "state",
+    EXCHANGE: "exchange",
+    EXCHANGE_REPLY: "exchange_reply",
+    STREAM: "stream",
+    STREAM_ACK: "stream_ack",
+    TARGETS: "targets",
+    TARGETS_ACK: "targets_ack",
+    TELEMETRY: "telemetry",
+    HEARTBEAT: "heartbeat",
+    HEARTBEAT_ACK: "heartbeat_ack",
+    CLOSE: "close",
+    CLOSE_ACK: "close_ack",
+    STOP: "stop",
+    STOP_ACK: "stop_ack",
+    ERROR: "error",
+}
 
 # error codes (ERROR frames, SETTINGS_ACK.reason)
-E_OK, E_CRC, E_FRAMING, E_TOO_LONG, E_UNKNOWN_TYPE, E_LENGTH, E_NOT_CONFIGURED, E_VERSION, E_LINK_LOST, \
-    E_SETTINGS_HASH, E_SETTINGS_INVALID, E_BUFFER, E_STREAM = range(13)
-ERROR_NAMES = ("ok", "CRC mismatch", "bad framing (COBS or too short)", "frame too long", "unknown frame type",
-               "wrong payload length", "not configured", "protocol version mismatch", "link lost",
-               "settings hash mismatch", "settings invalid", "buffer too small",
-               "stream refused (decimation or prefill out of range, or targets while not streaming)")
+E_OK = 0  #: no error
+E_CRC = 1  #: CRC mismatch
+E_FRAMING = 2  #: invalid COBS, or shorter than a header and its CRC
+E_TOO_LONG = 3  #: no delimiter within the longest frame
+E_UNKNOWN_TYPE = 4  #: a type this firmware does not know
+E_LENGTH = 5  #: payload length wrong for its type (detail: length received)
+E_NOT_CONFIGURED = 6  #: EXCHANGE, SET_STATE or STREAM before accepted settings (or after STOP)
+E_VERSION = 7  #: HELLO with another protocol version (detail: the firmware's)
+E_LINK_LOST = 8  #: unsolicited, once, when the watchdog trips (detail: the fault code)
+E_SETTINGS_HASH = 9  #: (SETTINGS_ACK reason) the carried hash is not the computed one
+E_SETTINGS_INVALID = 10  #: (SETTINGS_ACK reason) parameters out of range or not finite
+E_BUFFER = 11  #: an output buffer is too small (the C codec API only, never on the wire)
+#: STREAM with a decimation outside 1..1000 or a prefill outside 1..capacity (detail: the decimation); TARGETS while
+#: no stream runs
+E_STREAM = 12
+ERROR_NAMES = (
+    "ok",
+    "CRC mismatch",
+    "bad framing (COBS or too short)",
+    "frame too long",
+    "unknown frame type",
+    "wrong payload length",
+    "not configured",
+    "protocol version mismatch",
+    "link lost",
+    "settings hash mismatch",
+    "settings invalid",
+    "buffer too small",
+    "stream refused (decimation or prefill out of range, or targets while not streaming)",
+)
 
-# status flags of the firmware (control.h)
-ST_CONFIGURED, ST_RUNNING, ST_FAULT, ST_CLOSED, ST_LINK_LOST, ST_CEILING, ST_SEQ_GAP, ST_UNDERRUN, ST_STREAMING = \
-    (1 << i for i in range(9))
+# status flags
+ST_CONFIGURED = 1 << 0  #: settings accepted
+ST_RUNNING = 1 << 1  #: the controller computed this command
+ST_FAULT = 1 << 2  #: a trip is latched (the fault code says which)
+ST_CLOSED = 1 << 3  #: the host's close is latched
+ST_LINK_LOST = 1 << 4  #: the link watchdog tripped
+ST_CEILING = 1 << 5  #: the flow-limit interlock (its governor) cut the command
+ST_SEQ_GAP = 1 << 6  #: a sequence number was skipped since the last reply
+ST_UNDERRUN = 1 << 7  #: board streaming: this entry found the ring empty (last setpoints held)
+ST_STREAMING = 1 << 8  #: board streaming: the timer's periods consume the ring
 
-# fault codes: the kernel's FAULT_* and the link watchdog
-FAULT_NAMES = ("none", "overpressure", "pressure rate", "sensor reading not a number", "sensor reading stuck",
-               "sensor at full scale", "link lost", "target stream ran out (ring underrun)")
-FAULT_LINK_LOST, FAULT_UNDERRUN = 6, 7
+# fault codes: the kernel's FAULT_* and the link's
+FAULT_NONE = 0
+FAULT_OVERPRESSURE = 1
+FAULT_RATE = 2
+FAULT_NAN = 3
+FAULT_STUCK = 4
+FAULT_SATURATION = 5
+FAULT_LINK_LOST = 6
+FAULT_UNDERRUN = 7
+FAULT_NAMES = (
+    "none",
+    "overpressure",
+    "pressure rate",
+    "sensor reading not a number",
+    "sensor reading stuck",
+    "sensor at full scale",
+    "link lost",
+    "target stream ran out (ring underrun)",
+)
 
-N_LAW = 33
+N_LAW = 33  #: the P_ slots of artmouth.kernels.law
+N_LAW_STATE = 11  #: the S_ slots of artmouth.kernels.law
 N_SAFETY = 25
-N_LAW_STATE = 11  #: the S_* slots of artmouth.kernels.law
-#: the safety layer's parameters, in the order of ``am_safety_params`` (firmware/src/safety.h)
-SAFETY_FIELDS = ("enabled", "p_max_pa", "rate_max_pa_s", "lead_s", "a_p", "a_r", "a_rs", "rate_hz", "stuck_n",
-                 "stuck_v", "sens_fs_pa", "sens_lsb_pa", "noise_expected", "safe_cmd_v", "ctrl_umax_v",
-                 "dac_lsb_v", "dac_range_v", "link_timeout", "gov_omega_lo", "gov_omega_hi",
-                 "gov_xi_lo", "gov_xi_hi", "play_min_v", "play_max_v", "gov_initial_v")
-assert len(SAFETY_FIELDS) == N_SAFETY
+#: the safety layer's parameters, in the order of ``am_safety_params`` (firmware/src/slots_gen.h)
+SAFETY_FIELDS = (
+    "enabled",
+    "p_max_pa",
+    "rate_max_pa_s",
+    "lead_s",
+    "a_p",
+    "a_r",
+    "a_rs",
+    "rate_hz",
+    "stuck_n",
+    "stuck_v",
+    "sens_fs_pa",
+    "sens_lsb_pa",
+    "noise_expected",
+    "safe_cmd_v",
+    "ctrl_umax_v",
+    "dac_lsb_v",
+    "dac_range_v",
+    "link_timeout",
+    "gov_omega_lo",
+    "gov_omega_hi",
+    "gov_xi_lo",
+    "gov_xi_hi",
+    "play_min_v",
+    "play_max_v",
+    "gov_initial_v",
+)
 
-LEN_BANNER = 2 + 3 + 1 + 16 + 16 + 2 + 1 + 1
-LEN_SETTINGS = 4 + 8 * (N_LAW + N_SAFETY) + 4
-LEN_LAW_STATE = 8 * N_LAW_STATE
-LEN_STATE = LEN_LAW_STATE + 8 * 8 + 4 + 4 + 1 + 1 + 2
+# payloads: lengths (bytes), struct formats; the repeated entries as numpy dtypes
+LEN_HELLO = 2
+_HELLO = struct.Struct("<H")
+LEN_BANNER = 42
+_BANNER = struct.Struct("<H3Bx16s16sH2B")
+LEN_SETTINGS = 472
+_SETTINGS = struct.Struct("<2B2x58dI")
+LEN_SETTINGS_ACK = 6
+_SETTINGS_ACK = struct.Struct("<I2B")
+LEN_LAW_STATE = 88
+_LAW_STATE = struct.Struct("<11d")
+LEN_STATE = 164
+_STATE = struct.Struct("<19d2I2BH")
+LEN_EXCHANGE = 32
 _EXCHANGE = struct.Struct("<4d")
-_REPLY = struct.Struct("<3dHB")
-_BANNER = struct.Struct("<H3BB16s16sHBB")
-_HEARTBEAT_ACK = struct.Struct("<HBBIII")
-_STATUS = struct.Struct("<HB")
-_ERROR = struct.Struct("<BBH")
-_SETTINGS_ACK = struct.Struct("<IBB")
-_STATE = struct.Struct(f"<{N_LAW_STATE}d8dIIBBH")
-assert _BANNER.size == LEN_BANNER and _STATE.size == LEN_STATE
-_STREAM = struct.Struct("<HH")
-_STREAM_ACK = struct.Struct("<HHHBB")
+LEN_EXCHANGE_REPLY = 27
+_EXCHANGE_REPLY = struct.Struct("<3dHB")
+LEN_STREAM = 4
+_STREAM = struct.Struct("<2H")
+LEN_STREAM_ACK = 8
+_STREAM_ACK = struct.Struct("<3HBx")
+LEN_TARGETS_HDR = 8
 _TARGETS_HDR = struct.Struct("<IB3x")
-TARGET_ENTRY = np.dtype([("target_pa", "<f4"), ("excitation_v", "<f4"), ("ceiling_v", "<f4")])
-TARGETS_MAX = (PAYLOAD_MAX - _TARGETS_HDR.size) // TARGET_ENTRY.itemsize  # 39
-_TARGETS_ACK = struct.Struct("<IIHBBHI")
+TARGET_ENTRY = np.dtype([  # 12 bytes
+    ("target_pa", "<f4"),
+    ("excitation_v", "<f4"),
+    ("ceiling_v", "<f4"),
+])
+LEN_TARGETS_ACK = 18
+_TARGETS_ACK = struct.Struct("<2IH2BHI")
+LEN_TELEMETRY_HDR = 8
 _TELEMETRY_HDR = struct.Struct("<IBxH")
-TELEMETRY_SAMPLE = np.dtype([("target_pa", "<f4"), ("measured_pa", "<f4"), ("command_v", "<f4"), ("k_hat", "<f4"),
-                             ("ki", "<f4"), ("status", "<u2"), ("fault", "u1")])
-TELEMETRY_MAX = (PAYLOAD_MAX - _TELEMETRY_HDR.size) // TELEMETRY_SAMPLE.itemsize  # 20
-assert TARGET_ENTRY.itemsize == 12 and TELEMETRY_SAMPLE.itemsize == 23 and _TARGETS_ACK.size == 18
+TELEMETRY_SAMPLE = np.dtype([  # 23 bytes
+    ("target_pa", "<f4"),
+    ("measured_pa", "<f4"),
+    ("command_v", "<f4"),
+    ("k_hat", "<f4"),
+    ("ki", "<f4"),
+    ("status", "<u2"),
+    ("fault", "u1"),
+])
+LEN_HEARTBEAT_ACK = 16
+_HEARTBEAT_ACK = struct.Struct("<HBx3I")
+LEN_STATUS = 3
+_STATUS = struct.Struct("<HB")
+LEN_ERROR = 4
+_ERROR = struct.Struct("<2BH")
+TARGETS_MAX = (PAYLOAD_MAX - LEN_TARGETS_HDR) // TARGET_ENTRY.itemsize  # 39
+TELEMETRY_MAX = (PAYLOAD_MAX - LEN_TELEMETRY_HDR) // TELEMETRY_SAMPLE.itemsize  # 20
+# </wire>
 
 
 class WireError(ArtmouthError):
@@ -201,22 +337,22 @@ class Banner:
 
 
 def encode_hello(version: int = PROTOCOL_VERSION) -> bytes:
-    return struct.pack("<H", version)
+    return _HELLO.pack(version)
 
 
 def decode_hello(payload: bytes) -> int:
-    _check_len(payload, 2, HELLO)
-    return struct.unpack("<H", payload)[0]
+    _check_len(payload, LEN_HELLO, HELLO)
+    return int(_HELLO.unpack(payload)[0])
 
 
 def encode_banner(b: Banner) -> bytes:
-    return _BANNER.pack(b.protocol_version, *b.firmware_version, 0, b.build_id.encode().ljust(16, b"\0")[:16],
+    return _BANNER.pack(b.protocol_version, *b.firmware_version, b.build_id.encode().ljust(16, b"\0")[:16],
                         b.board.encode().ljust(16, b"\0")[:16], b.max_payload, b.n_law, b.n_safety)
 
 
 def decode_banner(payload: bytes) -> Banner:
     _check_len(payload, LEN_BANNER, BANNER)
-    v, a, b, c, _, bid, board, mp, nl, ns = _BANNER.unpack(payload)
+    v, a, b, c, bid, board, mp, nl, ns = _BANNER.unpack(payload)
     return Banner(v, (a, b, c), bid.rstrip(b"\0").decode(errors="replace"),
                   board.rstrip(b"\0").decode(errors="replace"), mp, nl, ns)
 
@@ -260,7 +396,7 @@ def encode_settings_ack(hash_: int, accepted: bool, reason: int) -> bytes:
 
 
 def decode_settings_ack(payload: bytes) -> tuple[int, bool, int]:
-    _check_len(payload, _SETTINGS_ACK.size, SETTINGS_ACK)
+    _check_len(payload, LEN_SETTINGS_ACK, SETTINGS_ACK)
     h, ok, reason = _SETTINGS_ACK.unpack(payload)
     return h, bool(ok), reason
 
@@ -309,12 +445,12 @@ class Reply:
 
 
 def encode_exchange_reply(r: Reply) -> bytes:
-    return _REPLY.pack(r.command_v, r.k_hat, r.ki, r.status, r.fault)
+    return _EXCHANGE_REPLY.pack(r.command_v, r.k_hat, r.ki, r.status, r.fault)
 
 
 def decode_exchange_reply(payload: bytes) -> Reply:
-    _check_len(payload, _REPLY.size, EXCHANGE_REPLY)
-    return Reply(*_REPLY.unpack(payload))
+    _check_len(payload, LEN_EXCHANGE_REPLY, EXCHANGE_REPLY)
+    return Reply(*_EXCHANGE_REPLY.unpack(payload))
 
 
 # ------------------------------------------------------------------ board streaming
@@ -328,12 +464,12 @@ def decode_stream(payload: bytes) -> tuple[int, int]:
 
 
 def encode_stream_ack(decimation: int, prefill: int, capacity: int, per_frame: int) -> bytes:
-    return _STREAM_ACK.pack(decimation, prefill, capacity, per_frame, 0)
+    return _STREAM_ACK.pack(decimation, prefill, capacity, per_frame)
 
 
 def decode_stream_ack(payload: bytes) -> dict:
     _check_len(payload, _STREAM_ACK.size, STREAM_ACK)
-    d, p, c, f, _ = _STREAM_ACK.unpack(payload)
+    d, p, c, f = _STREAM_ACK.unpack(payload)
     return {"decimation": d, "prefill": p, "capacity": c, "per_frame": f}
 
 
@@ -391,12 +527,12 @@ def decode_telemetry(payload: bytes) -> tuple[int, np.ndarray, int]:
 
 
 def encode_heartbeat_ack(status: int, fault: int, frames_ok: int, frames_bad: int, periods: int) -> bytes:
-    return _HEARTBEAT_ACK.pack(status, fault, 0, frames_ok, frames_bad, periods)
+    return _HEARTBEAT_ACK.pack(status, fault, frames_ok, frames_bad, periods)
 
 
 def decode_heartbeat_ack(payload: bytes) -> dict:
     _check_len(payload, _HEARTBEAT_ACK.size, HEARTBEAT_ACK)
-    st, fault, _, ok, bad, periods = _HEARTBEAT_ACK.unpack(payload)
+    st, fault, ok, bad, periods = _HEARTBEAT_ACK.unpack(payload)
     return {"status": st, "fault": fault, "frames_ok": ok, "frames_bad": bad, "periods": periods}
 
 

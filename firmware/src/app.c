@@ -1,6 +1,7 @@
 #include "app.h"
 
 _Static_assert(AM_LEN_LAW_STATE == 8 * AM_LAW_N_STATE, "SET_STATE/STATE carry the whole law state");
+_Static_assert(AM_OFF_STATE_INDEX == AM_OFF_STATE_PF + 8 * 8, "STATE: the safety layer's 8 float64, contiguous");
 
 static void copy_str(char *dst, const char *src, int n)
 {
@@ -47,9 +48,9 @@ static void send(am_app *a, uint8_t type, uint32_t seq, const uint8_t *payload, 
 static void send_error(am_app *a, uint8_t code, uint8_t ref_type, uint32_t seq, uint16_t detail)
 {
     uint8_t b[AM_LEN_ERROR];
-    b[0] = code;
-    b[1] = ref_type;
-    am_put_u16(b + 2, detail);
+    b[AM_OFF_ERROR_CODE] = code;
+    b[AM_OFF_ERROR_REF_TYPE] = ref_type;
+    am_put_u16(b + AM_OFF_ERROR_DETAIL, detail);
     send(a, AM_T_ERROR, seq, b, sizeof b);
 }
 
@@ -82,8 +83,8 @@ static uint16_t status16(am_app *a)
 static void send_status(am_app *a, uint8_t type, uint32_t seq)
 {
     uint8_t b[AM_LEN_STATUS];
-    am_put_u16(b, status16(a));
-    b[2] = (uint8_t)a->ctrl.safety_state.fault;
+    am_put_u16(b + AM_OFF_STATUS_STATUS, status16(a));
+    b[AM_OFF_STATUS_FAULT] = (uint8_t)a->ctrl.safety_state.fault;
     send(a, type, seq, b, sizeof b);
 }
 
@@ -93,17 +94,16 @@ static void send_state(am_app *a, uint32_t seq)
     const double *ls = (const double *)&a->ctrl.law_state;
     const am_safety_state *s = &a->ctrl.safety_state;
     for (int i = 0; i < AM_LAW_N_STATE; i++)
-        am_put_f64(b + 8 * i, ls[i]);
+        am_put_f64(b + AM_OFF_STATE_LAW_STATE + 8 * i, ls[i]);
     const double sd[8] = {s->pf, s->rate, s->rate_slow, s->stuck_count, s->stuck_last, s->stuck_cmd,
                           s->last_cmd, s->fault_value};
-    uint8_t *t = b + AM_LEN_LAW_STATE;
     for (int i = 0; i < 8; i++)
-        am_put_f64(t + 8 * i, sd[i]);
-    am_put_u32(t + 64, s->index);
-    am_put_u32(t + 68, s->fault_index);
-    t[72] = (uint8_t)s->fault;
-    t[73] = (uint8_t)s->closed;
-    am_put_u16(t + 74, status16(a));
+        am_put_f64(b + AM_OFF_STATE_PF + 8 * i, sd[i]);
+    am_put_u32(b + AM_OFF_STATE_INDEX, s->index);
+    am_put_u32(b + AM_OFF_STATE_FAULT_INDEX, s->fault_index);
+    b[AM_OFF_STATE_FAULT] = (uint8_t)s->fault;
+    b[AM_OFF_STATE_CLOSED] = (uint8_t)s->closed;
+    am_put_u16(b + AM_OFF_STATE_STATUS, status16(a));
     send(a, AM_T_STATE, seq, b, sizeof b);
 }
 
@@ -125,7 +125,7 @@ static void reply_exchange(am_app *a, uint32_t seq)
 static void stream_start(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p)
 {
     am_stream *s = &a->stream;
-    uint16_t dec = am_get_u16(p), prefill = am_get_u16(p + 2);
+    uint16_t dec = am_get_u16(p + AM_OFF_STREAM_DECIMATION), prefill = am_get_u16(p + AM_OFF_STREAM_PREFILL);
     if (a->lockstep || !a->ctrl.configured) {
         send_error(a, AM_E_NOT_CONFIGURED, type, seq, 0);
         return;
@@ -149,11 +149,11 @@ static void stream_start(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p
     s->tm_ready = 0;
     s->state = AM_STREAM_ARMED;
     uint8_t b[AM_LEN_STREAM_ACK];
-    am_put_u16(b, dec);
-    am_put_u16(b + 2, prefill);
-    am_put_u16(b + 4, (uint16_t)AM_RING_ENTRIES);
-    b[6] = (uint8_t)AM_TM_PER_FRAME;
-    b[7] = 0;
+    am_put_u16(b + AM_OFF_STREAM_ACK_DECIMATION, dec);
+    am_put_u16(b + AM_OFF_STREAM_ACK_PREFILL, prefill);
+    am_put_u16(b + AM_OFF_STREAM_ACK_CAPACITY, (uint16_t)AM_RING_ENTRIES);
+    b[AM_OFF_STREAM_ACK_PER_FRAME] = (uint8_t)AM_TM_PER_FRAME;
+    b[AM_OFF_STREAM_ACK_RESERVED] = 0;
     send(a, AM_T_STREAM_ACK, seq, b, sizeof b);
 }
 
@@ -172,8 +172,8 @@ static uint32_t stream_next(const am_stream *s)
 static void stream_targets(am_app *a, uint32_t seq, const uint8_t *p)
 {
     am_stream *s = &a->stream;
-    uint32_t first = am_get_u32(p);
-    uint32_t n = p[4], accepted = 0;
+    uint32_t first = am_get_u32(p + AM_OFF_TARGETS_HDR_FIRST);
+    uint32_t n = p[AM_OFF_TARGETS_HDR_N], accepted = 0;
     for (uint32_t i = 0; i < n; i++) {
         uint32_t e = first + i;
         if (e - s->head >= AM_RING_ENTRIES) /* already run (late), or beyond the ring */
@@ -262,10 +262,10 @@ void am_app_poll(am_app *a)
         return;
     const am_tm_block *b = &s->tm[r - 1];
     uint8_t *p = a->payload; /* not in use outside a frame's handling */
-    am_put_u32(p, b->first);
-    p[4] = (uint8_t)b->n;
-    p[5] = 0;
-    am_put_u16(p + 6, (uint16_t)s->underruns);
+    am_put_u32(p + AM_OFF_TELEMETRY_HDR_FIRST, b->first);
+    p[AM_OFF_TELEMETRY_HDR_N] = (uint8_t)b->n;
+    p[AM_OFF_TELEMETRY_HDR_RESERVED] = 0;
+    am_put_u16(p + AM_OFF_TELEMETRY_HDR_UNDERRUNS, (uint16_t)s->underruns);
     for (uint32_t i = 0; i < b->n; i++)
         am_encode_telemetry_sample(&b->samples[i], p + AM_TELEMETRY_HDR + AM_TELEMETRY_SAMPLE * i);
     size_t n = AM_TELEMETRY_HDR + AM_TELEMETRY_SAMPLE * b->n;
@@ -288,7 +288,7 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
     case AM_T_HELLO:
         if (!expect_len(a, type, seq, n, AM_LEN_HELLO))
             return;
-        if (am_get_u16(p) != AM_PROTOCOL_VERSION) {
+        if (am_get_u16(p + AM_OFF_HELLO_PROTOCOL_VERSION) != AM_PROTOCOL_VERSION) {
             send_error(a, AM_E_VERSION, type, seq, AM_PROTOCOL_VERSION);
             return;
         }
@@ -307,9 +307,9 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
             a->stream.state = AM_STREAM_OFF; /* new settings end a stream: the host sends STREAM again */
         }
         uint8_t b[AM_LEN_SETTINGS_ACK];
-        am_put_u32(b, hash);
-        b[4] = rc == AM_E_OK;
-        b[5] = (uint8_t)rc;
+        am_put_u32(b + AM_OFF_SETTINGS_ACK_HASH, hash);
+        b[AM_OFF_SETTINGS_ACK_ACCEPTED] = rc == AM_E_OK;
+        b[AM_OFF_SETTINGS_ACK_REASON] = (uint8_t)rc;
         send(a, AM_T_SETTINGS_ACK, seq, b, sizeof b);
         return;
     }
@@ -321,7 +321,7 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
             return;
         }
         for (int i = 0; i < AM_LAW_N_STATE; i++)
-            ((double *)&c->law_state)[i] = am_get_f64(p + 8 * i);
+            ((double *)&c->law_state)[i] = am_get_f64(p + AM_OFF_LAW_STATE_LAW_STATE + 8 * i);
         /* the host started the plant at an equilibrium: the armature rests at the controller's command */
         am_governor_settle(&c->governor, c->law_state.u_pi, c->safety.play_max_v);
         send_status(a, AM_T_STATE_SET_ACK, seq);
@@ -353,8 +353,8 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
         stream_start(a, type, seq, p);
         return;
     case AM_T_TARGETS:
-        if (n < AM_TARGETS_HDR || p[4] < 1 || p[4] > AM_TARGETS_MAX ||
-            n != AM_TARGETS_HDR + (size_t)p[4] * AM_TARGET_ENTRY) {
+        if (n < AM_TARGETS_HDR || p[AM_OFF_TARGETS_HDR_N] < 1 || p[AM_OFF_TARGETS_HDR_N] > AM_TARGETS_MAX ||
+            n != AM_TARGETS_HDR + (size_t)p[AM_OFF_TARGETS_HDR_N] * AM_TARGET_ENTRY) {
             send_error(a, AM_E_LENGTH, type, seq, (uint16_t)n);
             return;
         }
@@ -368,12 +368,12 @@ static void handle(am_app *a, uint8_t type, uint32_t seq, const uint8_t *p, size
         if (!expect_len(a, type, seq, n, 0))
             return;
         uint8_t b[AM_LEN_HEARTBEAT_ACK];
-        am_put_u16(b, status16(a));
-        b[2] = (uint8_t)c->safety_state.fault;
-        b[3] = 0;
-        am_put_u32(b + 4, a->frames_ok);
-        am_put_u32(b + 8, a->frames_bad);
-        am_put_u32(b + 12, c->safety_state.index);
+        am_put_u16(b + AM_OFF_HEARTBEAT_ACK_STATUS, status16(a));
+        b[AM_OFF_HEARTBEAT_ACK_FAULT] = (uint8_t)c->safety_state.fault;
+        b[AM_OFF_HEARTBEAT_ACK_RESERVED] = 0;
+        am_put_u32(b + AM_OFF_HEARTBEAT_ACK_FRAMES_OK, a->frames_ok);
+        am_put_u32(b + AM_OFF_HEARTBEAT_ACK_FRAMES_BAD, a->frames_bad);
+        am_put_u32(b + AM_OFF_HEARTBEAT_ACK_PERIODS, c->safety_state.index);
         send(a, AM_T_HEARTBEAT_ACK, seq, b, sizeof b);
         return;
     }

@@ -30,18 +30,7 @@ typedef struct {
     uint32_t status;     /* AM_STATUS_* flags */
 } am_control_out;
 
-/* status flags (the exchange reply's status field) */
-enum {
-    AM_STATUS_CONFIGURED = 1u << 0, /* settings accepted */
-    AM_STATUS_RUNNING = 1u << 1,    /* the controller computed this command */
-    AM_STATUS_FAULT = 1u << 2,      /* a trip is latched (fault code says which) */
-    AM_STATUS_CLOSED = 1u << 3,     /* the host's close is latched */
-    AM_STATUS_LINK_LOST = 1u << 4,  /* the link watchdog tripped */
-    AM_STATUS_CEILING = 1u << 5,    /* the flow-limit interlock (its governor) cut the command */
-    AM_STATUS_SEQ_GAP = 1u << 6,    /* a sequence number was skipped since the last reply */
-    AM_STATUS_UNDERRUN = 1u << 7,   /* board streaming: this entry found the ring empty (last setpoints held) */
-    AM_STATUS_STREAMING = 1u << 8,  /* board streaming: the timer's periods consume the ring */
-};
+/* status flags (the exchange reply's status field): AM_STATUS_* in wire_gen.h */
 
 /* Load parameters (returns 0 when invalid: nothing changes) and reset law and safety state. */
 int am_control_configure(am_control *c, const am_law_params *law, const am_safety_params *safety);

@@ -240,154 +240,32 @@ float am_get_f32(const uint8_t *b)
     return v;
 }
 
-void am_encode_target_entry(const am_target_entry *e, uint8_t *b)
-{
-    am_put_f32(b, e->target_pa);
-    am_put_f32(b + 4, e->excitation_v);
-    am_put_f32(b + 8, e->ceiling_v);
-}
-
-void am_decode_target_entry(const uint8_t *b, am_target_entry *e)
-{
-    e->target_pa = am_get_f32(b);
-    e->excitation_v = am_get_f32(b + 4);
-    e->ceiling_v = am_get_f32(b + 8);
-}
-
-void am_encode_telemetry_sample(const am_telemetry_sample *t, uint8_t *b)
-{
-    am_put_f32(b, t->target_pa);
-    am_put_f32(b + 4, t->measured_pa);
-    am_put_f32(b + 8, t->command_v);
-    am_put_f32(b + 12, t->k_hat);
-    am_put_f32(b + 16, t->ki);
-    am_put_u16(b + 20, t->status);
-    b[22] = t->fault;
-}
-
-void am_decode_telemetry_sample(const uint8_t *b, am_telemetry_sample *t)
-{
-    t->target_pa = am_get_f32(b);
-    t->measured_pa = am_get_f32(b + 4);
-    t->command_v = am_get_f32(b + 8);
-    t->k_hat = am_get_f32(b + 12);
-    t->ki = am_get_f32(b + 16);
-    t->status = am_get_u16(b + 20);
-    t->fault = b[22];
-}
-
-void am_encode_targets_ack(const am_targets_ack *a, uint8_t *b)
-{
-    am_put_u32(b, a->next);
-    am_put_u32(b + 4, a->head);
-    am_put_u16(b + 8, a->free);
-    b[10] = a->accepted;
-    b[11] = a->fault;
-    am_put_u16(b + 12, a->status);
-    am_put_u32(b + 14, a->underruns);
-}
-
-void am_decode_targets_ack(const uint8_t *b, am_targets_ack *a)
-{
-    a->next = am_get_u32(b);
-    a->head = am_get_u32(b + 4);
-    a->free = am_get_u16(b + 8);
-    a->accepted = b[10];
-    a->fault = b[11];
-    a->status = am_get_u16(b + 12);
-    a->underruns = am_get_u32(b + 14);
-}
-
-void am_encode_exchange(const am_exchange *x, uint8_t *b)
-{
-    am_put_f64(b, x->target_pa);
-    am_put_f64(b + 8, x->measured_pa);
-    am_put_f64(b + 16, x->excitation_v);
-    am_put_f64(b + 24, x->ceiling_v);
-}
-
-void am_decode_exchange(const uint8_t *b, am_exchange *x)
-{
-    x->target_pa = am_get_f64(b);
-    x->measured_pa = am_get_f64(b + 8);
-    x->excitation_v = am_get_f64(b + 16);
-    x->ceiling_v = am_get_f64(b + 24);
-}
-
-void am_encode_exchange_reply(const am_exchange_reply *r, uint8_t *b)
-{
-    am_put_f64(b, r->command_v);
-    am_put_f64(b + 8, r->k_hat);
-    am_put_f64(b + 16, r->ki);
-    am_put_u16(b + 24, r->status);
-    b[26] = r->fault;
-}
-
-void am_decode_exchange_reply(const uint8_t *b, am_exchange_reply *r)
-{
-    r->command_v = am_get_f64(b);
-    r->k_hat = am_get_f64(b + 8);
-    r->ki = am_get_f64(b + 16);
-    r->status = am_get_u16(b + 24);
-    r->fault = b[26];
-}
-
-void am_encode_banner(const am_banner *x, uint8_t *b)
-{
-    am_put_u16(b, x->protocol_version);
-    b[2] = x->fw_major;
-    b[3] = x->fw_minor;
-    b[4] = x->fw_patch;
-    b[5] = 0;
-    for (int i = 0; i < AM_BUILD_ID_LEN; i++)
-        b[6 + i] = (uint8_t)x->build_id[i];
-    for (int i = 0; i < AM_BOARD_LEN; i++)
-        b[6 + AM_BUILD_ID_LEN + i] = (uint8_t)x->board[i];
-    uint8_t *t = b + 6 + AM_BUILD_ID_LEN + AM_BOARD_LEN;
-    am_put_u16(t, x->max_payload);
-    t[2] = x->n_law;
-    t[3] = x->n_safety;
-}
-
-void am_decode_banner(const uint8_t *b, am_banner *x)
-{
-    x->protocol_version = am_get_u16(b);
-    x->fw_major = b[2];
-    x->fw_minor = b[3];
-    x->fw_patch = b[4];
-    for (int i = 0; i < AM_BUILD_ID_LEN; i++)
-        x->build_id[i] = (char)b[6 + i];
-    for (int i = 0; i < AM_BOARD_LEN; i++)
-        x->board[i] = (char)b[6 + AM_BUILD_ID_LEN + i];
-    const uint8_t *t = b + 6 + AM_BUILD_ID_LEN + AM_BOARD_LEN;
-    x->max_payload = am_get_u16(t);
-    x->n_law = t[2];
-    x->n_safety = t[3];
-}
-
 #define AM_N_SETTINGS (AM_SETTINGS_N_LAW + AM_SETTINGS_N_SAFETY)
+_Static_assert(AM_OFF_SETTINGS_SAFETY == AM_OFF_SETTINGS_LAW + 8 * AM_SETTINGS_N_LAW &&
+                   AM_OFF_SETTINGS_HASH == AM_OFF_SETTINGS_LAW + 8 * AM_N_SETTINGS,
+               "the settings hash covers the law and safety bytes, contiguous");
 
 void am_encode_settings(const double *law, const double *safety, uint8_t *b)
 {
-    b[0] = AM_SETTINGS_N_LAW;
-    b[1] = AM_SETTINGS_N_SAFETY;
-    b[2] = b[3] = 0;
+    b[AM_OFF_SETTINGS_N_LAW] = AM_SETTINGS_N_LAW;
+    b[AM_OFF_SETTINGS_N_SAFETY] = AM_SETTINGS_N_SAFETY;
+    b[AM_OFF_SETTINGS_RESERVED] = b[AM_OFF_SETTINGS_RESERVED + 1] = 0;
     for (int i = 0; i < AM_SETTINGS_N_LAW; i++)
-        am_put_f64(b + 4 + 8 * i, law[i]);
+        am_put_f64(b + AM_OFF_SETTINGS_LAW + 8 * i, law[i]);
     for (int i = 0; i < AM_SETTINGS_N_SAFETY; i++)
-        am_put_f64(b + 4 + 8 * (AM_SETTINGS_N_LAW + i), safety[i]);
-    am_put_u32(b + 4 + 8 * AM_N_SETTINGS, am_crc32(b + 4, 8 * AM_N_SETTINGS));
+        am_put_f64(b + AM_OFF_SETTINGS_SAFETY + 8 * i, safety[i]);
+    am_put_u32(b + AM_OFF_SETTINGS_HASH, am_crc32(b + AM_OFF_SETTINGS_LAW, 8 * AM_N_SETTINGS));
 }
 
 int am_decode_settings(const uint8_t *b, double *law, double *safety, uint32_t *hash)
 {
     *hash = 0;
-    if (b[0] != AM_SETTINGS_N_LAW || b[1] != AM_SETTINGS_N_SAFETY)
+    if (b[AM_OFF_SETTINGS_N_LAW] != AM_SETTINGS_N_LAW || b[AM_OFF_SETTINGS_N_SAFETY] != AM_SETTINGS_N_SAFETY)
         return AM_E_LENGTH;
-    *hash = am_crc32(b + 4, 8 * AM_N_SETTINGS);
+    *hash = am_crc32(b + AM_OFF_SETTINGS_LAW, 8 * AM_N_SETTINGS);
     for (int i = 0; i < AM_SETTINGS_N_LAW; i++)
-        law[i] = am_get_f64(b + 4 + 8 * i);
+        law[i] = am_get_f64(b + AM_OFF_SETTINGS_LAW + 8 * i);
     for (int i = 0; i < AM_SETTINGS_N_SAFETY; i++)
-        safety[i] = am_get_f64(b + 4 + 8 * (AM_SETTINGS_N_LAW + i));
-    return *hash == am_get_u32(b + 4 + 8 * AM_N_SETTINGS) ? AM_E_OK : AM_E_SETTINGS_HASH;
+        safety[i] = am_get_f64(b + AM_OFF_SETTINGS_SAFETY + 8 * i);
+    return *hash == am_get_u32(b + AM_OFF_SETTINGS_HASH) ? AM_E_OK : AM_E_SETTINGS_HASH;
 }

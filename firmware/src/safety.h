@@ -11,56 +11,16 @@
  * After a trip or a close, the command is the fail-safe command (the DAC's most negative
  * code, -10 V: the amplifier's minimum current, the valve closed at any supply pressure).
  *
- * am_safety_params: 25 float64 in this order (the settings frame carries them as-is).
+ * am_safety_params: float64 in the declared order (artmouth/firmware/wire_spec.py SAFETY, generated into
+ * slots_gen.h; the settings frame carries them as-is).
  */
 #ifndef AM_SAFETY_H
 #define AM_SAFETY_H
 
 #include <stdint.h>
 
-#define AM_SAFETY_N_PARAMS 25
-
-typedef struct {
-    double enabled;         /*  0 Q_SAFE_ON: 1 = interlocks active */
-    double p_max_pa;        /*  1 Q_SAFE_PMAX */
-    double rate_max_pa_s;   /*  2 Q_SAFE_RATE */
-    double lead_s;          /*  3 Q_SAFE_LEAD */
-    double a_p;             /*  4 Q_SAFE_A_P: one-pole coefficient, 0.2 ms */
-    double a_r;             /*  5 Q_SAFE_A_R: 0.5 ms */
-    double a_rs;            /*  6 Q_SAFE_A_RS: 10 ms */
-    double rate_hz;         /*  7 Q_RATE_HZ */
-    double stuck_n;         /*  8 Q_STUCK_N (periods) */
-    double stuck_v;         /*  9 Q_STUCK_V (V) */
-    double sens_fs_pa;      /* 10 Q_SENS_FS */
-    double sens_lsb_pa;     /* 11 Q_SENS_LSB */
-    double noise_expected;  /* 12 Q_NOISE: 1 = a frozen reading is stuck whatever the command */
-    double safe_cmd_v;      /* 13 Q_SAFE_CMD: the fail-safe command */
-    double ctrl_umax_v;     /* 14 Q_CTRL_UMAX: the controller's own upper clamp */
-    double dac_lsb_v;       /* 15 Q_DAC_LSB */
-    double dac_range_v;     /* 16 Q_DAC_RANGE */
-    double link_timeout;    /* 17 periods without a valid frame -> link lost; 0 = off */
-    double gov_omega_lo;    /* 18 Q_GOV_OMEGA_LO: armature governor (governor.h), rad/s */
-    double gov_omega_hi;    /* 19 Q_GOV_OMEGA_HI */
-    double gov_xi_lo;       /* 20 Q_GOV_XI_LO */
-    double gov_xi_hi;       /* 21 Q_GOV_XI_HI */
-    double play_min_v;      /* 22 Q_PLAY_MIN_V: narrowest half play (V) */
-    double play_max_v;      /* 23 Q_PLAY_MAX_V: widest half play plus stiction (V) */
-    double gov_initial_v;   /* 24 Q_GOV_INITIAL_V: the armature's position at the start (V) */
-} am_safety_params;
-
-_Static_assert(sizeof(am_safety_params) == AM_SAFETY_N_PARAMS * sizeof(double), "safety layout");
-
-/* fault codes: the kernel's FAULT_* plus the link watchdog */
-enum {
-    AM_FAULT_NONE = 0,
-    AM_FAULT_OVERPRESSURE = 1,
-    AM_FAULT_RATE = 2,
-    AM_FAULT_NAN = 3,
-    AM_FAULT_STUCK = 4,
-    AM_FAULT_SATURATION = 5,
-    AM_FAULT_LINK_LOST = 6,
-    AM_FAULT_UNDERRUN = 7, /* board streaming: the target ring stayed empty for link_timeout periods */
-};
+#include "slots_gen.h" /* am_safety_params */
+#include "wire_gen.h"  /* AM_FAULT_* */
 
 typedef struct {
     double pf;          /* X_PF: filtered pressure (Pa), NaN before the first reading */

@@ -1,4 +1,8 @@
-"""The C structs mirror law.py's P_*/S_* indices, and the protocol engine survives fuzzing under sanitizers."""
+"""The C structs mirror law.py's P_*/S_* indices, and the protocol engine survives fuzzing under sanitizers.
+
+The structs are generated (firmware/src/slots_gen.h, python -m artmouth.firmware.wire_gen); these tests read
+the header the compiler sees, independently of the generator, against the imported kernel's indices.
+"""
 
 from __future__ import annotations
 
@@ -18,20 +22,19 @@ def _header(name: str) -> str:
 
 
 def test_law_params_struct_follows_the_p_indices():
-    """Each field comment in law.h names its P_* index; they must be law.py's, in order, and all of them."""
-    text = _header("law.h")
+    """Each field comment names its P_* index; they must be law.py's, in order, and all of them."""
+    text = _header("slots_gen.h")
+    assert '#include "slots_gen.h"' in _header("law.h")
     body = text[text.index("typedef struct {"):text.index("} am_law_params;")]
-    found = [(m.group(1), int(m.group(2))) for m in re.finditer(r"(P_[A-Z0-9_]+) (\d+)", body)]
-    found += [(f"P_NB{i}", 24 + i) for i in range(3)] + [("P_NA1", 27), ("P_NA2", 28)]  # the grouped lines
-    named = {k: v for k, v in found}
-    assert len(named) == L.N_PARAMS == 33
-    for name, index in named.items():
-        assert getattr(L, name) == index, name
+    found = [(f, m, int(k)) for f, m, k in re.findall(r"double (\w+); /\* (P_[A-Z0-9_]+) (\d+)", body)]
+    assert [k for _f, _m, k in found] == list(range(L.N_PARAMS)) and L.N_PARAMS == 33
+    for field, name, index in found:
+        assert getattr(L, name) == index and field == name[2:].lower(), name
     assert f"#define AM_LAW_N_PARAMS {L.N_PARAMS}" in text and f"#define AM_LAW_N_STATE {L.N_STATE}" in text
 
 
 def test_law_state_struct_follows_the_s_indices():
-    text = _header("law.h")
+    text = _header("slots_gen.h")
     body = text[text.index("} am_law_params;"):text.index("} am_law_state;")]
     found = {m.group(1): int(m.group(2)) for m in re.finditer(r"(S_[A-Z0-9_]+) (\d+)", body)}
     assert len(found) == L.N_STATE
@@ -40,8 +43,8 @@ def test_law_state_struct_follows_the_s_indices():
 
 
 def test_safety_struct_follows_the_wire_names():
-    text = _header("safety.h")
-    body = text[text.index("typedef struct {"):text.index("} am_safety_params;")]
+    text = _header("slots_gen.h")
+    body = text[text.index("} am_law_state;"):text.index("} am_safety_params;")]
     fields = re.findall(r"double (\w+);", body)
     assert tuple(fields) == W.SAFETY_FIELDS
 
