@@ -14,7 +14,7 @@
 CROSS ?= arm-none-eabi-
 HOSTCC ?= gcc
 B := build
-CORE := src/law.c src/safety.c src/governor.c src/control.c src/protocol.c src/wire_gen.c src/app.c
+CORE := src/law.c src/safety.c src/governor.c src/control.c src/protocol.c src/app.c
 HDRS := $(wildcard src/*.h hal/*.h)
 VECTORS ?= ../tests/firmware/vectors/wire_vectors.txt
 

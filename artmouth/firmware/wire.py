@@ -2,7 +2,7 @@
 
 The constants, payload lengths and ``struct`` formats between ``# <wire>`` and ``# </wire>`` are
 generated from :mod:`artmouth.firmware.wire_spec` (``python -m artmouth.firmware.wire_gen``), as are
-the firmware's ``wire_gen.h``/``wire_gen.c`` and the tables of the docs: edit the declaration, not them.
+the firmware's ``wire_gen.h``, ``slots_gen.h`` and codecs and the tables of the docs: edit the declaration.
 
 A frame on the wire is ``COBS(raw) + b"\\x00"`` where ``raw = type u8 | seq u32 | payload |
 crc16 u16`` (little-endian; CRC-16/CCITT-FALSE over type, seq and payload). The firmware's

@@ -5,7 +5,8 @@ Outputs (paths relative to the repository):
 - ``firmware/src/wire_gen.h``: version, sizes, frame types, error codes, status flags, fault codes,
   each payload's length and field offsets (``AM_OFF_<PAYLOAD>_<FIELD>``), the payload structs and
   their codec prototypes (whole file);
-- ``firmware/src/wire_gen.c``: those codecs, one ``am_put_*``/``am_get_*`` per field (whole file);
+- ``firmware/src/protocol.c``: those codecs, one ``am_put_*``/``am_get_*`` per field (the block between
+  ``/* <wire codecs> ... */`` and ``/* </wire codecs> */``, next to the field helpers they inline);
 - ``firmware/src/slots_gen.h``: ``am_law_params``/``am_law_state`` from the ``P_``/``S_`` declarations
   of ``artmouth/kernels/law.py`` and ``am_safety_params`` from the declared safety fields (whole file);
 - ``artmouth/firmware/wire.py``: the block between ``# <wire>`` and ``# </wire>`` (constants,
@@ -65,6 +66,8 @@ def check_spec() -> None:
                 raise ValueError(f"field {p.name}.{fld.name}: unknown type {fld.type!r}")
         if p.size(n) > S.PAYLOAD_MAX:
             raise ValueError(f"payload {p.name} of {p.size(n)} bytes > {S.PAYLOAD_MAX}")
+    if sorted(S.C_CODECS) != sorted(p.name for p in S.PAYLOADS if p.c_struct):
+        raise ValueError(f"C_CODECS {S.C_CODECS} are not the payloads with a C struct")
 
 
 def _entry_max(f: S.Frame) -> int:
@@ -149,12 +152,13 @@ def _c_count(fld: S.Field, n: dict[str, int]) -> str:
 
 
 def c_codecs() -> str:
-    """firmware/src/wire_gen.c: encode/decode of each payload that has a C struct."""
+    """The generated block of firmware/src/protocol.c: encode/decode of each payload that has a C struct.
+
+    In protocol.c, next to the field helpers (am_put_f64, ...) they inline.
+    """
     n = counts()
-    out = [f"/* The payload codecs, {_BY}: do not edit. No heap, no libc. */", '#include "protocol.h"']
-    for p in S.PAYLOADS:
-        if not p.c_struct:
-            continue
+    out: list[str] = []
+    for p in map(S.payload, S.C_CODECS):
         short = p.c_struct.removeprefix("am_")
         enc, dec = [], []
         for fld, _at in p.offsets(n):
@@ -171,9 +175,9 @@ def c_codecs() -> str:
             else:
                 enc.append(f"    am_put_{fld.type}(b + {at}, x->{fld.name});")
                 dec.append(f"    x->{fld.name} = am_get_{fld.type}(b + {at});")
-        out += ["", f"void am_encode_{short}(const {p.c_struct} *x, uint8_t *b)", "{", *enc, "}", "",
-                f"void am_decode_{short}(const uint8_t *b, {p.c_struct} *x)", "{", *dec, "}"]
-    return "\n".join(out) + "\n"
+        out += [f"void am_encode_{short}(const {p.c_struct} *x, uint8_t *b)", "{", *enc, "}", "",
+                f"void am_decode_{short}(const uint8_t *b, {p.c_struct} *x)", "{", *dec, "}", ""]
+    return "\n".join(out[:-1])
 
 
 def c_slots() -> str:
@@ -351,6 +355,10 @@ def replace_block(text: str, name: str, body: str, opener: str, closer: str) -> 
     return "\n".join(lines)
 
 
+def _protocol_c(old: str) -> str:
+    return replace_block(old, "codecs", c_codecs(), "/* <wire {name}> {by} */", "/* </wire {name}> */")
+
+
 def _wire_py(old: str) -> str:
     return replace_block(old, "wire", python_block(), "# <{name}> {by}", "# </{name}>")
 
@@ -364,7 +372,7 @@ def _doc(old: str) -> str:
 #: each output: path -> a function of its present text giving the text it should have
 OUTPUTS: dict[str, Callable[[str], str]] = {
     "firmware/src/wire_gen.h": lambda _old: c_header(),
-    "firmware/src/wire_gen.c": lambda _old: c_codecs(),
+    "firmware/src/protocol.c": _protocol_c,
     "firmware/src/slots_gen.h": lambda _old: c_slots(),
     "artmouth/firmware/wire.py": _wire_py,
     "docs/wire-protocol.md": _doc,

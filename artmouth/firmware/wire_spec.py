@@ -263,6 +263,9 @@ FRAMES = (
     Frame(0xFF, "ERROR", "fw", "ERROR"),
 )
 REPLY_BIT = 0x80  #: set in the type of every firmware reply
+#: the payloads with a C struct and codec, in the order of their codecs in protocol.c (that of the hand-written
+#: codecs they replaced, so that the firmware image stayed byte for byte the same)
+C_CODECS = ("TARGET_ENTRY", "TELEMETRY_SAMPLE", "TARGETS_ACK", "EXCHANGE", "EXCHANGE_REPLY", "BANNER")
 
 
 def payload(name: str) -> Payload:
