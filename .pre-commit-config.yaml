@@ -22,3 +22,9 @@ repos:
         language: system
         files: ^artmouth/kernels/
         pass_filenames: false
+      - id: wire-format
+        name: the generated wire format (C headers, wire.py block, docs tables) is current
+        entry: python -m artmouth.firmware.wire_gen --check
+        language: system
+        files: ^(artmouth/firmware/wire|artmouth/kernels/law\.py|firmware/src/|docs/wire-protocol\.md)
+        pass_filenames: false

@@ -49,8 +49,10 @@ def counts() -> dict[str, int]:
 def check_spec() -> None:
     """Raise ValueError on an inconsistent declaration (a code or name twice, an unknown payload, too long)."""
     n = counts()
-    for what, names in (("frame code", [f.code for f in S.FRAMES]), ("frame name", [f.name for f in S.FRAMES]),
-                        ("payload", [p.name for p in S.PAYLOADS])):
+    keyed: tuple[tuple[str, list[int | str]], ...] = (
+        ("frame code", [f.code for f in S.FRAMES]), ("frame name", [f.name for f in S.FRAMES]),
+        ("payload", [p.name for p in S.PAYLOADS]))
+    for what, names in keyed:
         twice = sorted({x for x in names if names.count(x) > 1}, key=str)
         if twice:
             raise ValueError(f"{what} {twice[0]} declared twice")
@@ -286,6 +288,11 @@ def python_block() -> str:
 
 
 # ------------------------------------------------------------------ docs
+def _wire_max() -> int:
+    raw = S.HEADER_LEN + S.PAYLOAD_MAX + S.CRC_LEN
+    return raw + raw // 254 + 2
+
+
 def _type_str(fld: S.Field, n: dict[str, int]) -> str:
     return f"{fld.type}[{fld.n(n)}]" if fld.count != 1 else fld.type
 
@@ -315,7 +322,10 @@ def doc_blocks() -> dict[str, str]:
     frames = ["| type | dir | name | payload (bytes) | answer |", "|---|---|---|---|---|"]
     frames += [f"| 0x{f.code:02X} | {'host→fw' if f.sender == 'host' else 'fw→host'} | {f.name} | "
                f"{_frame_payload(f)} | {f.answer} |" for f in S.FRAMES]
-    blocks = {"frames": "\n".join(frames)}
+    summary = (f"Protocol version **{S.PROTOCOL_VERSION}** ({'; '.join(S.VERSION_HISTORY)}). Payloads of at most "
+               f"{S.PAYLOAD_MAX} bytes; a frame of at most {S.HEADER_LEN + S.PAYLOAD_MAX + S.CRC_LEN} raw bytes, "
+               f"{_wire_max()} on the wire with its COBS overhead and delimiter.")
+    blocks = {"summary": summary, "frames": "\n".join(frames)}
     for name in ("BANNER", "SETTINGS", "STATE"):
         p = S.payload(name)
         rows = ["| offset | field | |", "|---|---|---|"]

@@ -28,7 +28,6 @@ CRC_LEN = 2  #: crc16 (bytes)
 PAYLOAD_MAX = 480  #: the longest payload (bytes)
 BUILD_ID_LEN = 16  #: the banner's build id (bytes, NUL-padded)
 BOARD_LEN = 16  #: the banner's board name (bytes, NUL-padded)
-N_SAFETY_STATE = 8  #: the safety layer's float64 state values in a STATE frame
 
 
 @dataclass(frozen=True)
@@ -205,9 +204,17 @@ PAYLOADS = (
     Payload("LAW_STATE", (Field("law_state", "f64", "N_LAW_STATE", "the `S_*` slots of law.py"),)),
     Payload("STATE", (
         Field("law_state", "f64", "N_LAW_STATE", "the `S_*` slots of law.py"),
-        *_f64s("pf", "rate", "rate_slow", "stuck_count", "stuck_last", "stuck_cmd", "last_cmd", "fault_value"),
+        Field("pf", "f64", doc="the safety layer's filtered pressure (Pa), NaN before the first reading"),
+        Field("rate", "f64", doc="its 0.5 ms-filtered rate (Pa/s)"),
+        Field("rate_slow", "f64", doc="its 10 ms-filtered rate (Pa/s)"),
+        Field("stuck_count", "f64", doc="periods the reading has been frozen"),
+        Field("stuck_last", "f64", doc="the last reading (Pa), NaN at start"),
+        Field("stuck_cmd", "f64", doc="the command when the freeze began (V), NaN at start; +inf once it moved"),
+        Field("last_cmd", "f64", doc="the last command before the DAC (V)"),
+        Field("fault_value", "f64", doc="the value that tripped"),
         Field("index", "u32", doc="periods run"), Field("fault_index", "u32", doc="the period of the trip"),
-        Field("fault", "u8"), Field("closed", "u8"), Field("status", "u16"),
+        Field("fault", "u8", doc="the fault code"), Field("closed", "u8", doc="1: the host's close is latched"),
+        Field("status", "u16", doc="the status flags"),
     )),
     Payload("EXCHANGE", _f64s("target_pa", "measured_pa", "excitation_v", "ceiling_v"), c_struct="am_exchange"),
     Payload("EXCHANGE_REPLY", (*_f64s("command_v", "k_hat", "ki"), Field("status", "u16"), Field("fault", "u8")),

@@ -43,34 +43,36 @@ def _end(prefix: str) -> str:
     return f"# </slots {prefix}>"
 
 
-def _declarations(tree: ast.Module) -> list[tuple[ast.Assign, str, list[tuple[str, str]]]]:
-    """Each ``N = slot_count("P_", [...])`` statement with its prefix and its (name, description) slots."""
+def _declarations(tree: ast.Module) -> list[tuple[ast.Assign, str, list[str]]]:
+    """Each ``N = slot_count("P_", [...])`` statement with its prefix and slot names."""
     found = []
     for node in tree.body:
         if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call)
                 and isinstance(node.value.func, ast.Name) and node.value.func.id == "slot_count"):
             prefix = ast.literal_eval(node.value.args[0])
-            slots = [(name, doc) for name, doc in ast.literal_eval(node.value.args[1])]
-            found.append((node, prefix, slots))
+            names = [name for name, _doc in ast.literal_eval(node.value.args[1])]
+            found.append((node, prefix, names))
     return found
 
 
 def declared_slots(module: str) -> dict[str, list[tuple[str, str]]]:
     """The layouts a kernel module (e.g. ``"law.py"``) declares: prefix -> its (name, description) slots, in order.
 
-    Read from the source, not imported, so that the firmware's generator needs no compiled kernel.
+    Read from the source, not imported, so that the firmware's generator (``artmouth.firmware.wire_gen``)
+    needs no compiled kernel.
     """
     tree = ast.parse((_HERE / module).read_text())
-    return {prefix: slots for _node, prefix, slots in _declarations(tree)}
+    return {prefix: [(name, doc) for name, doc in ast.literal_eval(node.value.args[1])]
+            for node, prefix, _names in _declarations(tree) if isinstance(node.value, ast.Call)}
 
 
 def regenerate(source: str) -> str:
     """The module's source with every generated slot block rewritten from its declaration."""
     lines = source.splitlines()
     decls = _declarations(ast.parse(source))
-    for node, prefix, slots in reversed(decls):  # from the bottom, so earlier line numbers stay valid
+    for node, prefix, names in reversed(decls):  # from the bottom, so earlier line numbers stay valid
         end = node.end_lineno or node.lineno  # 1-based last line of the declaration
-        block = [_begin(prefix)] + [f"{prefix}{name} = {k}" for k, (name, _doc) in enumerate(slots)] + [_end(prefix)]
+        block = [_begin(prefix)] + [f"{prefix}{name} = {k}" for k, name in enumerate(names)] + [_end(prefix)]
         stop: int | None = end
         if end < len(lines) and lines[end].startswith(f"# <slots {prefix}>"):
             closing = _end(prefix)
