@@ -55,6 +55,17 @@ def _declarations(tree: ast.Module) -> list[tuple[ast.Assign, str, list[str]]]:
     return found
 
 
+def declared_slots(module: str) -> dict[str, list[tuple[str, str]]]:
+    """The layouts a kernel module (e.g. ``"law.py"``) declares: prefix -> its (name, description) slots, in order.
+
+    Read from the source, not imported, so that the firmware's generator (``artmouth.firmware.wire_gen``)
+    needs no compiled kernel.
+    """
+    tree = ast.parse((_HERE / module).read_text())
+    return {prefix: [(name, doc) for name, doc in ast.literal_eval(node.value.args[1])]
+            for node, prefix, _names in _declarations(tree) if isinstance(node.value, ast.Call)}
+
+
 def regenerate(source: str) -> str:
     """The module's source with every generated slot block rewritten from its declaration."""
     lines = source.splitlines()
