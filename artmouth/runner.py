@@ -24,10 +24,12 @@ from artmouth.engine.core import EXIT_ABORTED  # noqa: F401  (re-exported: the e
 from artmouth.engine.memory_log import MemoryLog, MemoryRun
 from artmouth.engine.stats import ErrorStats
 from artmouth.errors import ArtmouthError, ParameterError
+from artmouth.firmware import targets as _firmware_targets  # noqa: F401  (registers pil, pil:uart, serial:PORT)
 from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import LoadedProtocol
 from artmouth.protocol.plan import Plan, make_plan
 from artmouth.rig.factory import make_rig
+from artmouth.rig.interface import Stoppable
 from artmouth.rng import check_seed
 from artmouth.signals import SignalBlock
 
@@ -179,7 +181,7 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
     try:
         result = run(plan, rig, subs, metadata=run_metadata(loaded, plan, rig, seed), stop=stop)
     finally:
-        if hasattr(rig, "stop"):  # a hardware or emulated rig: its clean stop (a board's STOP, QEMU ended)
+        if isinstance(rig, Stoppable):  # a hardware or emulated rig: its clean stop (a board's STOP, QEMU ended)
             rig.stop()
     if record == "memory":
         return RunResult(None, result.status, result.reason, result.duration_s, result.wall_s, result.segments,

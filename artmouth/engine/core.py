@@ -8,7 +8,11 @@ document. Whatever consumes a run (the MCAP log, statistics, a progress display,
 an in-memory collector) is a :class:`Subscriber` (the bluesky pattern: a
 RunEngine executes plans, callbacks consume documents).
 
-The engine knows the rig only through :class:`artmouth.rig.interface.Rig`. Its own
+The engine knows the rig only through :class:`artmouth.rig.interface.Rig` and the
+capability protocols beside it (:class:`~artmouth.rig.interface.Presets`,
+:class:`~artmouth.rig.interface.InjectsFaults`, :class:`~artmouth.rig.interface.KeepsAlive`),
+checked with ``isinstance`` before the run starts: a plan that needs a capability the
+rig has not is refused with nothing started. Its own
 checks decide how a run ends: the rig's safety trip, the regulation-lost
 monitor, the watchdog on a stalled loop, and SIGINT/SIGTERM through a
 :class:`~artmouth.engine.interrupts.StopFlag` (a flag checked between start-up
@@ -25,7 +29,7 @@ import signal
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol, cast
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -37,11 +41,11 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.protocol.plan import CLOSING_TAIL_S, Plan, PlannedSegment
 from artmouth.protocol.safety_notes import safety_notes, tracking_tolerance_pa
 from artmouth.regulate.profiles import evaluate_command
+from artmouth.rig.interface import InjectsFaults, KeepsAlive, Presets, Rig
 from artmouth.signals import SignalBlock
 
 if TYPE_CHECKING:
     from artmouth.protocol.schema import WaitUntilSettled
-    from artmouth.regulate.settings import ControllerSettings
 
 EXIT_ABORTED = 3  #: a run ended by the safety layer or the engine's checks
 CLOSED_OPENING = 1e-6  #: a valve whose measured opening is at most this is closed
@@ -65,35 +69,6 @@ class Stop:
     duration_s: float  #: end of the trajectory part (s)
     end_s: float  #: end of the log, closing log included (s)
     exit_code: int
-
-
-class EngineRig(Protocol):
-    """What the engine calls on a rig: the :class:`artmouth.rig.interface.Rig` interface (the engine imports
-    no rig unit, so it states it here) and the fault injection a plan's ``faults`` use."""
-
-    @property
-    def control_rate_hz(self) -> float: ...
-
-    def configure(self, controller: ControllerSettings) -> None: ...
-
-    def run_block(self, target_pa: npt.NDArray[np.float64],
-                  excitation_v: npt.NDArray[np.float64] | None = None) -> SignalBlock: ...
-
-    def finish(self) -> SignalBlock: ...
-
-    def warm_up(self) -> None: ...
-
-    def close_valve(self) -> None: ...
-
-    def valve_state(self) -> dict[str, Any]: ...
-
-    def safety_status(self) -> dict[str, Any] | None: ...
-
-    def flow_limit_command_v(self) -> float | None: ...
-
-    def inject(self, kind: str, value: float | None = None) -> None: ...
-
-    def clear(self, kind: str) -> None: ...
 
 
 class Subscriber:
@@ -179,7 +154,7 @@ class _Fanout:
             s.checkpoint()
 
 
-def run(plan: Plan, rig: EngineRig, subscribers: Iterable[Subscriber] = (), *, metadata: dict[str, Any] | None = None,
+def run(plan: Plan, rig: Rig, subscribers: Iterable[Subscriber] = (), *, metadata: dict[str, Any] | None = None,
         stop: interrupts.StopFlag | None = None) -> EngineResult:
     """Drive ``rig`` through ``plan``; stream the run to ``subscribers``; end safe.
 
@@ -195,10 +170,11 @@ def run(plan: Plan, rig: EngineRig, subscribers: Iterable[Subscriber] = (), *, m
         rig.configure(plan.controller)
         start = plan.protocol.start
         if start is not None:
-            if not hasattr(rig, "set_pressure"):
+            if not isinstance(rig, Presets):
                 raise ParameterError("start.equilibrium_pa", start.equilibrium_pa,
                                      "only on a simulated rig (a hardware rig starts from rest: use a hold)")
             rig.set_pressure(start.equilibrium_pa)
+        _check_faults(plan, rig)
         rig.warm_up()  # compile, connect: before anything is written
         stop.check("while preparing the rig")
         subs = list(subscribers)
@@ -221,17 +197,28 @@ def run(plan: Plan, rig: EngineRig, subscribers: Iterable[Subscriber] = (), *, m
             stop.uninstall()
 
 
-def _hold(subs: list[Subscriber], rig: EngineRig, stop: interrupts.StopFlag) -> None:
+def _check_faults(plan: Plan, rig: Rig) -> None:
+    """A plan's injected plant faults need a rig that takes them (:class:`InjectsFaults`); a ``stall`` is the
+    engine's own (its loop stalls), on any rig."""
+    if isinstance(rig, InjectsFaults):
+        return
+    for i, f in enumerate(plan.protocol.faults):
+        if f.type != "stall":
+            raise ParameterError(f"faults[{i}].type", f.type, f"only 'stall' on this rig ({type(rig).__name__} "
+                                 "takes no injected faults: they act on a simulated plant)")
+
+
+def _hold(subs: list[Subscriber], rig: Rig, stop: interrupts.StopFlag) -> None:
     """Let the subscribers that hold the start (:attr:`Subscriber.holds_start`) hold it. No block runs
     meanwhile: a simulated rig does not advance, a board waits for its first targets at the fail-safe
-    command (its link watchdog waits too); ``rig.keep_alive()``, where the rig has one, keeps a link alive."""
-    keep_alive = cast("Callable[[], None]", getattr(rig, "keep_alive", None) or (lambda: None))
+    command (its link watchdog waits too); a rig that :class:`KeepsAlive` keeps its link alive."""
+    keep_alive: Callable[[], None] = rig.keep_alive if isinstance(rig, KeepsAlive) else (lambda: None)
     for s in subs:
         if s.holds_start and not stop.set:
             s.hold_start(keep_alive, stop)
 
 
-def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:
+def _loop(plan: Plan, rig: Rig, out: _Fanout, stop: interrupts.StopFlag) -> EngineResult:
     rate = rig.control_rate_hz
     block_samples = max(int(round(plan.protocol.recording.block_ms * 1e-3 * rate)), 1)
     safety = plan.protocol.safety
@@ -374,7 +361,7 @@ def _loop(plan: Plan, rig: EngineRig, out: _Fanout, stop: interrupts.StopFlag) -
     return EngineResult(status, reason, t_run, time.perf_counter() - wall0, segments, exit_code)
 
 
-def _note_trip(rig: EngineRig, abort: list[str], out: _Fanout) -> bool:
+def _note_trip(rig: Rig, abort: list[str], out: _Fanout) -> bool:
     """The rig's safety trip, if any and the first reason to end: the abort's reason and a ``safety_trip`` event."""
     trip = rig.safety_status()
     if trip is None or abort:
@@ -397,7 +384,7 @@ RECOVERED_LINK_FAULTS = ("crc_errors", "framing_errors", "error_frames", "timeou
                          "corrupt_frames", "hello_retries", "lost_acks")
 
 
-def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
+def _close_and_log(rig: Rig, out: _Fanout, n_run: int,
                    rate: float) -> tuple[float, dict[str, Any] | None, str | None]:
     """Fail-safe command, 0.1 s of blocks in that state, the ``fail_safe`` event with the measured valve state.
 
@@ -443,7 +430,7 @@ def _close_and_log(rig: EngineRig, out: _Fanout, n_run: int,
     return t, valve, problem
 
 
-def _at_flow_limit(rig: EngineRig, block: SignalBlock) -> str:
+def _at_flow_limit(rig: Rig, block: SignalBlock) -> str:
     """Why the regulation may be lost: the command sits at the flow-limit interlock."""
     ceiling = rig.flow_limit_command_v()
     if ceiling is None or block.control["command_v"][-1] < ceiling - 1e-3:
@@ -453,7 +440,7 @@ def _at_flow_limit(rig: EngineRig, block: SignalBlock) -> str:
             f"safety.max_pressure_pa")
 
 
-def _apply_fault(rig: EngineRig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:
+def _apply_fault(rig: Rig, act: FaultAction, out: _Fanout, t_s: float, stop: interrupts.StopFlag) -> None:
     """Start or end an injected fault on the rig and log it."""
     f = act.fault
     if f.type == "stall":  # the loop itself stalls (wall time): the watchdog must act; a signal ends it
@@ -462,11 +449,12 @@ def _apply_fault(rig: EngineRig, act: FaultAction, out: _Fanout, t_s: float, sto
         while not stop.set and time.monotonic() < deadline:
             time.sleep(min(0.01, max(deadline - time.monotonic(), 0.0)))
         return
+    injector = cast(InjectsFaults, rig)  # checked before the run started (_check_faults)
     if act.action == "inject":
-        rig.inject(f.type, f.value)
+        injector.inject(f.type, f.value)
         out.event("fault_injected", t_s, type=f.type, value=f.value, duration_s=f.duration_s)
     else:
-        rig.clear(f.type)
+        injector.clear(f.type)
         out.event("fault_cleared", t_s, type=f.type)
 
 

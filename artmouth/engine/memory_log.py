@@ -3,9 +3,8 @@
 :class:`MemoryLog` keeps the content the MCAP file of the same run would hold, read back:
 every block (the closing log's included), the signals in the file's precision (float32),
 times as sample index / rate (as :class:`artmouth.io.reader.Run` computes them), the
-metadata through the same JSON round trip. Its :attr:`MemoryLog.run` answers
-``metadata``, ``status``, ``duration_s``, ``signals()``, ``control_arrays()``,
-``control()``, ``acoustic_arrays()`` and ``acoustic()`` like an opened file, so an
+metadata through the same JSON round trip. Its :attr:`MemoryLog.run` answers the
+declared :class:`~artmouth.io.recorded.RecordedRun` interface like an opened file, so an
 analysis of it gives the numbers the analysis of the file gives, bit for bit
 (``tests/campaign/test_memory_run.py``). A campaign point that keeps only its analysis
 runs with it: no writer thread, no encoding, no read-back.
@@ -24,6 +23,7 @@ import numpy as np
 
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.io._common import block_times, decode_record, encode_record, window_mask
+from artmouth.io.recorded import RecordedRun
 from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS, SignalBlock
 
 if TYPE_CHECKING:
@@ -54,8 +54,9 @@ class _Channel:
                 **{k: np.concatenate([b[2][k] for b in self.blocks]) for k in names}}
 
 
-class MemoryRun:
-    """The read side of a :class:`MemoryLog` (the subset of :class:`artmouth.io.reader.Run` analyses use)."""
+class MemoryRun(RecordedRun):
+    """The read side of a :class:`MemoryLog`: a :class:`~artmouth.io.recorded.RecordedRun`, as
+    :class:`artmouth.io.reader.Run` is (what analyses ask of a run), and :meth:`close` to free it."""
 
     def __init__(self, metadata: dict[str, Any], stored: tuple[str, ...], control: _Channel, acoustic: _Channel):
         self.metadata = metadata

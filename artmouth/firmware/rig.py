@@ -23,7 +23,6 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -35,11 +34,13 @@ from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
 from artmouth.firmware.board_output import read_double, symbol_address
+from artmouth.firmware.linked import FirmwareMismatch, LinkedRig, LinkLost, safety_params
 from artmouth.firmware.linkfaults import qmp_args
 from artmouth.firmware.pil import FirmwareError, FirmwareLink
 from artmouth.kernels import loop as K
 from artmouth.kernels import pil_plant as PK
 from artmouth.plant.parameters import RigParameters
+from artmouth.rig.interface import InjectsFaults, Presets
 from artmouth.rig.simulated import _ROWS, SimulatedRig
 from artmouth.signals import SignalBlock
 
@@ -50,30 +51,7 @@ if TYPE_CHECKING:
 TRANSPORTS = {"semihosting": ("pil-sh", "mps2-an500-sh"), "uart": ("pil", "mps2-an500")}
 
 
-class LinkLost(ArtmouthError):
-    """The link to the firmware failed mid-run; QEMU was stopped and the valve is in its fail-safe state."""
-
-    exit_code = 3  # the run's file says "aborted": the exit code agrees
-
-
-class FirmwareMismatch(ArtmouthError):
-    """The firmware is not the one the host expects (protocol, parameter counts, build id, settings hash)."""
-
-
-def safety_params(q: np.ndarray, link_timeout: float = 0.0) -> np.ndarray:
-    """The firmware's safety parameters from the simulated rig's plant array (kernel ``Q_*``)."""
-    return W.pack_safety(
-        enabled=q[K.Q_SAFE_ON], p_max_pa=q[K.Q_SAFE_PMAX], rate_max_pa_s=q[K.Q_SAFE_RATE], lead_s=q[K.Q_SAFE_LEAD],
-        a_p=q[K.Q_SAFE_A_P], a_r=q[K.Q_SAFE_A_R], a_rs=q[K.Q_SAFE_A_RS], rate_hz=q[K.Q_RATE_HZ],
-        stuck_n=q[K.Q_STUCK_N], stuck_v=q[K.Q_STUCK_V], sens_fs_pa=q[K.Q_SENS_FS], sens_lsb_pa=q[K.Q_SENS_LSB],
-        noise_expected=q[K.Q_NOISE], safe_cmd_v=q[K.Q_SAFE_CMD], ctrl_umax_v=q[K.Q_CTRL_UMAX],
-        dac_lsb_v=q[K.Q_DAC_LSB], dac_range_v=q[K.Q_DAC_RANGE], link_timeout=link_timeout,
-        gov_omega_lo=q[K.Q_GOV_OMEGA_LO], gov_omega_hi=q[K.Q_GOV_OMEGA_HI],
-        gov_xi_lo=q[K.Q_GOV_XI_LO], gov_xi_hi=q[K.Q_GOV_XI_HI], play_min_v=q[K.Q_PLAY_MIN_V],
-        play_max_v=q[K.Q_PLAY_MAX_V], gov_initial_v=q[K.Q_GOV_INITIAL_V])
-
-
-class PilRig:
+class PilRig(LinkedRig, Presets, InjectsFaults):
     """The firmware (QEMU) regulating the simulated plant (host), one frame per control period.
 
     >>> rig = PilRig(RigParameters(), seed=1)
@@ -95,32 +73,21 @@ class PilRig:
                  model=None, declared: RigParameters | None = None):
         if transport not in TRANSPORTS:
             raise ParameterError("transport", transport, "one of " + ", ".join(TRANSPORTS))
-        self._sim = SimulatedRig(params, seed=seed, instrument=instrument, model=model, declared=declared)
-        self.params, self.instrument, self.seed = self._sim.params, instrument, seed
+        super().__init__(SimulatedRig(params, seed=seed, instrument=instrument, model=model, declared=declared), seed,
+                         link_timeout_s=link_timeout_s, reply_timeout_s=reply_timeout_s)
+        self.instrument = instrument
         self.transport_name = transport
         self._elf = Path(elf) if elf is not None else None
-        self.link_timeout_s = float(link_timeout_s)
-        self.reply_timeout_s = float(reply_timeout_s)
         self._cpu, self._wrap, self._qemu_args = cpu, wrap_transport, tuple(qemu_args)
         self._qmp_path: str | None = None  # QEMU's monitor socket: the board's DAC register, read without the link
         self._qmp_dir: str | None = None
         self._dac_address: int | None = None
         self._board: dict | None = None  # the board's own output, observed at the end (or when QEMU had to stop)
         self._qemu: QemuSemihosting | QemuUart | None = None
-        self.link: FirmwareLink | None = None
-        self.banner: W.Banner | None = None
-        self._lock = threading.RLock()
-        self._dead: str | None = None  # why the link is gone (None while it lives)
-        self._armed = False  # settings accepted for the current configuration
-        self._close_pending = False
-        self._closed = False
-        self._fault: dict | None = None
         self._fault_code = 0
-        self._index = 0
         self._last_command_v = self.params.fail_safe_command_v
         self._last_current_ma = self.params.fail_safe_current_ma
         self._meter_rng = np.random.default_rng(np.random.SeedSequence([seed, 7]))
-        self.log: list[str] = []  #: what happened on the link, for the operator
         self._last_frame_t = time.monotonic()
         self._exchanges = 0
         # periods of a block the link failed in, logged with the next block
@@ -205,20 +172,16 @@ class PilRig:
                         f"reads {v:g} V ({why})"}
             time.sleep(0.02)
 
-    def _log(self, message: str) -> None:
-        self.log.append(message)
+    def _loss_note(self) -> str:
+        return ("QEMU stopped" if self.transport_name == "semihosting" else "the board's watchdog takes over") + \
+            ", valve in its fail-safe state"
 
-    def _lose(self, reason: str) -> str:
-        """The link failed: from now on the host plant gets the fail-safe command. Over UART0 QEMU runs on until
-        the end, so that the board's own watchdog can be seen to command its fail-safe state (its DAC register,
-        :meth:`valve_state`); over semihosting the firmware waits in a blocking read: QEMU is stopped now."""
-        if self._dead is None:
-            self._dead = reason
-            self._log(f"link lost: {reason}; " + ("QEMU stopped" if self.transport_name == "semihosting" else
-                                                  "the board's watchdog takes over") + ", valve in its fail-safe state")
+    def _after_loss(self) -> None:
+        """Over UART0 QEMU runs on until the end, so that the board's own watchdog can be seen to command its
+        fail-safe state (its DAC register, :meth:`valve_state`); over semihosting the firmware waits in a
+        blocking read: QEMU is stopped now."""
         if self.transport_name == "semihosting":
             self._kill()
-        return self._dead
 
     def _send_settings(self) -> None:
         sim = self._sim
@@ -238,15 +201,15 @@ class PilRig:
         self._last_frame_t = time.monotonic()
         self._exchanges = 0  # since these settings
 
-    def stop(self) -> None:
-        """Clean stop (STOP frame: fail-safe command, settings dropped) and QEMU ended."""
-        with self._lock:
-            if self.link is not None and self._dead is None and self._qemu is not None:
-                try:
-                    self.link.stop()
-                except (ArtmouthError, OSError, EOFError):
-                    pass
-            self._kill()
+    def _link_up(self) -> bool:
+        return self.link is not None and self._dead is None and self._qemu is not None
+
+    def _send_stop(self) -> None:
+        """STOP: the firmware exits (QEMU ends with it)."""
+        cast(FirmwareLink, self.link).stop()
+
+    def _disconnect(self) -> None:
+        self._kill()
 
     def __del__(self):
         try:
@@ -255,18 +218,6 @@ class PilRig:
             pass
 
     # ------------------------------------------------------------ Rig
-    @property
-    def control_rate_hz(self) -> float:
-        return self._sim.control_rate_hz
-
-    @property
-    def max_pressure_pa(self) -> float:
-        return self._sim.max_pressure_pa
-
-    @property
-    def controller(self):
-        return self._sim.controller
-
     def configure(self, controller) -> None:
         """Load controller settings: the host resolves them; the firmware gets them at warm-up (or now, if
         connected), with their hash checked. New settings re-arm a tripped or closed firmware."""
@@ -377,7 +328,7 @@ class PilRig:
                 out[K.OUT_KHAT, k] = k_hat
                 out[K.OUT_KI, k] = ki
             if first_fault >= 0:
-                self._record_fault(self._index + first_fault)
+                self._record_fault(self._fault_code, self._index + first_fault)
         if self._partial is not None:  # the periods run before the link failed: logged with this block
             p_out, p_ac = self._partial
             self._partial = None
@@ -408,18 +359,6 @@ class PilRig:
         out[K.OUT_KHAT, k] = out[K.OUT_KI, k] = np.nan
         self._partial = (out[:, :k + 1].copy(), acoustic[:a_idx].copy())
 
-    def _record_fault(self, period: int) -> None:
-        code = self._fault_code
-        value, index = float("nan"), period
-        try:
-            s = cast(FirmwareLink, self.link).get_state()  # a fault came over the link
-            value, index = float(s["safety"][7]), int(s["fault_index"])
-        except (ArtmouthError, OSError, EOFError) as e:
-            self._log(f"fault {code}: state not read ({e})")
-        name = W.FAULT_NAMES[code] if 0 <= code < len(W.FAULT_NAMES) else f"fault {code}"
-        self._fault = {"code": code, "reason": name, "t_s": index / self.control_rate_hz, "value": value}
-        self._log(f"firmware fault: {name} at period {index} (value {value:.6g})")
-
     def _close_now(self) -> None:
         self._close_pending = False
         try:
@@ -433,22 +372,8 @@ class PilRig:
         """Nothing held back: lockstep, each period is exchanged as it comes (an empty block)."""
         return self.run_block(np.zeros(0))
 
-    def close_valve(self) -> None:
-        """The firmware's CLOSE (fail-safe from the next period, latched); never raises.
-
-        From another thread (the engine's watchdog) while a block runs, the close is sent before
-        the next period; without a link the host plant already gets the fail-safe command."""
-        self._close_pending = True
-        if not self._lock.acquire(timeout=0.0 if threading.current_thread() is not threading.main_thread()
-                                  else 1.0):
-            return
-        try:
-            if self._dead is None and self.link is not None and self._qemu is not None:
-                self._close_now()
-            else:
-                self._close_pending = False
-        finally:
-            self._lock.release()
+    def _can_close(self) -> bool:
+        return self._dead is None and self.link is not None and self._qemu is not None
 
     def valve_state(self) -> dict:
         """Measured at the host plant; with the link's statistics, the firmware's identity and the board's own
@@ -462,13 +387,6 @@ class PilRig:
         return {"command_v": float(self._last_command_v), "current_ma": float(self._last_current_ma),
                 "opening": float(self._sim._x[K.X_OPENING]), "link": self.link_statistics(),
                 "firmware": self.firmware_identity(), "board": dict(self._board)}
-
-    def safety_status(self) -> dict | None:
-        return self._fault
-
-    @property
-    def fault(self) -> dict | None:
-        return self._fault
 
     def flow_limit_command_v(self) -> float | None:
         return self._sim.flow_limit_command_v()
@@ -487,20 +405,9 @@ class PilRig:
         return self._sim.true_pressure_pa
 
     # ------------------------------------------------------------ description
-    def firmware_identity(self) -> dict:
+    def _transport_identity(self) -> dict:
         target, board = TRANSPORTS[self.transport_name]
-        d: dict[str, object] = {
-            "transport": self.transport_name,
-            "machine": "qemu-system-arm -M mps2-an500",
-            "make_target": target,
-        }
-        if self.banner is not None:
-            b = self.banner
-            d.update(board=b.board, version=".".join(map(str, b.firmware_version)), build_id=b.build_id,
-                     protocol_version=b.protocol_version)
-        if getattr(self, "settings_hash", None) is not None:
-            d["settings_hash"] = f"0x{self.settings_hash:08x}"
-        return d
+        return {"transport": self.transport_name, "machine": "qemu-system-arm -M mps2-an500", "make_target": target}
 
     def link_statistics(self) -> dict:
         d = self.link.stats.to_dict() if self.link is not None else {}

@@ -15,7 +15,7 @@ fail-safe state (the fail-safe DAC code with a latched close or trip); the openi
 Connecting checks everything before a run can start: the port exists and is a serial device, an
 artmouth firmware answers HELLO, its protocol version and parameter counts are this host's, its
 build id is the sources' (a board flashed from other sources is refused), then a STOP puts it in
-the fail-safe state whatever it was doing. Link faults raise :class:`~artmouth.firmware.rig.LinkLost`
+the fail-safe state whatever it was doing. Link faults raise :class:`~artmouth.firmware.linked.LinkLost`
 (exit code 3) after which the run ends aborted with the file finished; the board's own watchdog
 (``link_timeout_s``) commands the fail-safe state when the host goes silent.
 """
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import os
 import select
-import threading
 import time
 from typing import cast
 
@@ -33,8 +32,8 @@ import numpy as np
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.firmware import build as fwbuild
 from artmouth.firmware import wire as W
+from artmouth.firmware.linked import FirmwareMismatch, LinkedRig, LinkLost, safety_params
 from artmouth.firmware.pil import FirmwareError
-from artmouth.firmware.rig import FirmwareMismatch, LinkLost, safety_params
 from artmouth.firmware.stream import ENTRIES_PER_FRAME, StreamError, StreamLink, TargetStream
 from artmouth.plant.flow_cap import unmeasured_supply_ceiling_v
 from artmouth.plant.parameters import RigParameters
@@ -97,7 +96,7 @@ class SerialTransport:
             pass
 
 
-class SerialRig:
+class SerialRig(LinkedRig):
     """An artmouth board on a serial port.
 
     >>> rig = SerialRig("/dev/ttyACM0", RigParameters())
@@ -114,7 +113,8 @@ class SerialRig:
     """
 
     kind = "serial"
-    FAULTS: tuple[str, ...] = ()  #: no simulated faults: the plant is real
+    FAULT_LOG = "board fault: {name} at board period {index} (value {value:.6g})"
+    link: StreamLink | None  # a board's link streams
 
     def __init__(self, port: str, params: RigParameters | None = None, seed: int = 0, *, decimation: int = 10,
                  prefill: int | None = None, link_timeout_s: float = 0.25, reply_timeout_s: float = 2.0,
@@ -122,30 +122,18 @@ class SerialRig:
         if not 1 <= int(decimation) <= 1000:
             raise ParameterError("decimation", decimation, "1 .. 1000 board periods per sample")
         self.port = port
-        self._sim = SimulatedRig(params, seed=seed)  # packs the settings; its plant never runs
-        self.params, self.seed = self._sim.params, seed
+        # the host side packs the settings (no faults: the plant is real); its plant never runs
+        super().__init__(SimulatedRig(params, seed=seed), seed, link_timeout_s=link_timeout_s,
+                         reply_timeout_s=reply_timeout_s)
         self.decimation = int(decimation)
         self.prefill = prefill
         self.lead_s = float(lead_s)
-        self.link_timeout_s = float(link_timeout_s)
-        self.reply_timeout_s = float(reply_timeout_s)
         self.connect_timeout_s = float(connect_timeout_s)
         self.baud = baud
         self.check_build_id = check_build_id
         self.transport: SerialTransport | None = None
-        self.link: StreamLink | None = None
-        self.banner: W.Banner | None = None
         self.stream: TargetStream | None = None
         self.stream_ack: dict | None = None
-        self.settings_hash: int | None = None
-        self.log: list[str] = []
-        self._lock = threading.RLock()
-        self._dead: str | None = None
-        self._armed = False
-        self._closed = False  # the firmware acknowledged CLOSE
-        self._close_pending = False
-        self._fault: dict | None = None
-        self._index = 0
         self._last = None  # the last telemetry sample
         self._underrun_samples = 0
         self._ceiling: float | None = None
@@ -217,49 +205,19 @@ class SerialRig:
         if t is not None:
             t.close()
 
-    def _log(self, message: str) -> None:
-        self.log.append(message)
+    def _send_stop(self) -> None:
+        link = cast(StreamLink, self.link)  # the link is up
+        link.stream = None
+        link.request(W.STOP, b"", W.STOP_ACK)
 
-    def _lose(self, reason: str) -> str:
-        if self._dead is None:
-            self._dead = reason
-            self._log(f"link lost: {reason}; the board's watchdog commands the fail-safe state "
-                      f"within {self.link_timeout_s:g} s")
-        return self._dead
-
-    def stop(self) -> None:
-        """Clean stop (STOP: fail-safe command, settings dropped) and the port closed; never raises."""
-        with self._lock:
-            if self.link is not None and self._dead is None:
-                try:
-                    self.link.stream = None
-                    self.link.request(W.STOP, b"", W.STOP_ACK)
-                except (ArtmouthError, OSError, EOFError):
-                    pass
-            self._drop()
+    def _disconnect(self) -> None:
+        self._drop()
 
     # ------------------------------------------------------------ Rig
     @property
     def _lead_entries(self) -> int:
         """Entries kept in the ring ahead of the board (``lead_s``): the host's slack against an underrun."""
         return max(int(round(self.lead_s * self.control_rate_hz)), 1)
-
-    @property
-    def board_rate_hz(self) -> float:
-        return self._sim.control_rate_hz
-
-    @property
-    def control_rate_hz(self) -> float:
-        """The rate of this rig's blocks and records: the board's periods / decimation (Hz)."""
-        return self._sim.control_rate_hz / self.decimation
-
-    @property
-    def max_pressure_pa(self) -> float:
-        return self._sim.max_pressure_pa
-
-    @property
-    def controller(self):
-        return self._sim.controller
 
     def configure(self, controller) -> None:
         """Controller settings, resolved for the board's rate; sent at warm-up with their hash checked."""
@@ -382,18 +340,7 @@ class SerialRig:
         if self._fault is None:
             k = np.flatnonzero(tm["fault"])
             if k.size:
-                self._record_fault(int(tm["fault"][k[0]]), self._index + int(k[0]))
-
-    def _record_fault(self, code: int, sample: int) -> None:
-        value, index = float("nan"), sample * self.decimation
-        try:
-            st = cast(StreamLink, self.link).get_state()  # a fault came in the telemetry
-            value, index = float(st["safety"][7]), int(st["fault_index"])
-        except (ArtmouthError, OSError, EOFError) as e:
-            self._log(f"fault {code}: state not read ({e})")
-        name = W.FAULT_NAMES[code] if 0 <= code < len(W.FAULT_NAMES) else f"fault {code}"
-        self._fault = {"code": code, "reason": name, "t_s": index / self.board_rate_hz, "value": value}
-        self._log(f"board fault: {name} at board period {index} (value {value:.6g})")
+                self._record_fault(int(tm["fault"][k[0]]), (self._index + int(k[0])) * self.decimation)
 
     def _block(self, tm: np.ndarray) -> SignalBlock:
         n = tm.shape[0]
@@ -421,20 +368,6 @@ class SerialRig:
             if self._dead is not None:
                 break  # one try over a failed link
         self._lose("no answer to CLOSE")
-
-    def close_valve(self) -> None:
-        """The firmware's CLOSE (latched); never raises. From another thread while a block runs, it is sent
-        before the next block."""
-        self._close_pending = True
-        if not self._lock.acquire(timeout=0.0 if threading.current_thread() is not threading.main_thread() else 1.0):
-            return
-        try:
-            if self.link is not None:  # also after a link loss: the board may still hear it (lost telemetry)
-                self._close_now()
-            else:
-                self._close_pending = False
-        finally:
-            self._lock.release()
 
     def _confirmed_fail_safe(self) -> tuple[bool, str]:
         """Whether the firmware confirms the fail-safe state: its last command at the fail-safe code with a
@@ -464,32 +397,12 @@ class SerialRig:
                 "closed_note": note, "opening_measured": False, "link": self.link_statistics(),
                 "firmware": self.firmware_identity(), "stream": self.stream_description()}
 
-    def safety_status(self) -> dict | None:
-        return self._fault
-
-    @property
-    def fault(self) -> dict | None:
-        return self._fault
-
     def flow_limit_command_v(self) -> float | None:
         return self._ceiling if self.params.safety.interlocks else None
 
-    def inject(self, kind: str, value: float | None = None) -> None:
-        raise ParameterError("fault.type", kind, "none on a board (faults are simulated on the simulated rig only)")
-
-    def clear(self, kind: str) -> None:
-        self.inject(kind)
-
     # ------------------------------------------------------------ description
-    def firmware_identity(self) -> dict:
-        d = {"transport": "serial", "port": self.port, "baud": self.baud}
-        if self.banner is not None:
-            b = self.banner
-            d.update(board=b.board, version=".".join(map(str, b.firmware_version)), build_id=b.build_id,
-                     protocol_version=b.protocol_version)
-        if self.settings_hash is not None:
-            d["settings_hash"] = f"0x{self.settings_hash:08x}"
-        return d
+    def _transport_identity(self) -> dict:
+        return {"transport": "serial", "port": self.port, "baud": self.baud}
 
     def stream_description(self) -> dict:
         """Rates and the link budget: bytes per board period each way against the baud rate."""

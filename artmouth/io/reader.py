@@ -37,6 +37,7 @@ from artmouth.errors import InputFileError, ParameterError
 
 from . import schemas as S
 from ._common import RECORDING_RECORD, RUN_END_RECORD, RUN_RECORD, block_times, decode_record, one_line, window_mask
+from .recorded import RecordedRun
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 _OP_MESSAGE = 0x05
@@ -102,8 +103,8 @@ def check_mcap(path: Path) -> int:
     return size
 
 
-class Run:
-    """A run file opened for reading (see :func:`open_run`).
+class Run(RecordedRun):
+    """A run file opened for reading (see :func:`open_run`), a :class:`~artmouth.io.recorded.RecordedRun`.
 
     ``integrity`` lists what is wrong with the summary section (its CRC, and its
     chunk index and statistics cross-checked against the data section); empty for

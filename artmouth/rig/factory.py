@@ -1,35 +1,78 @@
-"""Which rig a plan runs on: the embedded simulated rig (``sim``), the firmware in QEMU against the simulated
-plant (``pil``: semihosting link, ``pil:uart``: UART0), or a board running the firmware on a serial port
-(``serial:PORT``, e.g. ``serial:/dev/ttyACM0``)."""
+"""Which rig a plan runs on: the registry of ``--target`` values and :func:`make_rig`.
+
+This unit registers the embedded simulated rig (``sim``); the firmware unit registers, in
+:mod:`artmouth.firmware.targets`, the firmware in QEMU against the simulated plant (``pil``:
+semihosting link, ``pil:uart``: UART0) and a board running the firmware on a serial port
+(``serial:PORT``, e.g. ``serial:/dev/ttyACM0``). The firmware unit builds on this one (its rigs
+step or pack a simulated rig), so it registers itself here rather than being imported from
+here; whoever makes rigs from a ``--target`` (:mod:`artmouth.runner`) imports it first.
+"""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
 from artmouth.errors import ParameterError
+from artmouth.rig.interface import Rig
 from artmouth.rig.simulated import SimulatedRig
 
-TARGETS = ("sim", "pil", "pil:uart")
-#: targets whose rig lives in a higher-level unit: target -> "module:factory(plan, seed, target, instrument)"
-_PLUGINS = {"pil": "artmouth.firmware.rig:make_pil_rig", "pil:uart": "artmouth.firmware.rig:make_pil_rig"}
+#: makes the rig of a target: ``(plan, seed, target, instrument model or None) -> Rig``
+RigMaker = Callable[[Any, int, str, Any], Rig]
 
 
-def make_rig(plan, seed: int, target: str = "sim"):
-    """The rig of a plan (:class:`artmouth.protocol.plan.Plan`): its parameters, and the instrument model
-    when the instrument sounds."""
-    if target not in TARGETS and not target.startswith("serial:"):
-        raise ParameterError("--target", target, "one of " + ", ".join(TARGETS) + " or serial:PORT")
-    if target.startswith("serial:"):  # the board is the plant: no instrument model, no simulated plant
-        import importlib
+@dataclass(frozen=True)
+class RigTarget:
+    """One ``--target`` value: an exact name (``pil``) or, with ``prefix``, a family (``serial:`` + port)."""
 
-        return importlib.import_module("artmouth.firmware.serial_rig").make_serial_rig(plan, seed, target)
-    from artmouth.rig.instrument import instrument_for
+    name: str  #: the target, or its prefix (ends with ``:``)
+    make: RigMaker
+    prefix: bool = False
+    sounds: bool = True  #: the rig simulates the instrument (it gets the plan's instrument model)
+    usage: str = ""  #: how a prefixed target is written, for the error message (``serial:PORT``)
 
-    instrument = instrument_for(plan.protocol.instrument, seed=seed, pm_max_pa=plan.protocol.safety.max_pressure_pa,
-                                environment=plan.environment if plan.protocol.environment else None)
-    if target in _PLUGINS:
-        # imported by name when asked (QEMU and the cross compiler only then): the firmware unit builds on
-        # this one (its PilRig steps the simulated plant), so a static import would be a cycle
-        import importlib
+    def matches(self, target: str) -> bool:
+        return target.startswith(self.name) if self.prefix else target == self.name
 
-        module, attr = _PLUGINS[target].split(":")
-        return getattr(importlib.import_module(module), attr)(plan, seed, target, instrument)
+
+_REGISTRY: dict[str, RigTarget] = {}
+
+
+def register(target: RigTarget) -> None:
+    """Add a target (a name registered again is replaced: a module imported twice registers the same)."""
+    _REGISTRY[target.name] = target
+
+
+def targets() -> tuple[RigTarget, ...]:
+    """The registered targets, in registration order."""
+    return tuple(_REGISTRY.values())
+
+
+def target_names() -> str:
+    """The registered targets as an error message lists them: ``sim, pil, pil:uart or serial:PORT``."""
+    exact = [t.name for t in _REGISTRY.values() if not t.prefix]
+    families = [t.usage or t.name for t in _REGISTRY.values() if t.prefix]
+    return ", ".join(exact) + "".join(f" or {f}" for f in families)
+
+
+def make_rig(plan, seed: int, target: str = "sim") -> Rig:
+    """The rig of a plan (:class:`artmouth.protocol.plan.Plan`) on a registered ``target``: its parameters,
+    and the instrument model when the instrument sounds (on a rig that simulates it)."""
+    entry = next((t for t in _REGISTRY.values() if t.matches(target)), None)
+    if entry is None:
+        raise ParameterError("--target", target, "one of " + target_names())
+    instrument = None
+    if entry.sounds:
+        from artmouth.rig.instrument import instrument_for
+
+        instrument = instrument_for(plan.protocol.instrument, seed=seed, pm_max_pa=plan.protocol.safety.max_pressure_pa,
+                                    environment=plan.environment if plan.protocol.environment else None)
+    return entry.make(plan, seed, target, instrument)
+
+
+def _simulated(plan, seed: int, target: str, instrument) -> SimulatedRig:
     return SimulatedRig(plan.rig, seed=seed, instrument=instrument, model=plan.model, declared=plan.nominal_rig)
+
+
+register(RigTarget("sim", _simulated))

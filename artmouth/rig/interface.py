@@ -6,6 +6,18 @@ with Python: a block of pressure targets (and an optional additive command
 excitation) in, a :class:`~artmouth.signals.SignalBlock` out. Whatever ends a
 run, the caller calls :meth:`Rig.close_valve`, logs a little longer and reads
 :meth:`Rig.valve_state` to record that the valve really closed.
+
+Beyond :class:`Rig`, what a rig *can* do is declared by the small capability
+protocols below, each a base class of the rigs that have it and checked with
+``isinstance`` by the engine and the runner (never ``hasattr``):
+
+- :class:`Presets`: starts from an equilibrium (a protocol's ``start.equilibrium_pa``);
+- :class:`InjectsFaults`: injects the plant faults of a protocol's ``faults`` (a stall is the engine's own);
+- :class:`Stoppable`: ends cleanly after the run (a board's STOP, QEMU ended);
+- :class:`KeepsAlive`: keeps its link alive while the run's start is held (a live view waiting).
+
+``tests/architecture/test_rig_capabilities.py`` holds every rig class of the package to
+the capabilities it declares, and to declaring every one it has.
 """
 
 from __future__ import annotations
@@ -58,3 +70,42 @@ class Rig(Protocol):
 
     def describe(self) -> dict:
         """Parameters of the rig, for the run's metadata."""
+
+
+@runtime_checkable
+class Presets(Protocol):
+    """A rig that can start from an equilibrium instead of rest (the simulated plant, and its PIL host side)."""
+
+    def set_pressure(self, pm_pa: float) -> None:
+        """Put the plant and the controller at the equilibrium of mouth pressure ``pm_pa`` (Pa)."""
+
+
+@runtime_checkable
+class InjectsFaults(Protocol):
+    """A rig whose plant takes injected faults (sensor, supply, valve, leak, noise: ``SimulatedRig.FAULTS``)."""
+
+    def inject(self, kind: str, value: float | None = None) -> None:
+        """Start fault ``kind`` (its ``value`` in the fault's unit); a kind the rig has not: ParameterError."""
+
+    def clear(self, kind: str) -> None:
+        """End fault ``kind``."""
+
+
+@runtime_checkable
+class Stoppable(Protocol):
+    """A rig with a clean stop once the run has ended (a board's STOP; QEMU ended; a port closed)."""
+
+    def stop(self) -> None:
+        """Stop cleanly and release the link; never raises."""
+
+
+@runtime_checkable
+class KeepsAlive(Protocol):
+    """A rig whose link needs traffic while the run's start is held (no block runs meanwhile)."""
+
+    def keep_alive(self) -> None:
+        """Keep the link alive (called at least every 0.1 s while the start is held); never moves the valve."""
+
+
+#: the capability protocols, for the architecture test and the docs
+CAPABILITIES: tuple[type, ...] = (Presets, InjectsFaults, Stoppable, KeepsAlive)

@@ -5,7 +5,8 @@ It proves the engine needs nothing but the interface, and re-runs what consumes 
 run (statistics, a new log, an analysis) on a recording. Each :meth:`run_block`
 returns the next recorded control samples (and acoustic samples, when recorded),
 whatever target it is given; the fail-safe command is the rig's own recorded one.
-It refuses injected faults: they happened, or not, when the run was recorded.
+It takes no injected faults (it declares no :class:`~artmouth.rig.interface.InjectsFaults`: the
+engine refuses a plan with faults before the run starts): they happened, or not, when the run was recorded.
 """
 
 from __future__ import annotations
@@ -13,10 +14,11 @@ from __future__ import annotations
 import numpy as np
 
 from artmouth.errors import ParameterError
+from artmouth.rig.interface import Rig
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 
-class ReplayRig:
+class ReplayRig(Rig):
     """Plays back the control (and acoustic) signals of an MCAP run, block by block."""
 
     def __init__(self, run):
@@ -86,11 +88,6 @@ class ReplayRig:
 
     def flow_limit_command_v(self) -> float | None:
         return None
-
-    def inject(self, kind: str, value=None) -> None:
-        raise ParameterError("fault.type", kind, "no injected faults on a replayed run")
-
-    clear = inject
 
     def describe(self) -> dict:
         return {"kind": "replay", "source": self.path}

@@ -21,6 +21,7 @@ from artmouth.regulate.calibration import NominalModel
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
 from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import ControllerSettings
+from artmouth.rig.interface import InjectsFaults, Presets, Rig
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
 _EMPTY = np.zeros(1)
@@ -124,8 +125,9 @@ def initial_plant_state(rig: RigParameters) -> np.ndarray:
     return x
 
 
-class SimulatedRig:
-    """A physically faithful simulated rig (see :mod:`artmouth.kernels.loop`).
+class SimulatedRig(Rig, Presets, InjectsFaults):
+    """A physically faithful simulated rig (see :mod:`artmouth.kernels.loop`): it starts from an equilibrium
+    and takes the plant's injected faults.
 
     >>> rig = SimulatedRig(seed=1)
     >>> rig.configure(controller_preset("adaptive"))
