@@ -96,11 +96,61 @@ def test_no_cycle_between_units():
             visit(node, [node])
 
 
+def _imported_modules(path: Path) -> set[str]:
+    """The ``artmouth`` modules a file imports (absolute imports; lazy ones included)."""
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            names.add(node.module)
+        elif isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+    return {n for n in names if n.split(".")[0] == "artmouth"}
+
+
+#: what the engine may import of the rig units: the declared interface and its capability protocols
+ENGINE_RIG_INTERFACE = {"artmouth.rig.interface"}
+
+
 def test_the_engine_imports_no_concrete_rig():
+    """The engine knows a rig through :mod:`artmouth.rig.interface` only: no concrete rig, no firmware."""
+    bad = sorted(f"{p.relative_to(ROOT.parent)}: {m}" for p in (ROOT / "engine").rglob("*.py")
+                 for m in _imported_modules(p) if _unit(m) in ("rig", "firmware") and m not in ENGINE_RIG_INTERFACE)
+    assert not bad, "\n".join(bad)
     engine = {dst for dst, _ in import_graph()["engine"]}
-    assert "rig" not in engine and "firmware" not in engine
+    assert "firmware" not in engine
 
 
+def _probes(source: str, where: str, rig_only: bool) -> list[str]:
+    """``hasattr(x, ...)`` and ``getattr(x, name, default)`` calls in ``source`` (with ``rig_only``: where ``x``
+    names a rig): duck-typed probes, where a capability protocol and ``isinstance`` say it."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.args and (
+                node.func.id == "hasattr" or (node.func.id == "getattr" and len(node.args) + len(node.keywords) >= 3)):
+            subject = ast.unparse(node.args[0])
+            if not rig_only or "rig" in subject.lower():
+                found.append(f"{where}:{node.lineno}: {ast.unparse(node)}")
+    return found
+
+
+def _file_probes(path: Path, rig_only: bool) -> list[str]:
+    return _probes(path.read_text(), str(path.relative_to(ROOT.parent)), rig_only)
+
+
+def test_the_engine_checks_capabilities_not_attributes():
+    """No ``hasattr``/``getattr(..., default)`` in the engine, nor on a rig anywhere: what a rig can do is
+    declared (:data:`artmouth.rig.interface.CAPABILITIES`) and checked with ``isinstance``."""
+    bad = [hit for p in sorted((ROOT / "engine").rglob("*.py")) for hit in _file_probes(p, rig_only=False)]
+    bad += [hit for p in sorted(ROOT.rglob("*.py")) if "engine" not in p.parts
+            for hit in _file_probes(p, rig_only=True)]
+    assert not bad, "\n".join(bad)
+
+
+def test_the_probe_finder_sees_a_probe():
+    src = "def f(rig, x):\n    return hasattr(rig, 'stop') or getattr(x, 'keep_alive', None) or getattr(x, 'a')\n"
+    assert _probes(src, "m.py", rig_only=False) == ["m.py:2: hasattr(rig, 'stop')",
+                                                     "m.py:2: getattr(x, 'keep_alive', None)"]
+    assert _probes(src, "m.py", rig_only=True) == ["m.py:2: hasattr(rig, 'stop')"]
 def test_compiled_code_lives_in_one_package():
     users = sorted({str(p.relative_to(ROOT.parent)).split("/")[1] for p in ROOT.rglob("*.py")
                     if "@nb.njit" in p.read_text() or "@numba." in p.read_text() or "@njit" in p.read_text()})
