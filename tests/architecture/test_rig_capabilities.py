@@ -14,6 +14,7 @@ import importlib
 import inspect
 import pkgutil
 import threading
+from typing import cast
 
 import numpy as np
 import pytest
@@ -323,7 +324,8 @@ def test_a_registered_target_is_made_with_or_without_the_instrument(monkeypatch)
 # ---------------------------------------------------------------- the linked-rig base
 class FakeLink:
     def __init__(self, fail: bool = False):
-        self.fail, self.sent = fail, []
+        self.fail = fail
+        self.sent: list[str] = []
 
     def get_state(self) -> dict:
         if self.fail:
@@ -346,7 +348,7 @@ class Linked(LinkedRig):
         self.disconnected = 0
 
     def _send_stop(self) -> None:
-        self.link.stop()
+        cast(FakeLink, self.link).stop()
 
     def _disconnect(self) -> None:
         self.disconnected += 1
@@ -357,8 +359,6 @@ class Linked(LinkedRig):
 
     def _transport_identity(self) -> dict:
         return {"transport": "fake"}
-
-    configure = run_block = finish = warm_up = valve_state = flow_limit_command_v = describe = None  # type: ignore
 
 
 def test_the_linked_base_logs_a_lost_link_once_and_stops_whatever_happens():
