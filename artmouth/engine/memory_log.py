@@ -62,6 +62,17 @@ class MemoryRun(RecordedRun):
         self.metadata = metadata
         self._stored, self._control, self._acoustic = stored, control, acoustic
         self.run_end: dict[str, Any] | None = None
+        self._segments: dict[int, list[float]] = {}  # trajectory segment index -> [start_s, end_s]
+
+    def events(self) -> pd.DataFrame:
+        """The segment starts and ends the file's ``/events`` would hold (``t_s``, ``kind``, ``index``), from
+        the blocks' segment indices; the file's other events (faults, trips) are not kept in memory."""
+        import pandas as pd
+
+        rows = [(t, kind, float(i)) for i, (a, b) in sorted(self._segments.items())
+                for t, kind in ((a, "segment_start"), (b, "segment_end"))]
+        return pd.DataFrame(rows, columns=["t_s", "kind", "index"]).sort_values("t_s", kind="stable") \
+            .reset_index(drop=True)
 
     @property
     def status(self) -> str:
@@ -134,6 +145,9 @@ class MemoryLog(Subscriber):
             self._end_index = max(self._end_index, block.start_index + n)
             self._rate = block.control_rate_hz
         run = cast(MemoryRun, self.run)  # made by the Start document
+        if n and segment is not None and block.control_rate_hz > 0:
+            span = run._segments.setdefault(int(segment), [block.start_index / block.control_rate_hz, 0.0])
+            span[1] = (block.start_index + n) / block.control_rate_hz
         run._control.add(block.start_index, block.control_rate_hz, block.control)
         if self.acoustic and block.acoustic:
             run._acoustic.add(block.acoustic_start_index, block.acoustic_rate_hz, block.acoustic)

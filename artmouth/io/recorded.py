@@ -52,3 +52,7 @@ class RecordedRun(Protocol):
 
     def acoustic(self, start_s: float | None = None, end_s: float | None = None) -> pd.DataFrame:
         """:meth:`acoustic_arrays` as a DataFrame."""
+
+    def events(self) -> pd.DataFrame:
+        """One row per event, ``t_s`` and ``kind`` first (``segment_start``/``segment_end`` with ``index``);
+        a run kept in memory holds the segment events only."""

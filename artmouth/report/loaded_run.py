@@ -234,8 +234,7 @@ def analyse_run(run, path: Path, settings: AnalysisSettings | None = None,
             true = np.asarray(ct["pm_true_pa"][i0:], dtype=np.float64)
         result = analyze(rec, settings)
         meta = dict(run.metadata or {})
-        get_events = getattr(run, "events", None)
-        spans = run_spans(get_events() if callable(get_events) else None, meta,
+        spans = run_spans(run.events(), meta,
                           float(rec.meta.get("t0_s", 0.0)), rec.duration_s)
         tail = [a for name, a, _ in spans if name == "fail-safe tail"]
         quality = regulation_quality(rec, result, true, tail[0] if tail else math.inf)
