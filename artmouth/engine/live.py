@@ -136,7 +136,9 @@ class _OneLinePerClient(logging.Handler):
             if m is not None:
                 # a refused handshake: once per host (a viewer retries from a new port every second);
                 # anything else once per connection (host:port)
-                handshake = "handshake" in message
+                # the SDK's refusal reads "...: handshake failed"; a dropped connection's "reset without
+                # closing handshake" is not a refusal
+                handshake = "handshake failed" in message.lower()
                 key = f"handshake {m.group(1)}" if handshake else f"{m.group(1)}:{m.group(2)}"
                 if key in self.reported:
                     return

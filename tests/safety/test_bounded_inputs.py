@@ -186,7 +186,7 @@ def test_verify_json_writes_null_for_what_was_not_measured(monkeypatch):
                 "mean_error_sim_pa": float("nan"), "n": np.int64(3), "x": [np.float64("inf")]}
 
     monkeypatch.setattr(fw, "verify", fake)
-    r = _cli("firmware", "verify", "any.yaml", "--json")
+    r = _cli("firmware", "verify", "hold_500Pa.yaml", "--json")
     d = json.loads(r.stdout, parse_constant=lambda c: pytest.fail(f"{c} in the JSON"))
     assert d["mean_error_sim_pa"] is None and d["n"] == 3 and d["x"] == [None]
 
@@ -295,7 +295,7 @@ def test_live_server_prints_one_line_per_client_that_leaves(capsys):
     lines = [ln for ln in seen.splitlines() if ln.strip()]
     assert all(a in seen for a in addresses), seen
     for a in addresses:
-        assert sum(a in ln for ln in lines) == 1, (a, lines[:10], len(lines))
+        assert sum(a in ln for ln in lines) == 1, (a, "\n".join(lines[:10]), len(lines))
     assert len(lines) == len(addresses) and all(ln.startswith("warning: live view: ") for ln in lines), lines
 
 
