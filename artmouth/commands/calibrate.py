@@ -36,17 +36,24 @@ def _stop_check() -> None:
 @click.option("--theta-down", type=float, default=None,
               help="Target 2 -> 1 threshold going down (default: the run's).")
 @click.option("--tolerance", type=click.FloatRange(min=1e-4, max=5.0), default=0.05, show_default=True,
-              help="Threshold difference (theta) that counts as one unit of residual.")
+              help="Threshold difference (theta) that counts as one unit of residual in the search.")
+@click.option("--scatter-seeds", type=click.IntRange(2, 20), default=4, show_default=True,
+              help="Noise seeds re-run at the fit: the thresholds' scatter there gives the standard errors.")
 @click.option("--max-evaluations", type=click.IntRange(2, 500), default=40, show_default=True,
               help="Model runs the search may take (each is the run's length of sound).")
 @click.option("-o", "out", required=True, type=click.Path(dir_okay=False),
               help="Geometry file to write: the start file with the fitted values and a calibration record.")
 @click.option("--force", is_flag=True, help="Replace an existing output file.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
-def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down, tolerance, max_evaluations,
+def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down, tolerance, scatter_seeds,
+                      max_evaluations,
                       out, force, as_json):
     """Fit the recorder model's free parameters so that, driven by the run's own mouth pressure, it
-    changes regime where the run does (1 -> 2 going up, 2 -> 1 going down)."""
+    changes regime where the run does (1 -> 2 going up, 2 -> 1 going down).
+
+    The objective uses one noise seed (never the run's own); each point is run once. The standard
+    errors come from the thresholds' scatter over --scatter-seeds noise seeds at the fit, propagated
+    through the sensitivity matrix, which is printed with the fitted values' correlation."""
     import yaml
 
     from artmouth.engine.interrupts import STOP
@@ -82,12 +89,13 @@ def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down,
     check_used(names, load_geometry(str(geo_path)).jet_model)  # validated before the search starts
     recording = recording_from_run(run, source=str(run_path))
     targets = None if theta_up is None else {"theta_up": theta_up, "theta_down": theta_down}
-    seed = int(inst.get("seed", (run.metadata or {}).get("seed", 0)) or 0)
+    run_seed = inst.get("seed", (run.metadata or {}).get("seed"))  # the model's noise never shares it
     log = (lambda m: click.echo(m, err=True)) if not as_json else (lambda m: None)
     log(f"calibrating {', '.join(names)} of {geo_path} on {run_path}")
-    res = calibrate(recording, fingering, str(geo_path), names, targets=targets, tolerance=tolerance, seed=seed,
-                    windway=inst.get("windway", "quasi-static"), max_evaluations=max_evaluations, log=log,
-                    checkpoint=_stop_check)
+    res = calibrate(recording, fingering, str(geo_path), names, targets=targets, tolerance=tolerance,
+                    run_seed=None if run_seed is None else int(run_seed),
+                    windway=inst.get("windway", "quasi-static"), max_evaluations=max_evaluations,
+                    scatter_seeds=scatter_seeds, log=log, checkpoint=_stop_check)
     data = fitted_geometry_yaml(load_yaml(geo_path), res, str(run_path))
     with atomic_output(out, inputs=(run_path,), force=force) as tmp:
         tmp.write_text(yaml.safe_dump(data, sort_keys=False))
@@ -96,18 +104,24 @@ def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down,
         d["standard_error"] = {k: (None if v == float("inf") else v) for k, v in d["standard_error"].items()}
         click.echo(json.dumps({**d, "output": str(out)}))
         return
+    ident = res.identifiability
     for k in names:
         lo, hi = res.bounds[k]
         se = res.standard_error[k]
         if se != float("inf"):
-            ident = f"+- {se:.2g}"
-        elif any(v is None for sens in res.sensitivity.values() for v in sens):
-            ident = "standard error not defined (a step of 5 % of a range loses a threshold: a narrow fit)"
+            text = f"+- {se:.2g} (1 SE, from the thresholds' seed scatter)"
         else:
-            ident = "not identified by this run (the thresholds do not move with it)"
-        click.echo(f"{k}: {res.start[k]:.5g} -> {res.fitted[k]:.5g} {ident} (range {lo:g}-{hi:g})")
-    for k in ("theta_up", "theta_down"):
-        got = res.achieved[k]
-        click.echo(f"{k}: target {res.targets[k]:.3f}, model {'-' if got is None else format(got, '.3f')}")
-    click.echo(f"{res.evaluations} model runs (+ {2 * len(names)} for the standard errors) in {res.wall_s:.1f} s; "
-               f"wrote {out}")
+            text = "standard error not defined (a threshold is lost at the sensitivity step, or has no scatter)"
+        click.echo(f"{k}: {res.start[k]:.5g} -> {res.fitted[k]:.5g} {text} (range {lo:g}-{hi:g})")
+    for t in ("theta_up", "theta_down"):
+        got, sd = res.achieved[t], ident["scatter"][t]
+        sens = ", ".join(f"d/d{k} {'-' if v is None else format(v, '.4g')}" for k, v in ident["matrix"][t].items())
+        click.echo(f"{t}: target {res.targets[t]:.3f}, model {'-' if got is None else format(got, '.3f')}, "
+                   f"seed scatter {'-' if sd is None else format(sd, '.3f')}; sensitivity {sens}")
+    if len(names) > 1 and ident["correlation"] is not None:
+        corr = ident["correlation"]
+        click.echo("correlation of the fitted values: " + ", ".join(
+            f"{names[i]}/{names[j]} {corr[i][j]:+.2f}" for i in range(len(names)) for j in range(i + 1, len(names))))
+    click.echo(f"{res.evaluations} model runs (each point once; {res.cache_hits} repeats answered by the cache; "
+               f"objective seed {res.objective_seed}, scatter seeds {ident['scatter_seeds'][1:]}) "
+               f"in {res.wall_s:.1f} s; wrote {out}")
