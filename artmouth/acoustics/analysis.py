@@ -24,7 +24,7 @@ from .spectrogram import Spectrogram, spectrogram
 from .stft import ModeAmplitudes, mode_amplitudes, noise_amplitude
 from .sweeps import Sweep, segment_sweeps, smooth
 from .transitions import DEFINITIONS, Hysteresis, Transition, find_transitions, hysteresis, oscillation_thresholds
-from .uncertainty import Budget, threshold_budgets
+from .uncertainty import Budget, threshold_budgets, whistle_budgets
 from .whistle import WhistleTone, describe_islands, find_whistle_tones
 
 #: The analysis JSON's schema name and version (docs/analysis-json.md): a change that renames,
@@ -57,9 +57,9 @@ class AnalysisResult:
     amplitude-crossing definition (what ``reproduce`` and ``calibrate`` use); register_changes /
     register_hysteresis: by the playing frequency (:data:`.transitions.DEFINITIONS`);
     nonperiodic_fraction: fraction of sounding frames that are non-periodic; budgets: the
-    thresholds' uncertainty budgets (:mod:`.uncertainty`); pitch: the playing frequency of each
-    regime against Pm and theta (:mod:`.pitch`); warnings: doubts about the input (one line each);
-    notes: with ``per_note`` or a fingering track, each note's f1 and name (:mod:`.notes`).
+    thresholds', widths' and whistle tones' uncertainty budgets (:mod:`.uncertainty`); pitch: the
+    playing frequency of each regime against Pm and theta (:mod:`.pitch`); warnings: doubts about the
+    input (one line each); notes: with ``per_note`` or a fingering track, each note's f1 and name (:mod:`.notes`).
     """
 
     recording: Recording
@@ -246,7 +246,8 @@ def finish(rec, s: AnalysisSettings, modes: np.ndarray, amps: ModeAmplitudes,
                         "frequencies")
     return AnalysisResult(rec, s, modes, amps, amp_jet, spec, frames, jet, theta_smooth,
                           pm_smooth, sweeps, transitions, hysteresis(transitions), whistles,
-                          float(fraction), threshold_budgets(transitions, rec, s) if rec.W_m is not None else [],
+                          float(fraction), (threshold_budgets(transitions, rec, s)
+                                            + whistle_budgets(whistles, hop, rec, s)) if rec.W_m is not None else [],
                           registers, hysteresis(registers), pitch_curves(frames, jet, sweeps, modes), warnings,
                           notes)
 

@@ -33,6 +33,15 @@ uncertainties (k = 1), in theta units, combined in quadrature:
 The width's terms: statistical ones add in quadrature; W, rho and the sensor gain scale
 the width like theta (fully correlated between its two thresholds); the sensor offset and
 the rate biases enter as differences of the up and down terms.
+
+Run-to-run scatter (issue 29 item 2). Each budget's ``scatter`` says where its scatter comes
+from: the recording's repeated sweeps (n > 1: the sweep-to-sweep standard deviation, in the
+statistical term as sd / sqrt n), or several runs of one protocol (:func:`combine_runs`: the
+analyses of N runs, e.g. N seeds of a simulated protocol or a campaign's seeds, give the mean
+with a ``run-to-run scatter`` term sd / sqrt N); with neither the JSON says ``"scatter": "not
+estimated"`` and the combined uncertainty excludes it (no default factor stands in for it).
+A negative width is ``"not resolved"``, with its k = 1 interval. The whistle tones' theta edges
+get budgets of their own (:func:`whistle_budgets`).
 """
 
 from __future__ import annotations
@@ -73,6 +82,8 @@ class Budget:
     pressure_pa: float | None = None
     n: int = 0
     rate_bias: float | None = None  #: estimated ramp-rate bias (theta), None when not estimated
+    #: where the run-to-run scatter comes from: {"source", "n", "sd", "u"}; None: not estimated
+    scatter: dict | None = None
 
     @property
     def combined(self) -> float:
@@ -87,17 +98,37 @@ class Budget:
         return [t.name for t in self.terms if t.u is None]
 
     def to_dict(self) -> dict:
-        return {"quantity": self.quantity, "pair": self.pair, "value": self.value,
-                "combined_uncertainty": self.combined, "coverage": "k = 1 (standard uncertainty)",
-                "pressure_pa": self.pressure_pa, "n": self.n,
-                "terms": [t.to_dict(self.value) for t in self.terms],
-                "not_estimated": self.not_estimated,
-                "combined_excludes": ", ".join(self.not_estimated) or None}
+        excludes = self.not_estimated + ([] if self.scatter is not None else ["run-to-run scatter"])
+        out = {"quantity": self.quantity, "pair": self.pair, "value": self.value,
+               "combined_uncertainty": self.combined, "coverage": "k = 1 (standard uncertainty)",
+               "pressure_pa": self.pressure_pa, "n": self.n,
+               "terms": [t.to_dict(self.value) for t in self.terms],
+               "scatter": "not estimated" if self.scatter is None else dict(self.scatter),
+               "not_estimated": self.not_estimated,
+               "combined_excludes": ", ".join(excludes) or None}
+        if self.quantity == "width":
+            out.update(resolution(self.value, self.combined))
+        return out
 
     def line(self) -> str:
         """One line: value +- combined (terms)."""
         parts = [f"{t.name} {t.u:.3f}" if t.u is not None else f"{t.name} not estimated" for t in self.terms]
         return f"{self.value:.3f} ± {self.combined:.3f} ({'; '.join(parts)})"
+
+
+def resolution(width: float, u: float) -> dict:
+    """A hysteresis width's status: ``"not resolved"`` when negative (the way down above the way up: the
+    two thresholds are not told apart), else ``"resolved"``; with its k = 1 interval [w - u, w + u]."""
+    return {"status": "not resolved" if width < 0 else "resolved", "interval": [width - u, width + u]}
+
+
+def sweep_scatter(thetas) -> dict | None:
+    """The scatter of a threshold over a recording's repeated sweeps (None with one sweep)."""
+    n = len(thetas)
+    if n < 2:
+        return None
+    sd = float(np.std(thetas, ddof=1))
+    return {"source": f"{n} repeated sweeps of this recording", "n": n, "sd": sd, "u": sd / math.sqrt(n)}
 
 
 def group_transitions(transitions) -> dict[tuple[int, int], dict[str, list]]:
@@ -183,7 +214,7 @@ def threshold_budget(quantity: str, pair: str, transitions, inputs: Inputs) -> B
     if inputs.sensor_bandwidth_hz is not None:
         terms.insert(4, bandwidth_term([getattr(t, "theta_rate_per_s", math.nan) for t in transitions],
                                        inputs.sensor_bandwidth_hz))
-    return Budget(quantity, pair, theta, terms, p, len(thetas), bias)
+    return Budget(quantity, pair, theta, terms, p, len(thetas), bias, sweep_scatter(thetas))
 
 
 def bandwidth_term(rates, bandwidth_hz: float) -> Term:
@@ -222,8 +253,13 @@ def width_budget(pair: str, up: Budget, down: Budget, inputs: Inputs) -> Budget:
         bu, bd = up.term("pressure sensor bandwidth").u, down.term("pressure sensor bandwidth").u
         terms.insert(4, Term("pressure sensor bandwidth", cast(float, bu) + cast(float, bd),
                              "the up and down lags add (each read in its ramp's direction)"))
+    scatter = None
+    if up.scatter is not None and down.scatter is not None:
+        scatter = {"source": f"up: {up.scatter['source']}; down: {down.scatter['source']}",
+                   "n": min(up.n, down.n), "sd": math.hypot(up.scatter["sd"], down.scatter["sd"]),
+                   "u": math.hypot(up.scatter["u"], down.scatter["u"])}
     return Budget("width", pair, w, terms, None, min(up.n, down.n),
-                  None if bias_term.u is None else cast(float, up.rate_bias) - cast(float, down.rate_bias))
+                  None if bias_term.u is None else cast(float, up.rate_bias) - cast(float, down.rate_bias), scatter)
 
 
 def threshold_budgets(transitions, recording, settings) -> list[Budget]:
@@ -241,5 +277,87 @@ def threshold_budgets(transitions, recording, settings) -> list[Budget]:
     return out
 
 
+def whistle_budgets(tones, hop_s: float, recording, settings) -> list[Budget]:
+    """Budgets of each whistle tone's theta edges (quantities ``whistle_theta_min``/``_max``, pair
+    ``"whistle mode M (direction)"``): the statistical term is the edge's reading on the frame grid, half a
+    hop at the island's mean |dtheta/dt| (a uniform error over one hop, hop / sqrt 12, taken as hop / 2 to
+    cover the edge's refinement), plus the same W, density and sensor terms as a threshold. The scatter
+    is over the recording's repeated sweeps: the same mode's islands in the same direction (n > 1)."""
+    inputs = Inputs.of(recording, settings)
+    groups: dict[tuple[int, str], list] = {}
+    for w in tones:
+        groups.setdefault((w.mode, w.direction), []).append(w)
+    out: list[Budget] = []
+    for (mode, direction), ws in sorted(groups.items()):
+        for edge, pressure in (("theta_min", "pressure_min_pa"), ("theta_max", "pressure_max_pa")):
+            vals = [float(getattr(w, edge)) for w in ws]
+            if not all(math.isfinite(v) for v in vals):
+                continue
+            rates = [abs(w.theta_max - w.theta_min) / max(w.time_stop_s - w.time_start_s, hop_s) for w in ws]
+            theta = float(np.mean(vals))
+            p = float(np.mean([getattr(w, pressure) for w in ws]))
+            own = [0.5 * hop_s * r for r in rates]
+            sens = 0.5 * theta * math.hypot(inputs.sensor_gain, inputs.sensor_offset_pa / p if p > 0 else math.inf)
+            terms = [Term("statistical", statistical(vals, own),
+                          f"{len(vals)} island(s): edge read to half a {hop_s * 1e3:.3g} ms hop, and their scatter"),
+                     Term("W", theta * inputs.u_W_m / inputs.W_m, f"W = {inputs.W_m * 1e3:.2f} ± "
+                          f"{inputs.u_W_m * 1e3:.2f} mm"),
+                     Term("air density", 0.5 * theta * inputs.u_rho_rel, inputs.rho_note),
+                     Term("pressure sensor calibration", sens, f"gain ± {100 * inputs.sensor_gain:.2g} %, offset ± "
+                          f"{inputs.sensor_offset_pa:g} Pa at Pm = {p:.1f} Pa")]
+            out.append(Budget(f"whistle_{edge}", f"whistle mode {mode} ({direction})", theta, terms, p, len(vals),
+                              None, sweep_scatter(vals)))
+    return out
+
+
+def combine_runs(runs: list[list[dict]], labels: list[str] | None = None) -> list[dict]:
+    """Budgets over N analyses of one protocol (their ``uncertainty_budgets`` JSON lists, e.g. N seeds):
+    for each (pair, quantity) every run shows, the mean value with a ``run-to-run scatter`` term
+    (standard deviation over the runs / sqrt N), the runs' statistical terms (root mean square / sqrt N)
+    and each systematic term as the runs state it (mean; W, density and the sensor are the same for
+    every run, so they do not average down). ``scatter_exceeds_stated``: the runs' standard deviation is
+    larger than the median of their own combined uncertainties (their stated uncertainty misses scatter).
+    A quantity shown by fewer than two runs keeps ``"scatter": "not estimated"``."""
+    labels = labels or [f"run {i}" for i in range(len(runs))]
+    keys: list[tuple[str, str]] = []
+    for budgets in runs:
+        for b in budgets:
+            if (b["pair"], b["quantity"]) not in keys:
+                keys.append((b["pair"], b["quantity"]))
+    out = []
+    for pair, quantity in keys:
+        got = [(lab, next(b for b in budgets if (b["pair"], b["quantity"]) == (pair, quantity)))
+               for lab, budgets in zip(labels, runs, strict=True)
+               if any((b["pair"], b["quantity"]) == (pair, quantity) for b in budgets)]
+        values = np.array([b["value"] for _, b in got], dtype=float)
+        n = len(got)
+        names = [t["name"] for t in got[0][1]["terms"]]
+        terms = []
+        for name in names:
+            us = [next((t["u"] for t in b["terms"] if t["name"] == name), None) for _, b in got]
+            if any(u is None for u in us):
+                terms.append(Term(name, None, "not estimated in every run"))
+            elif name == "statistical":
+                terms.append(Term(name, float(np.sqrt(np.mean(np.square(us))) / math.sqrt(n)),
+                                  f"the {n} runs' own, rms / sqrt {n}"))
+            else:
+                terms.append(Term(name, float(np.mean(us)), "as the runs state it (the same for every run)"))
+        stated = float(np.median([b["combined_uncertainty"] for _, b in got]))
+        scatter = None
+        if n >= 2:
+            sd = float(np.std(values, ddof=1))
+            scatter = {"source": f"{n} runs ({', '.join(lab for lab, _ in got)})", "n": n, "sd": sd,
+                       "u": sd / math.sqrt(n), "values": values.tolist(), "stated_per_run": stated,
+                       "scatter_exceeds_stated": bool(sd > stated)}
+            terms.insert(1, Term("run-to-run scatter", sd / math.sqrt(n), f"standard deviation {sd:.3g} over "
+                                 f"{n} runs / sqrt {n}"))
+        b = Budget(quantity, pair, float(values.mean()), terms, got[0][1].get("pressure_pa"), n, None, scatter)
+        d = b.to_dict()
+        d["runs"] = [lab for lab, _ in got]
+        out.append(d)
+    return out
+
+
 __all__ = ["Budget", "Term", "Inputs", "MIN_RATE_RATIO", "group_transitions", "statistical", "rate_bias",
-           "bandwidth_term", "threshold_budget", "width_budget", "threshold_budgets"]
+           "bandwidth_term", "threshold_budget", "width_budget", "threshold_budgets", "resolution", "sweep_scatter",
+           "whistle_budgets", "combine_runs"]

@@ -41,7 +41,9 @@ SNAP = 1e-4
 #: the sensitivity step starts at this fraction of each interval ...
 STEP_FRACTION = 0.1
 #: ... and doubles until a threshold moves this many times its noise scatter (the objective's roughness)
-STEP_OVER_ROUGHNESS = 3.0
+STEP_OVER_ROUGHNESS = 5.0
+#: a threshold more than this fraction off the fit's is another regime change read in its place
+JUMP_FRACTION = 0.1
 
 #: Geometry field -> its place in a geometry YAML file
 YAML_PATH: dict[str, tuple[str, ...]] = {name: ("jet", name) for name in numeric_fields()}
@@ -367,7 +369,7 @@ def _identifiability(points: ModelPoints, free, best: dict, bounds, seeds: list[
         while True:
             a, b = max(values[k] - h, lo), min(values[k] + h, hi)
             ea, eb = points({**values, k: a}, seeds[0]), points({**values, k: b}, seeds[0])
-            row = [_difference(ea, best, eb, t, a, values[k], b) for t in TARGETS]
+            row = [_difference(ea, best, eb, t, a, values[k], b, best["achieved"][t]) for t in TARGETS]
             moved = [abs(d) * (b - a) / u for d, u in zip(row, (sd[t] for t in TARGETS), strict=True)
                      if d is not None and u is not None and u > 0]
             whole = a <= lo and b >= hi
@@ -383,6 +385,7 @@ def _identifiability(points: ModelPoints, free, best: dict, bounds, seeds: list[
                                      f"{lo:g}-{hi:g} the model moves {moves}, within "
                                      f"{STEP_OVER_ROUGHNESS:g} x their noise scatter "
                                      + ", ".join(f"{t} {sd[t]:.3g}" for t in TARGETS if sd[t] is not None))
+    jac, used = _regression(points, free, values, steps, seeds[0], best["achieved"], jac)
     sens = {k: [None if not np.isfinite(v) else float(v) for v in jac[:, j]] for j, k in enumerate(free)}
     rows = [i for i, t in enumerate(TARGETS) if np.all(np.isfinite(jac[i])) and sd[t] is not None]
     factor = 2.0 if targets_scatter else 1.0
@@ -406,7 +409,7 @@ def _identifiability(points: ModelPoints, free, best: dict, bounds, seeds: list[
     return {
         "standard_error": se, "sensitivity": sens,
         "matrix": {t: {k: sens[k][i] for k in free} for i, t in enumerate(TARGETS)},
-        "step": steps, "step_moves_over_scatter": ratio,
+        "step": steps, "step_moves_over_scatter": ratio, "points_in_slope": used,
         "scatter": sd, "scatter_seeds": list(seeds), "thresholds_per_seed": per_seed,
         "targets_scatter_included": targets_scatter,
         "covariance": None if cov is None else cov.tolist(), "correlation": corr,
@@ -414,18 +417,52 @@ def _identifiability(points: ModelPoints, free, best: dict, bounds, seeds: list[
                    "through the sensitivity matrix (A S A^T, A = (J^T J)^-1 J^T, S = "
                    + ("2 x" if targets_scatter else "1 x") + " diag(scatter^2): the model's realisation"
                    + (" and the run's own" if targets_scatter else "; the given targets taken as exact") + "); "
-                   f"central differences with a step of at least {STEP_FRACTION:g} of each range, doubled until "
-                   f"a threshold moves {STEP_OVER_ROUGHNESS:g} x its scatter (the objective's roughness)"),
+                   f"sensitivities: least-squares slopes over the objective's points within +-step/2 of the fit, "
+                   f"the step at least {STEP_FRACTION:g} of each range, doubled until a threshold moves "
+                   f"{STEP_OVER_ROUGHNESS:g} x its scatter (the objective's roughness); a threshold more than "
+                   f"{100 * JUMP_FRACTION:g} % off the fit's is another branch (e.g. read at a whistle tone) "
+                   "and left out"),
     }
 
 
-def _difference(ea: dict, mid: dict, eb: dict, t: str, a: float, x: float, b: float) -> float | None:
-    """d(threshold t)/d(value) from the points at a < x < b: central, else one-sided; None when lost."""
-    va, vx, vb = ea["achieved"][t], mid["achieved"][t], eb["achieved"][t]
+def _same_branch(value: float | None, ref: float | None) -> bool:
+    """``value`` is the fit's threshold moved, not another regime change read in its place (a 2 -> 1 change
+    at a whistle tone when the main one is lost): within :data:`JUMP_FRACTION` of ``ref``."""
+    return value is not None and ref is not None and abs(value - ref) <= JUMP_FRACTION * abs(ref)
+
+
+def _difference(ea: dict, mid: dict, eb: dict, t: str, a: float, x: float, b: float,
+                ref: float | None) -> float | None:
+    """d(threshold t)/d(value) from the points at a < x < b: central, else one-sided; None when lost
+    (absent, or on another branch than ``ref``, :func:`_same_branch`)."""
+    va, vx, vb = (e["achieved"][t] if _same_branch(e["achieved"][t], ref) else None for e in (ea, mid, eb))
     for (p, q), (xp, xq) in (((va, vb), (a, b)), ((vx, vb), (x, b)), ((va, vx), (a, x))):
         if p is not None and q is not None and xq > xp:
             return float((q - p) / (xq - xp))
     return None
+
+
+def _regression(points: ModelPoints, free, values: dict, steps: dict, seed: int, ref: dict,
+                fallback: np.ndarray) -> tuple[np.ndarray, dict[str, int]]:
+    """Sensitivities as least-squares slopes (with an intercept) of each threshold over every point of the
+    objective's seed within +-step/2 of the fit in each parameter (the search's points and the steps' ends):
+    more points than a central difference, so less of the objective's roughness. A threshold with fewer
+    than len(free) + 2 such points (or a rank-deficient set) keeps ``fallback``'s row."""
+    jac = fallback.copy()
+    used: dict[str, int] = {}
+    box = [h for h in points.history if h["seed"] == seed and h["refused"] is None
+           and all(abs(h["values"][k] - values[k]) <= 0.5 * steps[k] * (1 + 1e-9) for k in free)]
+    for i, t in enumerate(TARGETS):
+        pts = [h for h in box if _same_branch(h["achieved"][t], ref[t])]
+        used[t] = len(pts)
+        if len(pts) < len(free) + 2:
+            continue
+        x = np.array([[h["values"][k] - values[k] for k in free] for h in pts])
+        m = np.column_stack([x, np.ones(len(pts))])
+        coef, _, rank, _ = np.linalg.lstsq(m, np.array([h["achieved"][t] for h in pts]), rcond=None)
+        if rank == len(free) + 1:
+            jac[i] = coef[:-1]
+    return jac, used
 
 
 def _simplex(u0) -> np.ndarray:

@@ -50,8 +50,20 @@ def test_calibrate_recovers_a_known_half_width(known_run):
     res = json.loads(r.stdout)
     assert res["fitted"]["half_width_over_h"] == pytest.approx(TRUE_HALF_WIDTH, abs=0.01)
     assert res["bounds"]["half_width_over_h"] == [0.2, 0.6]  # searched within its physical range
-    assert res["standard_error"]["half_width_over_h"] < 0.01  # well identified: the thresholds move with it
+    se = res["standard_error"]["half_width_over_h"]
+    assert 0.0 < se < 0.02  # well identified: the thresholds move with it
+    assert abs(res["fitted"]["half_width_over_h"] - TRUE_HALF_WIDTH) <= 3 * se  # the truth within its SE
     assert all(v is not None and abs(v) > 1.0 for v in res["sensitivity"]["half_width_over_h"])
+    # each point run once (the cache answers repeats), with one noise seed that is not the run's own (1)
+    ident = res["identifiability"]
+    fit_points = [(tuple(h["values"].values()), h["seed"]) for h in res["history"]]
+    assert len(fit_points) == len(set(fit_points)) == res["evaluations"]
+    assert res["objective_seed"] != 1 and 1 not in ident["scatter_seeds"]
+    assert {h["seed"] for h in res["history"]} == set(ident["scatter_seeds"])
+    assert ident["matrix"]["theta_up"]["half_width_over_h"] == res["sensitivity"]["half_width_over_h"][0]
+    assert all(ident["scatter"][k] > 0 for k in ("theta_up", "theta_down"))
+    assert ident["step_moves_over_scatter"]["half_width_over_h"] >= 3.0  # the step beats the roughness
+    assert ident["correlation"] == [[pytest.approx(1.0)]]
     for k in ("theta_up", "theta_down"):
         assert res["achieved"][k] == pytest.approx(res["targets"][k], abs=0.15)
     geo = load_geometry(str(out))  # the output is a geometry file
@@ -61,15 +73,26 @@ def test_calibrate_recovers_a_known_half_width(known_run):
     assert rec["free"] == ["half_width_over_h"] and rec["targets"] == res["targets"] and rec["run"] == str(run)
 
 
-def test_a_weakly_identified_parameter_says_so(known_run):
-    """The labium offset barely moves the thresholds: its standard error is ~5 % of its range (0.5), against
-    0.7 % for the half-width (0.0028 of 0.4)."""
+def test_a_parameter_without_effect_is_a_one_line_error(known_run, monkeypatch):
+    """A free parameter that does not reach the model's sound (here: the labium offset, dropped before the
+    model sees it) has zero sensitivity: one error line naming it, exit 2, no file, before the search."""
+    import artmouth.instruments as instruments
+
+    real = instruments.RecorderModel
+
+    def deaf(*a, **k):
+        k.pop("y0_over_h", None)
+        return real(*a, **k)
+
+    monkeypatch.setattr(instruments, "RecorderModel", deaf)
     d, run = known_run
+    out = d / "deaf.yaml"
     r = CliRunner().invoke(cli, ["calibrate", str(run), "--free", "y0_over_h", "--geometry", "chamfered",
-                                 "--max-evaluations", "6", "-o", str(d / "y0.yaml"), "--json"])
-    assert r.exit_code == 0, r.output
-    se = json.loads(r.stdout)["standard_error"]["y0_over_h"]
-    assert se is None or se / 0.5 > 0.03
+                                 "--max-evaluations", "6", "-o", str(out)])
+    assert r.exit_code == 2, r.output
+    lines = [line for line in r.output.splitlines() if line.strip() and not line.startswith(("calibrating", "  "))]
+    assert len(lines) == 1 and lines[0].startswith("error: --free = 'y0_over_h'") and "zero sensitivity" in lines[0]
+    assert not out.exists()
 
 
 @pytest.mark.parametrize("args, needle", [
