@@ -334,8 +334,9 @@ def combine_runs(runs: list[list[dict]], labels: list[str] | None = None) -> lis
         names = [t["name"] for t in got[0][1]["terms"]]
         terms = []
         for name in names:
-            us = [next((t["u"] for t in b["terms"] if t["name"] == name), None) for _, b in got]
-            if any(u is None for u in us):
+            found = [next((t["u"] for t in b["terms"] if t["name"] == name), None) for _, b in got]
+            us = [float(u) for u in found if u is not None]
+            if len(us) < n:
                 terms.append(Term(name, None, "not estimated in every run"))
             elif name == "statistical":
                 terms.append(Term(name, float(np.sqrt(np.mean(np.square(us))) / math.sqrt(n)),
@@ -351,8 +352,8 @@ def combine_runs(runs: list[list[dict]], labels: list[str] | None = None) -> lis
                        "scatter_exceeds_stated": bool(sd > stated)}
             terms.insert(1, Term("run-to-run scatter", sd / math.sqrt(n), f"standard deviation {sd:.3g} over "
                                  f"{n} runs / sqrt {n}"))
-        b = Budget(quantity, pair, float(values.mean()), terms, got[0][1].get("pressure_pa"), n, None, scatter)
-        d = b.to_dict()
+        d = Budget(quantity, pair, float(values.mean()), terms, got[0][1].get("pressure_pa"), n, None,
+                   scatter).to_dict()
         d["runs"] = [lab for lab, _ in got]
         out.append(d)
     return out
