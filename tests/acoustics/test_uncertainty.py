@@ -94,3 +94,85 @@ def test_width_budget_correlated_terms():
     assert w.term("W").u == pytest.approx(2.0 * 1e-4 / 4.5e-3)  # scales like theta: not the up/down hypot
     assert w.term("statistical").u == pytest.approx(math.hypot(0.03, 0.03))
     assert w.term("W").u < math.hypot(up.term("W").u, down.term("W").u) / 4
+
+
+def test_one_sweep_says_its_scatter_is_not_estimated():
+    """Issue 29 item 2: with one sweep and one run the JSON says so; no default factor stands in."""
+    b = threshold_budget("theta_up", "1<->2", [_tr(10.6, 220.0)], INPUTS).to_dict()
+    assert b["scatter"] == "not estimated"
+    assert "run-to-run scatter" in b["combined_excludes"]
+
+
+def test_repeated_sweeps_give_the_scatter_known_answer():
+    trs = [_tr(10.0, 200.0), _tr(10.2, 205.0), _tr(10.4, 210.0)]
+    b = threshold_budget("theta_up", "1<->2", trs, INPUTS)
+    sc = b.to_dict()["scatter"]
+    assert sc["n"] == 3 and "3 repeated sweeps" in sc["source"]
+    assert sc["sd"] == pytest.approx(0.2) and sc["u"] == pytest.approx(0.2 / math.sqrt(3))
+    assert b.term("statistical").u == pytest.approx(math.hypot(0.03 / math.sqrt(3), 0.2 / math.sqrt(3)))
+    assert "run-to-run" not in (b.to_dict()["combined_excludes"] or "")
+
+
+def test_a_negative_width_is_not_resolved_with_its_interval():
+    up = threshold_budget("theta_up", "0<->2", [_tr(2.60, 20.0)], INPUTS)
+    down = threshold_budget("theta_down", "0<->2", [_tr(2.62, 20.5, direction="down")], INPUTS)
+    w = width_budget("0<->2", up, down, INPUTS).to_dict()
+    assert w["value"] == pytest.approx(-0.02)
+    assert w["status"] == "not resolved"
+    u = w["combined_uncertainty"]
+    assert w["interval"] == [pytest.approx(-0.02 - u), pytest.approx(-0.02 + u)]
+    assert w["scatter"] == "not estimated"
+    wide = width_budget("1<->2", threshold_budget("theta_up", "1<->2", [_tr(10.6, 220.0), _tr(10.8, 225.0)], INPUTS),
+                        threshold_budget("theta_down", "1<->2", [_tr(8.6, 145.0, direction="down"),
+                                                                 _tr(8.4, 140.0, direction="down")], INPUTS),
+                        INPUTS).to_dict()
+    assert wide["status"] == "resolved" and wide["value"] == pytest.approx(2.2)
+    assert wide["scatter"]["sd"] == pytest.approx(math.hypot(0.1414214, 0.1414214), rel=1e-5)
+
+
+def test_runs_of_several_seeds_carry_their_scatter_known_answer():
+    """The issue's straight head: theta_up 2.610, 2.602, 2.437 +- 0.003-0.004 over seeds 1-3. Combined over
+    the three runs, the mean carries sd / sqrt 3 and the flag says the runs' stated uncertainty misses it."""
+    from artmouth.acoustics.uncertainty import combine_runs
+
+    runs = []
+    for theta, u in ((2.610, 0.004), (2.602, 0.003), (2.437, 0.003)):
+        b = threshold_budget("theta_up", "0<->2", [_tr(theta, 20.0, u=u)], INPUTS).to_dict()
+        runs.append([b])
+    runs[0].append(threshold_budget("theta_up", "1<->2", [_tr(10.6, 220.0)], INPUTS).to_dict())  # one run only
+    got = {(b["pair"], b["quantity"]): b for b in combine_runs(runs, ["seed 1", "seed 2", "seed 3"])}
+    b = got[("0<->2", "theta_up")]
+    sd = float(np.std([2.610, 2.602, 2.437], ddof=1))
+    assert b["value"] == pytest.approx(np.mean([2.610, 2.602, 2.437]))
+    assert b["scatter"]["sd"] == pytest.approx(sd) and b["scatter"]["u"] == pytest.approx(sd / math.sqrt(3))
+    assert b["scatter"]["scatter_exceeds_stated"] is True
+    terms = {t["name"]: t["u"] for t in b["terms"]}
+    assert terms["run-to-run scatter"] == pytest.approx(sd / math.sqrt(3))
+    assert terms["W"] == pytest.approx(np.mean([2.610, 2.602, 2.437]) * 1e-4 / 4.5e-3, rel=1e-3)  # not averaged down
+    assert b["combined_uncertainty"] >= sd / math.sqrt(3)
+    assert b["runs"] == ["seed 1", "seed 2", "seed 3"]
+    single = got[("1<->2", "theta_up")]
+    assert single["scatter"] == "not estimated" and single["n"] == 1
+
+
+def test_whistle_tones_carry_budgets_known_answer():
+    from types import SimpleNamespace
+
+    from artmouth.acoustics.analysis_settings import AnalysisSettings
+    from artmouth.acoustics.uncertainty import whistle_budgets
+    from artmouth.acoustics.whistle import WhistleTone
+
+    def tone(lo, hi, direction="up"):  # theta lo -> hi over 2 s: 0.5/s
+        return WhistleTone(lo, hi, 2, 0.1, -30.0, 10.0, 12.0, 15.0, 25.0, direction, 820.0)
+
+    rec = SimpleNamespace(W_m=4.5e-3, rho_kg_m3=1.2, meta=None)
+    out = {(b.pair, b.quantity): b for b in whistle_budgets([tone(2.5, 3.5), tone(2.7, 3.7), tone(3.0, 4.0, "down")],
+                                                            0.01, rec, AnalysisSettings())}
+    up = out[("whistle mode 2 (up)", "whistle_theta_min")]
+    assert up.value == pytest.approx(2.6) and up.n == 2
+    own = 0.5 * 0.01 * 0.5
+    assert up.term("statistical").u == pytest.approx(math.hypot(own / math.sqrt(2), math.sqrt(0.02) / math.sqrt(2)))
+    assert up.to_dict()["scatter"]["sd"] == pytest.approx(math.sqrt(0.02))
+    down = out[("whistle mode 2 (down)", "whistle_theta_max")].to_dict()
+    assert down["value"] == pytest.approx(4.0) and down["scatter"] == "not estimated"
+    assert down["combined_uncertainty"] > 0.5 * 0.01 * 0.5  # W and the sensor are in it
