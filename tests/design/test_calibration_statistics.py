@@ -95,7 +95,8 @@ def test_the_step_grows_until_it_beats_the_roughness():
     out = rc._identifiability(pts, ["b"], best, {"b": BOUNDS["b"]}, seeds, targets_scatter=True, log=lambda m: None)
     assert out["step"]["b"] >= 0.8 - 1e-9  # doubled
     assert out["step_moves_over_scatter"]["b"] >= rc.STEP_OVER_ROUGHNESS
-    assert out["matrix"]["theta_up"]["b"] == pytest.approx(0.04, abs=0.02)
+    # three points over 0.8: slope noise sqrt(2) 0.01 / 0.8 = 0.018 per unit; within three of it
+    assert out["matrix"]["theta_up"]["b"] == pytest.approx(0.04, abs=0.055)
 
 
 def test_a_parameter_within_its_noise_over_its_whole_range_is_refused():
