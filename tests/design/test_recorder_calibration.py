@@ -185,8 +185,9 @@ def test_a_point_the_model_refuses_is_a_cost_not_an_abort(known_run, monkeypatch
     _, run = known_run
     rec = recording_from_run(open_run(run), source=str(run))
     res = calibrate(rec, "G4", "chamfered", ["half_width_over_h"], max_evaluations=6, log=lambda m: None)
-    refused = [h for h in res.history if "refused" in h]
-    shown = [h for h in res.history if "refused" not in h]
+    searched = [h for h in res.history if "cost" in h]  # the search's points (not the scatter seeds)
+    refused = [h for h in searched if h["refused"]]
+    shown = [h for h in searched if not h["refused"]]
     assert refused and shown and "64 taps" in refused[0]["refused"]
     assert min(h["cost"] for h in refused) > max(h["cost"] for h in shown)
     assert res.fitted["half_width_over_h"] <= 0.58
