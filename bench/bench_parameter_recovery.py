@@ -182,6 +182,36 @@ def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) ->
     return "\n".join(lines)
 
 
+def shipped_section(res: dict) -> str:
+    """The fit on the shipped ramp_G4 run (120 s, seed 1) against the head's own values (its truth)."""
+    from artmouth.defaults import DEFAULT_GEOMETRY
+    from artmouth.instruments.recorder import load_geometry
+
+    geo = load_geometry(DEFAULT_GEOMETRY)
+    lines = [f"## The shipped ramp_G4 run, {', '.join(res['free'])} free (full 120 s protocol, seed 1)", "",
+             "`artmouth protocol run ramp_G4 -o ramp_G4.mcap`, then `artmouth calibrate ramp_G4.mcap --free "
+             + ",".join(res["free"]) + " -o fitted.yaml --json`:", "",
+             "| parameter | truth (the head's) | start | fit | SE | z |", "|---|---|---|---|---|---|"]
+    for k in res["free"]:
+        truth, fit_, se = float(getattr(geo, k)), res["fitted"][k], res["standard_error"][k]
+        z = (fit_ - truth) / se if se else None
+        lines.append(f"| {k} | {_fmt(truth, k)} | {_fmt(res['start'][k], k)} | {_fmt(fit_, k)} | {_fmt(se, k)} | "
+                     f"{'-' if z is None else format(z, '+.2f')} |")
+    ident = res["identifiability"]
+    lines += ["", "Sensitivity matrix (theta per unit of the parameter; chamfer_m per m) and seed scatter at the fit:",
+              "", "| threshold | target | model | scatter | " + " | ".join(f"d/d {k}" for k in res["free"]) + " |",
+              "|---|---|---|---|" + "---|" * len(res["free"])]
+    for t in ("theta_up", "theta_down"):
+        lines.append(f"| {t} | {res['targets'][t]:.3f} | {res['achieved'][t]:.3f} | {ident['scatter'][t]:.4f} | "
+                     + " | ".join(f"{ident['matrix'][t][k]:.4g}" for k in res["free"]) + " |")
+    lines += ["", f"{res['evaluations']} model runs, {res['cache_hits']} repeats answered by the cache, objective "
+              f"seed {res['objective_seed']}; correlation of the fitted values "
+              + ("-" if ident["correlation"] is None else
+                 "; ".join(f"{a}/{b} {ident['correlation'][i][j]:+.2f}" for i, a in enumerate(res["free"])
+                           for j, b in enumerate(res["free"]) if j > i) or "- (one parameter)") + ".", ""]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--truths", type=int, default=10, help="drawn truths per parameter")
@@ -190,6 +220,8 @@ def main(argv=None) -> int:
     ap.add_argument("--scatter-runs", type=int, default=5)
     ap.add_argument("--out", type=Path, default=Path("docs/parameter-recovery.md"))
     ap.add_argument("--json", type=Path, default=None, help="rows file (resumed when it exists)")
+    ap.add_argument("--shipped-fit", type=Path, action="append", default=[],
+                    help="`artmouth calibrate --json` output on the shipped ramp_G4 run: shown with its truth")
     args = ap.parse_args(argv)
     rng = np.random.default_rng(29)
     plan = [(name, float(rng.uniform(*DRAW[name])), TRUTH_SEED + i) for name in PARAMETERS
@@ -212,6 +244,8 @@ def main(argv=None) -> int:
                     f.write(json.dumps(row) + "\n")
     rows = [r for r in done if r.get("kind") != "scatter"]
     page = markdown(rows, [r for r in done if r.get("kind") == "scatter"], args, time.perf_counter() - t0)
+    for f in args.shipped_fit:
+        page += shipped_section(json.loads(f.read_text()))
     print(page)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(page)

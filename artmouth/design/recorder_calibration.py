@@ -6,6 +6,21 @@ is part of the comparison), its sound goes through the same analysis as the run'
 physical ranges from :mod:`artmouth.instruments.parameter_table` where they have one) until the
 model's 1 -> 2 thresholds going up and 2 -> 1 going down match the targets: by default the run's
 own, measured the same way. Everything else stays as the geometry file says.
+
+Statistics (issue 29 item 1). The objective is deterministic: every point is run with one noise
+seed, :data:`OBJECTIVE_SEED` (never the truth run's own: a real recording has none), and each
+point once (:class:`ModelPoints` caches them, snapped to :data:`SNAP` of each interval). At the fit
+the model is re-run with :data:`SCATTER_SEEDS` more seeds: the thresholds' standard deviation there
+is both the objective's roughness and the standard error's input. Sensitivities are least-squares
+slopes over the objective's points within a step that starts at :data:`STEP_FRACTION` of each
+interval and doubles until a threshold moves :data:`STEP_OVER_ROUGHNESS` times its scatter; the
+fitted values' covariance is A S A^T (A = (J^T J)^-1 J^T; S: the scatter squared, twice when the
+targets are the run's own). The sensitivity matrix and the fitted values' correlation are returned
+(``identifiability``). A free parameter that leaves the sound unchanged, or moves neither threshold
+beyond five scatters over its whole range, is refused (:class:`NotIdentifiedError`, exit 2).
+
+What the standard error does not contain: the difference between the one-way model (driven by the
+measured mouth pressure) and the instrument that made the run (on the rig, two-way coupled).
 """
 
 from __future__ import annotations
