@@ -42,7 +42,10 @@ PARAMETERS = ("half_width_over_h", "chamfer_m")
 DRAW = {"half_width_over_h": (0.42, 0.60), "chamfer_m": (0.0, 0.0011)}
 TRUTH_SEED = 2000  #: the truth runs' seeds: TRUTH_SEED + index (the scatter runs: TRUTH_SEED + 100 + k)
 SCATTER_TRUTH = ("chamfer_m", 0.0006)  #: the truth of the SE-against-scatter check
-GOALS = {"mean_z": 0.5, "rms_z": (0.7, 1.4), "beyond_2": 1, "se_ratio": 1.5}
+MEAN_Z = 0.5  #: goal: |mean z| <= this
+RMS_Z = (0.7, 1.4)  #: goal: rms z within
+BEYOND_2 = 1  #: goal: at most this many |z| > 2
+SE_RATIO = 1.5  #: goal: stated SE / fits' scatter within x this
 
 
 def truth_run(name: str, value: float, seed: int, leg_s: float, workdir: Path) -> Path:
@@ -114,10 +117,10 @@ def z_statistics(rows: list[dict]) -> dict:
         return {"n": 0, "mean_z": None, "rms_z": None, "beyond_2": None, "pass": False}
     out = {"n": int(z.size), "mean_z": float(z.mean()), "rms_z": float(np.sqrt(np.mean(z ** 2))),
            "beyond_2": int(np.sum(np.abs(z) > 2))}
-    lo, hi = GOALS["rms_z"]
-    out["pass_mean"] = abs(out["mean_z"]) <= GOALS["mean_z"]
+    lo, hi = RMS_Z
+    out["pass_mean"] = abs(out["mean_z"]) <= MEAN_Z
     out["pass_rms"] = lo <= out["rms_z"] <= hi
-    out["pass_beyond"] = out["beyond_2"] <= GOALS["beyond_2"]
+    out["pass_beyond"] = out["beyond_2"] <= BEYOND_2
     out["pass"] = out["pass_mean"] and out["pass_rms"] and out["pass_beyond"]
     return out
 
@@ -132,7 +135,7 @@ def se_against_scatter(rows: list[dict]) -> dict:
     se = float(np.median(ses))
     ratio = se / sd if sd > 0 else math.inf
     return {"n": int(fits.size), "fit_sd": sd, "stated_se_median": se, "ratio": ratio,
-            "pass": 1 / GOALS["se_ratio"] <= ratio <= GOALS["se_ratio"]}
+            "pass": 1 / SE_RATIO <= ratio <= SE_RATIO}
 
 
 def _fmt(v: float | None, name: str) -> str:
