@@ -98,14 +98,13 @@ class Budget:
         return [t.name for t in self.terms if t.u is None]
 
     def to_dict(self) -> dict:
-        excludes = self.not_estimated + ([] if self.scatter is not None else ["run-to-run scatter"])
         out = {"quantity": self.quantity, "pair": self.pair, "value": self.value,
                "combined_uncertainty": self.combined, "coverage": "k = 1 (standard uncertainty)",
                "pressure_pa": self.pressure_pa, "n": self.n,
                "terms": [t.to_dict(self.value) for t in self.terms],
                "scatter": "not estimated" if self.scatter is None else dict(self.scatter),
                "not_estimated": self.not_estimated,
-               "combined_excludes": ", ".join(excludes) or None}
+               "combined_excludes": ", ".join(self.not_estimated) or None}
         if self.quantity == "width":
             out.update(resolution(self.value, self.combined))
         return out

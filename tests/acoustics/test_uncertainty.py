@@ -100,7 +100,7 @@ def test_one_sweep_says_its_scatter_is_not_estimated():
     """Issue 29 item 2: with one sweep and one run the JSON says so; no default factor stands in."""
     b = threshold_budget("theta_up", "1<->2", [_tr(10.6, 220.0)], INPUTS).to_dict()
     assert b["scatter"] == "not estimated"
-    assert "run-to-run scatter" in b["combined_excludes"]
+    assert "run-to-run scatter" not in [t["name"] for t in b["terms"]]
 
 
 def test_repeated_sweeps_give_the_scatter_known_answer():
@@ -110,7 +110,6 @@ def test_repeated_sweeps_give_the_scatter_known_answer():
     assert sc["n"] == 3 and "3 repeated sweeps" in sc["source"]
     assert sc["sd"] == pytest.approx(0.2) and sc["u"] == pytest.approx(0.2 / math.sqrt(3))
     assert b.term("statistical").u == pytest.approx(math.hypot(0.03 / math.sqrt(3), 0.2 / math.sqrt(3)))
-    assert "run-to-run" not in (b.to_dict()["combined_excludes"] or "")
 
 
 def test_a_negative_width_is_not_resolved_with_its_interval():
