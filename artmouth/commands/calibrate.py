@@ -113,6 +113,10 @@ def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down,
         else:
             text = "standard error not defined (a threshold is lost at the sensitivity step, or has no scatter)"
         click.echo(f"{k}: {res.start[k]:.5g} -> {res.fitted[k]:.5g} {text} (range {lo:g}-{hi:g})")
+        moved = ident["step_moves_over_scatter"][k]
+        click.echo(f"  sensitivity step {ident['step'][k]:.3g} (a threshold moves "
+                   f"{'-' if moved is None else format(moved, '.1f')} x its seed scatter over it: above the "
+                   "objective's roughness)")
     for t in ("theta_up", "theta_down"):
         got, sd = res.achieved[t], ident["scatter"][t]
         sens = ", ".join(f"d/d{k} {'-' if v is None else format(v, '.4g')}" for k, v in ident["matrix"][t].items())
