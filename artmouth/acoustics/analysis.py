@@ -24,7 +24,7 @@ from .spectrogram import Spectrogram, spectrogram
 from .stft import ModeAmplitudes, mode_amplitudes, noise_amplitude
 from .sweeps import Sweep, segment_sweeps, smooth
 from .transitions import DEFINITIONS, Hysteresis, Transition, find_transitions, hysteresis, oscillation_thresholds
-from .uncertainty import Budget, threshold_budgets, whistle_budgets
+from .uncertainty import Budget, resolution, threshold_budgets, whistle_budgets
 from .whistle import WhistleTone, describe_islands, find_whistle_tones
 
 #: The analysis JSON's schema name and version (docs/analysis-json.md): a change that renames,
@@ -108,6 +108,16 @@ class AnalysisResult:
 
         return transition_diagram(self, ax, modes)
 
+    def width_status(self, h: Hysteresis) -> dict:
+        """``width_status`` ("resolved", "not resolved" when negative, None without a width) and
+        ``width_interval`` (k = 1, from the width's budget; None without one) of a hysteresis pair."""
+        if h.width is None:
+            return {"width_status": None, "width_interval": None}
+        pair = f"{h.from_regime}<->{h.to_regime}"
+        b = next((b for b in self.budgets if b.quantity == "width" and b.pair == pair), None)
+        r = resolution(h.width, 0.0 if b is None else b.combined)
+        return {"width_status": r["status"], "width_interval": None if b is None else r["interval"]}
+
     def to_dict(self) -> dict:
         """JSON-ready summary (no per-frame arrays; NaN becomes None)."""
         k = self.frames.kind
@@ -125,7 +135,8 @@ class AnalysisResult:
             "sweeps": [sw.to_dict() for sw in self.sweeps],
             "definitions": DEFINITIONS,
             "transitions": [tr.to_dict() for tr in self.transitions],
-            "hysteresis": [{**h.to_dict(), "definition": "amplitude_crossing"} for h in self.hysteresis],
+            "hysteresis": [{**h.to_dict(), **self.width_status(h), "definition": "amplitude_crossing"}
+                           for h in self.hysteresis],
             "register_changes": [tr.to_dict() for tr in self.register_changes],
             "register_hysteresis": [{**h.to_dict(), "definition": "playing_frequency"}
                                     for h in self.register_hysteresis],

@@ -175,3 +175,21 @@ def test_whistle_tones_carry_budgets_known_answer():
     down = out[("whistle mode 2 (down)", "whistle_theta_max")].to_dict()
     assert down["value"] == pytest.approx(4.0) and down["scatter"] == "not estimated"
     assert down["combined_uncertainty"] > 0.5 * 0.01 * 0.5  # W and the sensor are in it
+
+
+def test_the_analysis_json_marks_a_negative_width_not_resolved():
+    from types import SimpleNamespace
+
+    from artmouth.acoustics.analysis import AnalysisResult
+    from artmouth.acoustics.transitions import Hysteresis
+
+    up = threshold_budget("theta_up", "0<->2", [_tr(2.60, 20.0)], INPUTS)
+    down = threshold_budget("theta_down", "0<->2", [_tr(2.62, 20.5, direction="down")], INPUTS)
+    w = width_budget("0<->2", up, down, INPUTS)
+    res = SimpleNamespace(budgets=[up, down, w])
+    h = Hysteresis(0, 2, 2.60, 2.62, -0.02, 20.0, 20.5, [2.60], [2.62])
+    got = AnalysisResult.width_status(res, h)
+    assert got["width_status"] == "not resolved"
+    assert got["width_interval"] == [pytest.approx(-0.02 - w.combined), pytest.approx(-0.02 + w.combined)]
+    none = AnalysisResult.width_status(res, Hysteresis(1, 2, 10.6, None, None, 200.0, None, [10.6], []))
+    assert none == {"width_status": None, "width_interval": None}
