@@ -59,23 +59,32 @@ def test_text_report_of_a_short_search(ramp, tmp_path):
     assert r.exit_code == 0, r.output
     assert r.stderr.startswith("calibrating half_width_over_h of ") and str(ramp) in r.stderr.splitlines()[0]
     lines = r.stdout.splitlines()
-    assert len(lines) == 4, r.stdout
-    m = re.fullmatch(r"half_width_over_h: ([\d.]+) -> ([\d.]+) \+- ([\d.e-]+) \(range 0.2-0.6\)", lines[0])
+    assert len(lines) == 5, r.stdout
+    m = re.fullmatch(r"half_width_over_h: ([\d.]+) -> ([\d.]+) \+- ([\d.e-]+) \(1 SE, from the thresholds' seed "
+                     r"scatter\) \(range 0.2-0.6\)", lines[0])
     assert m, lines[0]
     start, fitted, se = map(float, m.groups())
     assert start == pytest.approx(load_geometry("chamfered").half_width_over_h, rel=1e-4)  # the file's value
     assert abs(fitted - TRUE_HALF_WIDTH) < abs(min(start, 0.6) - TRUE_HALF_WIDTH)  # moved towards the truth
     assert 0 < se < 0.02  # the thresholds move with the half-width: identified
-    for line, key in zip(lines[1:3], ("theta_up", "theta_down"), strict=True):
-        m = re.fullmatch(rf"{key}: target ([\d.]+), model ([\d.]+)", line)
+    m = re.fullmatch(r"  sensitivity step ([\d.]+) \(a threshold moves ([\d.]+) x its seed scatter over it: above "
+                     r"the objective's roughness\)", lines[1])
+    assert m and float(m.group(2)) >= 5.0, lines[1]
+    for line, key in zip(lines[2:4], ("theta_up", "theta_down"), strict=True):
+        m = re.fullmatch(rf"{key}: target ([\d.]+), model ([\d.]+), seed scatter ([\d.]+); sensitivity "
+                         r"d/dhalf_width_over_h ([-\d.e]+)", line)
         assert m, line
         assert float(m.group(2)) == pytest.approx(float(m.group(1)), abs=0.5)
-    assert re.fullmatch(rf"2 model runs \(\+ 2 for the standard errors\) in [\d.]+ s; wrote {re.escape(str(out))}",
-                        lines[3]), lines[3]
+    m = re.fullmatch(r"(\d+) model runs \(each point once; (\d+) repeats answered by the cache; objective seed 7919, "
+                     rf"scatter seeds \[7920, 7921, 7922, 7923\]\) in [\d.]+ s; wrote {re.escape(str(out))}", lines[4])
+    assert m, lines[4]
+    runs = int(m.group(1))
+    assert runs >= 2 + 4  # the search's two points, the four scatter seeds at the fit, the sensitivity steps
     geo = load_geometry(str(out))  # a geometry file, with the printed value
     assert geo.half_width_over_h == pytest.approx(fitted, rel=2e-4)
     rec = yaml.safe_load(out.read_text())["calibration"]
-    assert rec["free"] == ["half_width_over_h"] and rec["evaluations"] == 2 and rec["run"] == str(ramp)
+    assert rec["free"] == ["half_width_over_h"] and rec["evaluations"] == runs and rec["run"] == str(ramp)
+    assert rec["objective_seed"] == 7919 and "seed" in rec["standard_error_method"]
 
 
 def fake_result(sensitivity, se=float("inf"), theta_down=None) -> rc.CalibrationResult:
@@ -84,13 +93,17 @@ def fake_result(sensitivity, se=float("inf"), theta_down=None) -> rc.Calibration
         bounds={"half_width_over_h": (0.2, 0.6)}, targets={"theta_up": 10.05, "theta_down": 8.51},
         achieved={"theta_up": 10.2, "theta_down": theta_down}, tolerance=0.05, evaluations=3, wall_s=0.1,
         geometry="chamfered", fingering="G4", standard_error={"half_width_over_h": se},
-        sensitivity={"half_width_over_h": sensitivity})
+        sensitivity={"half_width_over_h": sensitivity}, objective_seed=7919,
+        identifiability={"scatter": {"theta_up": 0.004, "theta_down": None},
+                         "matrix": {"theta_up": {"half_width_over_h": sensitivity[0]},
+                                    "theta_down": {"half_width_over_h": sensitivity[1]}},
+                         "step": {"half_width_over_h": 0.08}, "step_moves_over_scatter": {"half_width_over_h": None},
+                         "scatter_seeds": [7919, 7920], "correlation": None, "method": "test"})
 
 
 @pytest.mark.parametrize("sensitivity, says", [
-    ([0.0, 0.0], "not identified by this run (the thresholds do not move with it)"),
-    ([None, 12.0], "standard error not defined (a step of 5 % of a range loses a threshold: a narrow fit)"),
-], ids=["flat", "narrow"])
+    ([None, 12.0], "standard error not defined (a threshold is lost at the sensitivity step, or has no scatter)"),
+], ids=["narrow"])
 def test_an_undefined_standard_error_is_explained(ramp, tmp_path, monkeypatch, sensitivity, says):
     monkeypatch.setattr(rc, "calibrate", lambda *a, **k: fake_result(sensitivity))
     out = tmp_path / "fitted.yaml"
@@ -98,8 +111,10 @@ def test_an_undefined_standard_error_is_explained(ramp, tmp_path, monkeypatch, s
     assert r.exit_code == 0, r.output
     lines = r.stdout.splitlines()
     assert lines[0] == f"half_width_over_h: 0.6 -> 0.58 {says} (range 0.2-0.6)"
-    assert lines[1] == "theta_up: target 10.050, model 10.200"
-    assert lines[2] == "theta_down: target 8.510, model -"  # the model lost its 2 -> 1 change
+    assert lines[1] == ("  sensitivity step 0.08 (a threshold moves - x its seed scatter over it: above the "
+                        "objective's roughness)")
+    assert lines[2] == "theta_up: target 10.050, model 10.200, seed scatter 0.004; sensitivity d/dhalf_width_over_h -"
+    assert lines[3] == "theta_down: target 8.510, model -, seed scatter -; sensitivity d/dhalf_width_over_h 12"
     rec = yaml.safe_load(out.read_text())["calibration"]
     assert rec["standard_error"] == {"half_width_over_h": None} and rec["achieved"]["theta_down"] is None
     d = json.loads(invoke(ramp, tmp_path / "j.yaml", "--json").stdout)
