@@ -319,9 +319,17 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
     for u in simplex:  # the first simplex: a parameter that moves nothing is refused before the search
         cost(u)
     _check_moves(points, free, sound, seeds[0])
+    options = {"maxfev": int(max_evaluations), "xatol": 2 * SNAP, "fatol": 1e-2}
     minimize(cost, u0, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(free),
-             options={"maxfev": int(max_evaluations), "xatol": 2 * SNAP, "fatol": 1e-2, "initial_simplex": simplex})
+             options={**options, "initial_simplex": simplex})
     best = min((h for h in points.history if h["seed"] == seeds[0]), key=cost_of)
+    u_best = (np.array([best["values"][k] for k in free]) - lo) / width
+    if np.any((u_best <= 0.0) | (u_best >= 1.0)):
+        # a simplex clipped onto a bound collapses there: search again from the best point, inwards
+        log("  the search ended on a bound: searching again from there, inwards")
+        minimize(cost, u_best, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(free),
+                 options={**options, "initial_simplex": _simplex(u_best, 0.05)})
+        best = min((h for h in points.history if h["seed"] == seeds[0]), key=cost_of)
     ident = _identifiability(points, free, best, bounds, seeds, targets_scatter=own_targets, log=log)
     return CalibrationResult(standard_error=ident.pop("standard_error"), sensitivity=ident.pop("sensitivity"),
                              free=free, start=start, fitted=dict(best["values"]), bounds=bounds, targets=targets,
@@ -480,12 +488,12 @@ def _regression(points: ModelPoints, free, values: dict, steps: dict, seed: int,
     return jac, used
 
 
-def _simplex(u0) -> np.ndarray:
-    """A first simplex of 10 % of each interval around the start (scaled values, inside [0, 1])."""
+def _simplex(u0, step: float = 0.1) -> np.ndarray:
+    """A first simplex of ``step`` of each interval around the start (scaled values, inside [0, 1])."""
     pts = [np.array(u0, dtype=float)]
     for i in range(len(u0)):
         u = pts[0].copy()
-        u[i] = u0[i] + 0.1 if u0[i] + 0.1 <= 1.0 else u0[i] - 0.1
+        u[i] = u0[i] + step if u0[i] + step <= 1.0 else u0[i] - step
         pts.append(u)
     return np.array(pts)
 
