@@ -239,7 +239,7 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
     :class:`~artmouth.instruments.RecorderModel` takes. ``checkpoint()`` is called before every model
     run (the command line stops there on Ctrl-C).
     """
-    from scipy.optimize import minimize
+    from scipy.optimize import minimize, minimize_scalar
 
     from artmouth.instruments import RecorderModel
     from artmouth.instruments.recorder import load_fingering, load_geometry, parse_geometry
@@ -324,12 +324,23 @@ def calibrate(recording: Recording, fingering, geometry, free: list[str], *, tar
              options={**options, "initial_simplex": simplex})
     best = min((h for h in points.history if h["seed"] == seeds[0]), key=cost_of)
     u_best = (np.array([best["values"][k] for k in free]) - lo) / width
-    if np.any((u_best <= 0.0) | (u_best >= 1.0)):
-        # a simplex clipped onto a bound collapses there: search again from the best point, inwards
-        log("  the search ended on a bound: searching again from there, inwards")
-        minimize(cost, u_best, method="Nelder-Mead", bounds=[(0.0, 1.0)] * len(free),
-                 options={**options, "initial_simplex": _simplex(u_best, 0.05)})
+    for i in np.flatnonzero((u_best <= 0.0) | (u_best >= 1.0)):
+        # a simplex whose reflections are clipped onto a bound collapses there: a bounded line search
+        # (Brent) of that parameter over the tenth of its interval next to the bound
+        log(f"  the search ended on a bound of {free[i]}: a line search over the tenth of its range next to it")
+        edge = (0.0, 0.1) if u_best[i] <= 0.0 else (0.9, 1.0)
+
+        at = u_best.copy()
+
+        def along(t, i=i, at=at):
+            u = at.copy()
+            u[i] = t
+            return cost(u)
+
+        minimize_scalar(along, bounds=edge, method="bounded",
+                        options={"xatol": 2 * SNAP, "maxiter": int(max_evaluations)})
         best = min((h for h in points.history if h["seed"] == seeds[0]), key=cost_of)
+        u_best = (np.array([best["values"][k] for k in free]) - lo) / width
     ident = _identifiability(points, free, best, bounds, seeds, targets_scatter=own_targets, log=log)
     return CalibrationResult(standard_error=ident.pop("standard_error"), sensitivity=ident.pop("sensitivity"),
                              free=free, start=start, fitted=dict(best["values"]), bounds=bounds, targets=targets,
