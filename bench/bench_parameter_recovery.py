@@ -181,7 +181,9 @@ def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) ->
         lines += ["", f"fits' standard deviation {_fmt(sc['fit_sd'], name)}, median stated SE "
                   f"{_fmt(sc['stated_se_median'], name)}: ratio {sc['ratio']:.2f} (goal within x1.5: "
                   f"{'PASS' if sc['pass'] else 'FAIL'})", ""]
-    lines += [f"Wall time {wall_s / 60:.1f} min.", ""]
+    compute = sum(r.get("total_s", 0.0) for r in rows + scatter_rows)
+    lines += [f"Compute: {compute / 60:.1f} min over the {len(rows) + len(scatter_rows)} truth runs and fits "
+              f"(this invocation: {wall_s / 60:.1f} min; rows already in --json are reused).", ""]
     return "\n".join(lines)
 
 
