@@ -366,12 +366,14 @@ def _check_moves(points: ModelPoints, free, sound: dict[tuple, str], seed: int) 
 def _scatter(points: ModelPoints, values: dict, seeds: list[int]) -> tuple[dict[str, float | None], dict]:
     """Standard deviation of each threshold over the noise ``seeds`` at ``values``, at least the
     thresholds' own single-run resolution (a threshold read on the analysis's frame grid can come out
-    identical for a few seeds; None: fewer than two seeds show it), and the thresholds per seed."""
+    identical for a few seeds; None: fewer than two seeds show it), and the thresholds per seed. A seed
+    whose threshold is on another branch than the fit's (:func:`_same_branch`: e.g. a 2 -> 1 change read at
+    a whistle tone) is left out of it, as it is of the slopes."""
     entries = [points(values, s) for s in seeds]
     per_seed = {t: [e["achieved"][t] for e in entries] for t in TARGETS}
     sd: dict[str, float | None] = {}
     for t in TARGETS:
-        got = [v for v in per_seed[t] if v is not None]
+        got = [v for v in per_seed[t] if _same_branch(v, per_seed[t][0])]
         own = [e["resolution"][t] for e in entries if e["resolution"].get(t) is not None]
         sd[t] = max(float(np.std(got, ddof=1)), float(np.sqrt(np.mean(np.square(own)))) if own else 0.0) \
             if len(got) >= 2 else None
