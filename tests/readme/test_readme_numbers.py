@@ -39,8 +39,6 @@ DOC = "computed in the design note or earlier issue the README cites, not by a c
 TESTED = "asserted by the tests the README names, not printed by a command"
 METHOD = ("a property of the analysis method, shown by its known-answer tests (tests/acoustics) and "
           "docs/analysis-method.md")
-CALIBRATE = ("a run of tests/design/test_recorder_calibration.py on a ramp it makes, not a shipped file (the README "
-             "says so); issue 29 item 1 rewrites the calibration and this paragraph")
 
 LEFT_OUT: list[LeftOut] = [
     LeftOut("A Python toolkit for musical-acoustics", "30 25", SETTING),
@@ -104,8 +102,10 @@ LEFT_OUT: list[LeftOut] = [
     LeftOut("Against the code before them, in interleaved runs", "3 3", COUNT),
     LeftOut("Against the code before them, in interleaved runs", "7.67 5.26 5.92 4.27 4.96 4.17", HISTORY),
     LeftOut("`artmouth calibrate RUN.mcap --free", "1 2 2 1", REFERENCE),
-    LeftOut("`artmouth calibrate RUN.mcap --free", "21 0.55 0.6125", SETTING),
-    LeftOut("`artmouth calibrate RUN.mcap --free", "0.550 0.003 16 9 0.09", CALIBRATE),
+    LeftOut("The objective is deterministic (one noise", "4 5 2 1.5", SETTING),
+    LeftOut("The objective is deterministic (one noise", "0.434 0.485 0.053 +0.97 +11 −3 −0.02 1.17 2 −7.40 23.6 "
+            "2 1 0.57 1.60 40", LONG),
+    LeftOut("The objective is deterministic (one noise", "10 5", COUNT),
     LeftOut("`instrument.windway: dynamic` puts", "12 30 10 300", SETTING),
     LeftOut("On ramp_G4 the overpressure interlock ends it", "0.64", LONG),
     LeftOut("regulates the coupled recorder with the paper's structure", "1 0.05", SETTING),
