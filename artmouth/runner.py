@@ -143,7 +143,7 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
                  on_progress: Callable[[float, float, ErrorStats], None] | None = None,
                  on_warning: Callable[[str], None] | None = None,
                  extra_sinks: tuple[Callable[[SignalBlock], None], ...] = (),
-                 subscribers: tuple[Subscriber, ...] = (), record: str = "mcap") -> RunResult:
+                 subscribers: tuple[Subscriber, ...] = (), record: str = "mcap", plan: Plan | None = None) -> RunResult:
     """Run a protocol on a rig (default: the simulated one) and log it to MCAP.
 
     on_progress(t_s, duration_s, stats) after every block; on_warning(message) for what
@@ -151,10 +151,12 @@ def run_protocol(loaded: LoadedProtocol, *, output: str | Path | None = None, se
     block, the closing log's included; ``subscribers`` get every document.
     ``record="memory"`` writes no file: the result's ``memory`` holds what the file would
     (the analysis signals only, :class:`artmouth.engine.memory_log.MemoryLog`).
+    ``plan``: the plan of ``loaded`` when the caller has made it already (the command: one plan per run);
+    None: it is made here.
     """
     if record not in ("mcap", "memory"):
         raise ParameterError("record", record, "'mcap' or 'memory'")
-    plan = make_plan(loaded.protocol)
+    plan = plan_of(loaded, plan)
     seed = check_seed("--seed", loaded.protocol.seed if seed is None else seed)
     rec = plan.protocol.recording
     signals = None if rec.signals == "all" else rec.signals
@@ -209,9 +211,19 @@ def run_plan(plan: Plan, *, seed: int = 0, signals=None, closing: bool = False, 
     return result, keep
 
 
-def dry_run(loaded: LoadedProtocol) -> dict:
-    """What a run would do, without a rig: duration, ranges, expected output size."""
-    plan = make_plan(loaded.protocol)
+def plan_of(loaded: LoadedProtocol, plan: Plan | None = None) -> Plan:
+    """The plan of ``loaded``: ``plan`` when given (it must be made from ``loaded``'s protocol), else a new one."""
+    if plan is None:
+        return make_plan(loaded.protocol)
+    if plan.protocol is not loaded.protocol:
+        raise ValueError("the plan given was not made from this protocol (make_plan(loaded.protocol))")
+    return plan
+
+
+def dry_run(loaded: LoadedProtocol, plan: Plan | None = None) -> dict:
+    """What a run would do, without a rig: duration, ranges, expected output size (``plan``: as for
+    :func:`run_protocol`)."""
+    plan = plan_of(loaded, plan)
     lo, hi = plan.pressure_range_pa
     theta = plan.theta_range()
     return {

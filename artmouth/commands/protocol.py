@@ -162,7 +162,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     for w in plan_warnings(plan, safety=dry_run):  # a run gives the safety warnings itself, at its start
         click.echo(f"warning: {w}", err=True)
     if dry_run:
-        d = describe(loaded)
+        d = describe(loaded, plan)
         click.echo(f"{d['file']}: {d['description'] or d['protocol']}")
         click.echo(f"  duration        {d['duration_s']:g} s" +
                    (f" (at least {d['min_duration_s']:g} s)" if d["min_duration_s"] != d["duration_s"] else ""))
@@ -203,7 +203,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     try:
         result = run_protocol(loaded, output=output, seed=seed, force=force, target=target,
                               on_warning=lambda m: click.echo(f"warning: {m}", err=True),
-                              subscribers=tuple(subs))
+                              subscribers=tuple(subs), plan=plan)
     except ArtmouthError as exc:
         if end.doc is not None and end.doc.end_s == 0.0:  # refused before its first block (no viewer in time)
             refused = ArtmouthError(f"{exc} ({output or 'the run file'} records it, status aborted)")
@@ -229,7 +229,7 @@ def run(file, output, seed, json_summary, dry_run, quiet, force, live, port, hos
     if not plan.controller.open_loop:
         click.echo(f"  {_model_line(plan)}")
     measured = None
-    if _open_loop(loaded):  # no target is tracked: "measured - target" would mean nothing
+    if plan.controller.open_loop:  # no target is tracked: "measured - target" would mean nothing
         lines, measured = _open_loop_lines(loaded, result)
         for line in lines:
             click.echo(f"  {line}")
@@ -299,12 +299,6 @@ def _model_line(plan) -> str:
     plant = (f"plant drawn by variation seed {plan.variation.seed}" if plan.variation is not None
              else "plant = the declared parameters")
     return f"controller model: {where}; {plant}"
-
-
-def _open_loop(loaded) -> bool:
-    from artmouth.protocol.plan import make_plan
-
-    return make_plan(loaded.protocol).controller.open_loop
 
 
 def _command_text(seg) -> str:

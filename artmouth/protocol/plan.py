@@ -78,6 +78,15 @@ class Plan:
     nominal_rig: RigParameters | None = None  #: the declared parameters, when a plant variation drew ``rig``
     variation: Any = None  #: the :class:`artmouth.plant.variation.DrawnPlant`, when one was drawn
     environment: Environment = NOMINAL  #: the air (protocol's environment section, or the nominal, not logged)
+    #: the recorder model (:class:`artmouth.instruments.RecorderModel`) of a recorder instrument, built once here:
+    #: ``instrument`` describes it, the rig advances its own seeded copy (:func:`artmouth.rig.instrument.seeded_copy`)
+    instrument_model: Any = None
+
+    @property
+    def sounding_model(self) -> Any:
+        """The recorder model a rig that simulates the instrument advances (None: the instrument does not sound)."""
+        inst = self.protocol.instrument
+        return self.instrument_model if inst.model == "recorder" and inst.acoustic else None
 
     @property
     def duration_s(self) -> float:
@@ -122,7 +131,7 @@ class Plan:
         return int(per_s * (self.duration_s + CLOSING_TAIL_S) * COMPRESSION_RATIO)
 
 
-def _rig_parameters(protocol: Protocol) -> RigParameters:
+def _rig_parameters(protocol: Protocol, environment: Environment) -> RigParameters:
     sec = protocol.rig
     sa = protocol.safety
     # the protocol's safety section sets these rig parameters: the same keys under rig.overrides.safety would be
@@ -156,7 +165,7 @@ def _rig_parameters(protocol: Protocol) -> RigParameters:
         raise ParameterError("safety.max_pressure_pa", safety_max,
                              f"<= the pressure sensor's full scale {params.sensor.full_scale_pa:g} Pa")
     if protocol.environment is not None:  # the plant's air temperature is the room's
-        t_k = protocol.environment.temperature_c + 273.15
+        t_k = environment.temperature_k
         given = (sec.overrides.get("supply") or {}).get("temperature_k")
         if given is not None and abs(float(given) - t_k) > 0.01:
             raise ParameterError("rig.overrides.supply.temperature_k", given,
@@ -231,16 +240,27 @@ def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[Pla
     return out
 
 
-def instrument_constants(protocol: Protocol, control_rate_hz: float) -> dict[str, Any]:
-    """f1, W, rho and the acoustic rate of the protocol's instrument (when it is a recorder)."""
+def instrument_model(protocol: Protocol, environment: Environment) -> Any:
+    """The recorder model of the protocol's instrument (None when it is not a recorder): the one place it is
+    built for a plan, with its windway, its highest mouth pressure (the safety limit, which bounds the jet's
+    shortest delay) and the protocol's air (none given: the model's own dry air at 20 degC)."""
     inst = protocol.instrument
     if inst.model != "recorder":
-        return {"model": inst.model}
-    from artmouth.rig.instrument import describe_instrument
+        return None
+    from artmouth.rig.instrument import make_instrument
 
-    return describe_instrument(inst.fingering, inst.geometry, acoustic=inst.acoustic,
-                               control_rate_hz=control_rate_hz, pm_max_pa=protocol.safety.max_pressure_pa,
-                               environment=plan_environment(protocol) if protocol.environment else None)
+    return make_instrument(inst.fingering, inst.geometry, pm_max_pa=protocol.safety.max_pressure_pa,
+                           windway_inertia=inst.windway == "dynamic",
+                           environment=environment if protocol.environment is not None else None)
+
+
+def instrument_constants(protocol: Protocol, model: Any) -> dict[str, Any]:
+    """f1, W, rho and the acoustic rate of the protocol's instrument, from its model (when it is a recorder)."""
+    if model is None:
+        return {"model": protocol.instrument.model}
+    from artmouth.rig.instrument import describe_model
+
+    return describe_model(model, acoustic=protocol.instrument.acoustic)
 
 
 def plan_environment(protocol: Protocol) -> Environment:
@@ -299,6 +319,9 @@ def _tuned(protocol: Protocol, controller: ControllerSettings, calibration: Any,
 def make_plan(protocol: Protocol) -> Plan:
     """Resolve and check a protocol; raise :class:`ParameterError` / :class:`InputFileError`.
 
+    Each parameter is decided here once (``docs/architecture.md``, "Where a parameter is decided"):
+    the environment, the rig parameters, the recorder model (``plan.instrument_model``, described by
+    ``plan.instrument``) and the load its flue sets, and the controller settings.
     The plan's controller has every plant-dependent default resolved
     (:func:`artmouth.regulate.resolve.resolve_settings`) from the protocol's
     calibration file, or else from the nominal model of the declared rig; with a calibration
@@ -310,11 +333,15 @@ def make_plan(protocol: Protocol) -> Plan:
     from artmouth.regulate.calibration import load_calibration, model_for
     from artmouth.regulate.resolve import resolve_settings
 
-    rig = _rig_parameters(protocol)
-    instrument = instrument_constants(protocol, rig.loop.control_rate_hz)
+    from artmouth.rig.instrument import with_instrument_load
+
+    environment = plan_environment(protocol)
+    rig = _rig_parameters(protocol, environment)
+    recorder = instrument_model(protocol, environment)
+    instrument = instrument_constants(protocol, recorder)
     if protocol.instrument.model == "recorder" and protocol.instrument.acoustic:
         # the sounding recorder's own flue sets the quasi-static load (the rig attaches that model)
-        rig = rig.with_overrides({"load": {"recorder_area_m2": instrument["flue_area_m2"]}})
+        rig = with_instrument_load(rig, recorder)
     calibration = None
     if protocol.controller.calibration is not None:
         calibration = load_calibration(protocol.controller.calibration)
@@ -349,5 +376,4 @@ def make_plan(protocol: Protocol) -> Plan:
     if protocol.start is not None and protocol.start.equilibrium_pa > protocol.safety.max_pressure_pa:
         raise ParameterError("start.equilibrium_pa", protocol.start.equilibrium_pa,
                              f"<= safety.max_pressure_pa = {protocol.safety.max_pressure_pa:g} Pa")
-    return Plan(protocol, rig, controller, segments, instrument, model, nominal, variation,
-                plan_environment(protocol))
+    return Plan(protocol, rig, controller, segments, instrument, model, nominal, variation, environment, recorder)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from artmouth.errors import ParameterError
+from artmouth.rig.instrument import seeded_copy
 from artmouth.rig.interface import Rig
 from artmouth.rig.simulated import SimulatedRig
 
@@ -58,16 +59,13 @@ def target_names() -> str:
 
 def make_rig(plan, seed: int, target: str = "sim") -> Rig:
     """The rig of a plan (:class:`artmouth.protocol.plan.Plan`) on a registered ``target``: its parameters,
-    and the instrument model when the instrument sounds (on a rig that simulates it)."""
+    and, when the instrument sounds (on a rig that simulates it), the plan's recorder model as the rig's own
+    copy seeded with ``seed`` (:func:`artmouth.rig.instrument.seeded_copy`: the plan's model is built once,
+    by the plan, and stays at rest for another run)."""
     entry = next((t for t in _REGISTRY.values() if t.matches(target)), None)
     if entry is None:
         raise ParameterError("--target", target, "one of " + target_names())
-    instrument = None
-    if entry.sounds:
-        from artmouth.rig.instrument import instrument_for
-
-        instrument = instrument_for(plan.protocol.instrument, seed=seed, pm_max_pa=plan.protocol.safety.max_pressure_pa,
-                                    environment=plan.environment if plan.protocol.environment else None)
+    instrument = seeded_copy(plan.sounding_model, seed) if entry.sounds else None
     return entry.make(plan, seed, target, instrument)
 
 

@@ -20,7 +20,10 @@ of the mouth pressure, one-way) or ``dynamic``.
 
 from __future__ import annotations
 
-from artmouth.errors import ArtmouthError
+import copy
+
+from artmouth.errors import ParameterError
+from artmouth.plant.parameters import RigParameters
 
 
 def make_instrument(fingering: str | None = None, geometry: str | None = None, *, acoustic_rate_hz: float = 50_000.0,
@@ -52,14 +55,47 @@ def instrument_for(section, *, seed: int, pm_max_pa: float, environment=None):
                            windway_inertia=section.windway == "dynamic", environment=environment)
 
 
+def seeded_copy(model, seed: int):
+    """A rig's own copy of a plan's recorder ``model``: the same parameters (shared, read only), its state at
+    rest and its noise generator seeded with ``seed``; ``model`` itself is left as it was (a plan may run
+    again). None for None."""
+    if model is None:
+        return None
+    own = copy.copy(model)
+    own.reset(seed)
+    return own
+
+
+def with_instrument_load(params: RigParameters, model) -> RigParameters:
+    """``params`` with the sounding recorder's own flue as the quasi-static load (the controller's
+    references, the static model): the one place this is decided; ``model`` None: ``params`` unchanged."""
+    if model is None:
+        return params
+    return params.with_overrides({"load": {"recorder_area_m2": model.flue_area_m2}})
+
+
+def check_instrument_load(params: RigParameters, model, where: str = "rig.load") -> None:
+    """Refuse (:class:`ParameterError`) rig parameters whose load is not the attached recorder's flue
+    (:func:`with_instrument_load` sets it)."""
+    if params.load.kind != "recorder":
+        raise ParameterError(f"{where}.kind", params.load.kind, "'recorder' when an instrument model is attached")
+    if params.load.recorder_area_m2 != model.flue_area_m2:
+        raise ParameterError(f"{where}.recorder_area_m2", params.load.recorder_area_m2,
+                             f"the attached recorder's flue area {model.flue_area_m2:g} m^2 "
+                             "(artmouth.rig.instrument.with_instrument_load)")
+
+
 def describe_instrument(fingering: str, geometry: str, *, acoustic: bool = True,
                         control_rate_hz: float = 25_000.0, environment=None, pm_max_pa: float = 5000.0) -> dict:
     """Constants of a recorder (f1, W, rho, modes, flue) without running it; ``pm_max_pa``: the highest
     mouth pressure the run may reach (its interlock), which bounds the jet's shortest delay."""
-    try:
-        model = make_instrument(fingering, geometry, environment=environment, pm_max_pa=pm_max_pa)
-    except ArtmouthError:
-        raise
+    return describe_model(make_instrument(fingering, geometry, environment=environment, pm_max_pa=pm_max_pa),
+                          acoustic)
+
+
+def describe_model(model, acoustic: bool = True) -> dict:
+    """A recorder model's constants (f1, W, rho, modes, flue, acoustic rate) for a plan: its metadata, the
+    acoustic rate 0 when the recording keeps no acoustic signal."""
     meta = model.metadata()
     meta["acoustic"] = bool(acoustic)
     if not acoustic:

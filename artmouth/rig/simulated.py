@@ -19,8 +19,9 @@ from artmouth.plant.flow_cap import pack_flow_cap, settle_governor
 from artmouth.plant.parameters import RigParameters
 from artmouth.regulate.calibration import NominalModel
 from artmouth.regulate.law import S_U_PI, initial_controller_state, pack_controller
-from artmouth.regulate.resolve import resolve_settings
+from artmouth.regulate.resolve import CLOSING_MARGIN_V, check_resolved
 from artmouth.regulate.settings import ControllerSettings
+from artmouth.rig.instrument import check_instrument_load
 from artmouth.rig.interface import InjectsFaults, Presets, Rig
 from artmouth.signals import CONTROL_SIGNALS, SignalBlock
 
@@ -130,26 +131,25 @@ class SimulatedRig(Rig, Presets, InjectsFaults):
     and takes the plant's injected faults.
 
     >>> rig = SimulatedRig(seed=1)
-    >>> rig.configure(controller_preset("adaptive"))
+    >>> rig.configure(resolve_settings(controller_preset("adaptive"), rig.model))
     >>> block = rig.run_block(np.full(25_000, 500.0))   # 1 s at 500 Pa
     """
 
     def __init__(self, params: RigParameters | None = None, seed: int = 0, instrument=None, model=None,
                  declared: RigParameters | None = None):
-        """``model``: what the controller knows of the plant (:mod:`artmouth.regulate.calibration`), from
-        which :meth:`configure` resolves the settings' plant-dependent defaults; None: the nominal model of
+        """``model``: what the controller knows of the plant (:mod:`artmouth.regulate.calibration`), for which
+        the settings given to :meth:`configure` must have been resolved; None: the nominal model of
         ``params`` (this simulated plant is then also the declared one). ``declared``: the declared rig,
         from which the safety layer's interlock is computed (default ``params``: a plant drawn by a
-        variation is simulated, the interlock sees only its declared parameters and tolerances)."""
+        variation is simulated, the interlock sees only its declared parameters and tolerances).
+        ``instrument``: the recorder model this rig advances (its state is the rig's: give each rig its
+        own, :func:`artmouth.rig.instrument.seeded_copy`); ``params`` and ``declared`` must carry its
+        flue as their load (:func:`artmouth.rig.instrument.with_instrument_load`, which the plan applies)."""
         params = (params or RigParameters()).validate()
         declared = params if declared is None else declared.validate()
         if instrument is not None:
-            if params.load.kind != "recorder":
-                raise ParameterError("rig.load.kind", params.load.kind,
-                                     "'recorder' when an instrument model is attached")
-            # the instrument's own flue sets the quasi-static load (controller references, static model)
-            params = params.with_overrides({"load": {"recorder_area_m2": instrument.flue_area_m2}})
-            declared = declared.with_overrides({"load": {"recorder_area_m2": instrument.flue_area_m2}})
+            check_instrument_load(params, instrument, "rig.load")
+            check_instrument_load(declared, instrument, "declared rig.load")
         self.params = params
         self.declared = declared
         self.model = model if model is not None else NominalModel(params)
@@ -170,8 +170,8 @@ class SimulatedRig(Rig, Presets, InjectsFaults):
         self._index = 0
         self._last_command_v = self.params.fail_safe_command_v
         self._last_current_ma = self.params.fail_safe_current_ma
-        self.controller: ControllerSettings | None = None
-        self.configure(ControllerSettings())
+        self.controller: ControllerSettings | None = None  #: set by :meth:`configure`
+        self._rest()
 
     def _auto_zero(self, seed: int) -> float:
         """The pre-run auto-zero: the mean reading with the valve closed and the mouth at rest (Pa), from the
@@ -195,30 +195,61 @@ class SimulatedRig(Rig, Presets, InjectsFaults):
     def max_pressure_pa(self) -> float:
         return self.params.safety.max_pressure_pa
 
-    def configure(self, controller: ControllerSettings) -> None:
-        """Load controller settings; the controller's memory restarts from rest."""
-        controller = resolve_settings(controller, self.model)  # a plan's controller is resolved already
-        rig = self.params
+    def _ceiling(self) -> float | None:
+        """The flow-limit interlock's command ceiling at the present supply (V); None without interlocks."""
         p1 = float(self._x[K.X_P1])
-        ceiling = float(K.flow_cap_command_v(self._q, p1, p1)) if rig.safety.interlocks else None
-        self._q[K.Q_CTRL_UMAX] = controller.command_max_v
+        return float(K.flow_cap_command_v(self._q, p1, p1)) if self.params.safety.interlocks else None
+
+    def _arm(self, command_max_v: float, ceiling: float | None) -> None:
+        """The controller's command ceiling in the plant, the interlock's ceiling, the safety latch released."""
+        self._q[K.Q_CTRL_UMAX] = command_max_v
         self._x[K.X_CMD_CEIL] = self.params.dac.range_v if ceiling is None else ceiling
+        self._x[K.X_SAFE] = 0.0
+
+    def _hold(self, command_v: float) -> None:
+        """The armature settled at ``command_v`` (V), held long enough before the run (the valve still closed)."""
+        amp = self.params.amplifier
+        current = amp.offset_ma + amp.gain_ma_per_v * command_v
+        current = min(max(current, amp.i_min_ma), amp.i_max_ma)
+        self._x[K.X_Y] = self._x[K.X_Z] = current
+        self._x[K.X_YDOT] = 0.0
+        settle_governor(self._x, self._q, command_v)
+
+    def _rest(self) -> None:
+        """The rig before any :meth:`configure`: the amplifier holds the controller model's opening command V0
+        (where the valve just closes), within the default settings' command range and the interlock's ceiling,
+        as a controller of default settings starts (:func:`artmouth.regulate.law.initial_controller_state`)."""
+        idle = ControllerSettings()
+        ceiling = self._ceiling()
+        self._arm(idle.command_max_v, ceiling)
+        v0 = self.model.opening_command_v()
+        low = min(idle.command_min_v, v0 - CLOSING_MARGIN_V)
+        high = idle.command_max_v if ceiling is None else min(idle.command_max_v, ceiling)
+        self._hold(min(max(v0, low), high))
+
+    def configure(self, controller: ControllerSettings) -> None:
+        """Load controller settings resolved for this rig's plant model (a plan's controller,
+        :func:`artmouth.regulate.resolve.resolve_settings`; others raise
+        :class:`~artmouth.regulate.resolve.UnresolvedSettings`); the controller's memory restarts from rest."""
+        controller = check_resolved(controller, self.model)
+        ceiling = self._ceiling()
+        self._arm(controller.command_max_v, ceiling)
         self._cp = pack_controller(
             controller, 1.0 / self.control_rate_hz,
             u_max=controller.command_max_v if ceiling is None else min(controller.command_max_v, ceiling))
         self._cs = initial_controller_state(self._cp)
         self.controller = controller
-        self._x[K.X_SAFE] = 0.0
         if self._index == 0 and not controller.open_loop:
             # before the run the controller's initial command has been held long enough for
             # the armature to settle there (the valve is still closed at V0)
-            current = self.params.amplifier.offset_ma + self.params.amplifier.gain_ma_per_v * self._cs[S_U_PI]
-            current = min(max(current, self.params.amplifier.i_min_ma), self.params.amplifier.i_max_ma)
-            self._x[K.X_Y] = self._x[K.X_Z] = current
-            self._x[K.X_YDOT] = 0.0
-            settle_governor(self._x, self._q, self._cs[S_U_PI])
+            self._hold(self._cs[S_U_PI])
+
+    def _configured(self, what: str) -> None:
+        if self.controller is None:
+            raise RuntimeError(f"{what} before configure(): load the controller settings first")
 
     def run_block(self, target_pa: np.ndarray, excitation_v: np.ndarray | None = None) -> SignalBlock:
+        self._configured("run_block")
         target = np.ascontiguousarray(target_pa, dtype=np.float64)
         if excitation_v is None:
             excitation = np.zeros_like(target)
@@ -342,6 +373,7 @@ class SimulatedRig(Rig, Presets, InjectsFaults):
 
     def set_pressure(self, pm_pa: float) -> None:
         """Start from an equilibrium at Pm (cavity pressure, valve and integrator set to match)."""
+        self._configured("set_pressure")
         rig = self.params
         i = rig.amplifier.offset_ma + rig.amplifier.gain_ma_per_v * sm.command_for_pressure(rig, pm_pa)
         self._x[K.X_PM] = pm_pa
