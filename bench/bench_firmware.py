@@ -36,6 +36,7 @@ from artmouth.firmware.rig import safety_params
 from artmouth.kernels import loop as K
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.rig import RigParameters, SimulatedRig
 
 CYCLES_480 = 480e6 / 25e3  # 19 200 cycles per control period
@@ -50,7 +51,7 @@ CASES = {
 
 def record(preset: str, target) -> dict:
     rig = SimulatedRig(RigParameters(), seed=0)
-    rig.configure(controller_preset(preset))
+    rig.configure(resolve_settings(controller_preset(preset), rig.model))
     cp, cs = rig._cp.copy(), rig._cs.copy()
     t = np.concatenate(list(target.blocks(rig.control_rate_hz, 1 << 20)))
     blk = rig.run_block(t)

@@ -101,7 +101,9 @@ def bench_coupled(geo, repeats=3, fingering="G4", **scheme):
     """120 s of the simulated rig regulating the theta ramp into the recorder."""
     try:
         from artmouth.plant.parameters import RigParameters
+        from artmouth.regulate.resolve import resolve_settings
         from artmouth.regulate.settings import controller_preset
+        from artmouth.rig.instrument import with_instrument_load
         from artmouth.rig.simulated import SimulatedRig
     except Exception as exc:
         return None, f"rig not available ({type(exc).__name__}: {exc})"
@@ -109,8 +111,8 @@ def bench_coupled(geo, repeats=3, fingering="G4", **scheme):
     try:
         for _ in range(repeats + 1):
             m = RecorderModel(fingering, geo, seed=1, pm_max_pa=1000.0, **scheme)
-            rig = SimulatedRig(RigParameters(), seed=1, instrument=m)
-            rig.configure(controller_preset("adaptive"))
+            rig = SimulatedRig(with_instrument_load(RigParameters(), m), seed=1, instrument=m)
+            rig.configure(resolve_settings(controller_preset("adaptive"), rig.model))
             n = int(RAMP_S * rig.control_rate_hz / 2)
             up = np.linspace(m.pm_for_theta(1.5), m.pm_for_theta(14.0), n)
             target = np.concatenate([up, up[::-1]])

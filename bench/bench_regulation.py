@@ -33,6 +33,7 @@ from artmouth.plant import static_model as sm
 from artmouth.protocol.plan import make_plan
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.rig import RigParameters, SimulatedRig
 
 FULL = RigParameters()
@@ -173,13 +174,14 @@ def speed(quick: bool) -> None:
 
 def coupled(quick: bool) -> None:
     """Issue 4's speed: rig at 25 kHz + recorder at 50 kHz in the same compiled loop."""
-    from artmouth.rig.instrument import make_instrument
+    from artmouth.rig.instrument import make_instrument, with_instrument_load
 
     print("speed: 120 s of rig + recorder (25 kHz control, 50 kHz acoustic), G4 ramp, one core")
     target = tg.up_down_ramp(10.0, 320.0, 60.0, 60.0)
     walls = []
     for _ in range(2 if quick else 4):
-        rig = SimulatedRig(FULL, seed=1, instrument=make_instrument("G4", "chamfered", seed=1))
+        recorder = make_instrument("G4", "chamfered", seed=1)
+        rig = SimulatedRig(with_instrument_load(FULL, recorder), seed=1, instrument=recorder)
         walls.append(_regulate(rig, rig.params, controller_preset("adaptive-dither"), target))
     wall = float(np.median(walls[1:]))
     line("120 s of coupled rig + recorder: wall (median)", f"{wall:.3f} s = {120 / wall:.0f}x RT", "<= 2 s",
@@ -209,7 +211,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="skip the 1 h memory run, fewer repetitions")
     args = ap.parse_args()
     rig = SimulatedRig()
-    rig.configure(controller_preset("adaptive-dither"))
+    rig.configure(resolve_settings(controller_preset("adaptive-dither"), rig.model))
     rig.run_block(np.zeros(100))  # compile (or load from cache) outside the timings
     steady()
     ramps()

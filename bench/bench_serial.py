@@ -38,10 +38,11 @@ HOLD = ROOT / "tests/firmware/protocols/serial_hold.yaml"
 def _settings():
     from artmouth.firmware.rig import safety_params
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     sim = SimulatedRig(seed=1)
-    sim.configure(controller_preset("adaptive"))
+    sim.configure(resolve_settings(controller_preset("adaptive"), sim.model))
     return sim._cp, safety_params(sim._q, link_timeout=0.0)
 
 

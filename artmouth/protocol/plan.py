@@ -332,7 +332,6 @@ def make_plan(protocol: Protocol) -> Plan:
     from artmouth.plant.variation import draw_plant
     from artmouth.regulate.calibration import load_calibration, model_for
     from artmouth.regulate.resolve import resolve_settings
-
     from artmouth.rig.instrument import with_instrument_load
 
     environment = plan_environment(protocol)

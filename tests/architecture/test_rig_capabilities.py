@@ -301,11 +301,9 @@ def test_the_registry_lists_the_targets_as_before():
 
 
 def test_a_registered_target_is_made_with_or_without_the_instrument(monkeypatch):
-    import artmouth.rig.instrument
-
     monkeypatch.setattr(factory, "_REGISTRY", dict(factory._REGISTRY))
     model = object()
-    monkeypatch.setattr(artmouth.rig.instrument, "instrument_for", lambda *a, **k: model)
+    monkeypatch.setattr(factory, "seeded_copy", lambda *a, **k: model)  # the rig's copy of the plan's model
     got: list[tuple[str, object]] = []
 
     def make(plan, seed, target, instrument):

@@ -46,10 +46,11 @@ def record(rig_params, settings, target, seed=0, excitation=None, start_pa=None,
     inject: (period, kind, value) to start an injected fault during the run.
     """
     from artmouth.kernels import loop as K
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     rig = SimulatedRig(rig_params, seed=seed)
-    rig.configure(settings)
+    rig.configure(resolve_settings(settings, rig.model))
     if start_pa is not None:
         rig.set_pressure(start_pa)
     cp0, cs0 = rig._cp.copy(), rig._cs.copy()

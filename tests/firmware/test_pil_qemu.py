@@ -189,18 +189,19 @@ def closed_loop_on_the_rig(step, preset="adaptive", target_pa=3000.0, n=5000, se
     from fw_helpers import CLEAN
 
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     K = _kernel()
     settings = controller_preset(preset)
     ref = SimulatedRig(CLEAN, seed=seed)
-    ref.configure(settings)
+    ref.configure(resolve_settings(settings, ref.model))
     cp, cs, x0 = ref._cp.copy(), ref._cs.copy(), ref._x.copy()
     target = np.full(n, target_pa)
     a = ref.run_block(target).control
 
     rig = SimulatedRig(CLEAN, seed=seed)
-    rig.configure(controller_preset("open-loop", feedforward_static_v=0.0))
+    rig.configure(resolve_settings(controller_preset("open-loop", feedforward_static_v=0.0), rig.model))
     rig._x[:] = x0  # the same plant at rest as the reference (armature settled at the initial command)
     q = rig._q
     meas, cmd = np.empty(n), np.empty(n)
@@ -230,10 +231,11 @@ def test_host_lib_closes_the_loop_like_the_rig(hostlib):
     from fw_helpers import CLEAN
 
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     pre = SimulatedRig(CLEAN, seed=3)
-    pre.configure(controller_preset("adaptive"))
+    pre.configure(resolve_settings(controller_preset("adaptive"), pre.model))
     make(pre._cp.copy(), pre._cs.copy(), pre._q)
     r = closed_loop_on_the_rig(step, n=3000)
     assert np.array_equal(bits(r["command"]), bits(r["ref"]["command_v"]))
@@ -254,10 +256,11 @@ def test_qemu_firmware_closes_the_loop_on_the_simulated_plant(transport, n):
     from artmouth.firmware.pil import FirmwareLink, PilController
     from artmouth.firmware.qemu import QemuSemihosting, QemuUart
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     pre = SimulatedRig(CLEAN, seed=3)
-    pre.configure(controller_preset("adaptive"))
+    pre.configure(resolve_settings(controller_preset("adaptive"), pre.model))
     make = (lambda: QemuSemihosting(fwbuild.build("pil-sh"), cpu=0)) if transport == "semihosting" else \
         (lambda: QemuUart(fwbuild.build("pil"), cpu=0))
     with make() as t:

@@ -312,10 +312,11 @@ def _connect_and_arm(wrap):
     from artmouth.firmware.rig import PilRig
     from artmouth.plant.parameters import RigParameters
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
 
     rig = PilRig(RigParameters(), seed=0, wrap_transport=wrap, reply_timeout_s=3.0)
     try:
-        rig.configure(controller_preset("adaptive"))
+        rig.configure(resolve_settings(controller_preset("adaptive"), RigParameters()))
         rig.warm_up()
     finally:
         qemu = rig._qemu
@@ -428,16 +429,17 @@ def test_a_slow_start_re_arms_and_keeps_a_close(pil_tools):
 
     from artmouth.firmware.rig import PilRig
     from artmouth.regulate import controller_preset
+    from artmouth.regulate.resolve import resolve_settings
     from artmouth.rig import SimulatedRig
 
     target = np.full(2000, 400.0)
     sim = SimulatedRig(seed=2)
-    sim.configure(controller_preset("adaptive"))
+    sim.configure(resolve_settings(controller_preset("adaptive"), sim.model))
     ref = sim.run_block(target).control["command_v"]
     for close in (False, True):
         rig = PilRig(seed=2, link_timeout_s=0.2)
         try:
-            rig.configure(controller_preset("adaptive"))
+            rig.configure(resolve_settings(controller_preset("adaptive"), sim.model))
             rig.warm_up()
             if close:
                 rig.close_valve()

@@ -46,8 +46,9 @@ def _recorders() -> dict[str, np.ndarray]:
 
 def _closed_loops() -> dict[str, np.ndarray]:
     from artmouth.regulate import controller_preset
-    from artmouth.rig import SimulatedRig
-    from artmouth.rig.instrument import make_instrument
+    from artmouth.regulate.resolve import resolve_settings
+    from artmouth.rig import RigParameters, SimulatedRig
+    from artmouth.rig.instrument import make_instrument, with_instrument_load
 
     out = {}
     target = np.concatenate([np.linspace(0.0, 300.0, N_PERIODS // 2), np.full(N_PERIODS // 2, 300.0)])
@@ -60,20 +61,21 @@ def _closed_loops() -> dict[str, np.ndarray]:
     }
     for name, overrides in presets.items():
         rig = SimulatedRig(seed=5)
-        rig.configure(controller_preset(name, **overrides))
+        rig.configure(resolve_settings(controller_preset(name, **overrides), rig.model))
         block = rig.run_block(target, np.zeros(N_PERIODS))
         for signal in ("command_v", "pm_measured_pa", "pm_true_pa"):
             out[f"loop[{name}].{signal}"] = np.asarray(block.control[signal], dtype=np.float64)
     # the recorder in the loop (two-way coupling through the mouth cavity)
-    rig = SimulatedRig(seed=6, instrument=make_instrument(seed=6))
-    rig.configure(controller_preset("adaptive-dither"))
+    recorder = make_instrument(seed=6)
+    rig = SimulatedRig(with_instrument_load(RigParameters(), recorder), seed=6, instrument=recorder)
+    rig.configure(resolve_settings(controller_preset("adaptive-dither"), rig.model))
     block = rig.run_block(target, np.zeros(N_PERIODS))
     out["loop[recorder].pm_true_pa"] = np.asarray(block.control["pm_true_pa"], dtype=np.float64)
     out["loop[recorder].p_acoustic_pa"] = np.asarray(block.acoustic["p_acoustic_pa"], dtype=np.float64)
     # faults the safety layer sees: a stuck sensor, then a reading at full scale
     for fault in ("sensor_stuck", "sensor_saturation", "sensor_dropout", "valve_stuck"):
         rig = SimulatedRig(seed=7)
-        rig.configure(controller_preset("adaptive"))
+        rig.configure(resolve_settings(controller_preset("adaptive"), rig.model))
         first = rig.run_block(target[: N_PERIODS // 2], np.zeros(N_PERIODS // 2))
         rig.inject(fault, None)
         second = rig.run_block(target[N_PERIODS // 2:], np.zeros(N_PERIODS // 2))
@@ -87,11 +89,13 @@ def _pil_plant() -> dict[str, np.ndarray]:
     from artmouth.kernels import pil_plant as PK
     from artmouth.kernels.law import controller_step
     from artmouth.regulate import controller_preset
-    from artmouth.rig import SimulatedRig
-    from artmouth.rig.instrument import make_instrument
+    from artmouth.regulate.resolve import resolve_settings
+    from artmouth.rig import RigParameters, SimulatedRig
+    from artmouth.rig.instrument import make_instrument, with_instrument_load
 
-    rig = SimulatedRig(seed=8, instrument=make_instrument(seed=8))
-    rig.configure(controller_preset("adaptive-dither"))
+    recorder = make_instrument(seed=8)
+    rig = SimulatedRig(with_instrument_load(RigParameters(), recorder), seed=8, instrument=recorder)
+    rig.configure(resolve_settings(controller_preset("adaptive-dither"), rig.model))
     q, x, rng, ip, ist, irng = rig._q, rig._x, rig._rng, rig._ip, rig._ist, rig._irng
     cp, cs = rig._cp, rig._cs
     out = np.empty((K.N_OUT, 1))

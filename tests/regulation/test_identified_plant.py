@@ -272,11 +272,14 @@ def test_an_equilibrium_start_puts_the_controller_where_its_model_says():
     """start.equilibrium_pa: the simulated plant starts at its own equilibrium, the controller at its model's
     (integral at V0 + Pm/K of the nominal model), never at the drawn plant's truth."""
     from artmouth.regulate import law as L
+    from artmouth.regulate.resolve import resolve_settings
+    from artmouth.regulate.settings import ControllerSettings
     from artmouth.rig.simulated import SimulatedRig
 
     drawn = draw_plant(RigParameters(), 7).params
     nominal = NominalModel(RigParameters())
     rig = SimulatedRig(drawn, seed=1, model=nominal)
+    rig.configure(resolve_settings(ControllerSettings(), nominal))
     rig.set_pressure(300.0)
     k = nominal.k_static_kpa_per_v(300.0)
     assert rig._cs[L.S_INTEGRAL] == pytest.approx(nominal.opening_command_v() + 0.3 / k, rel=1e-12)
@@ -284,5 +287,6 @@ def test_an_equilibrium_start_puts_the_controller_where_its_model_says():
     truth = sm.command_for_pressure(drawn, 300.0)
     assert abs(rig._cs[L.S_INTEGRAL] - truth) > 1e-3  # the drawn plant's own equilibrium is elsewhere
     own = SimulatedRig(drawn, seed=1, model=NominalModel(drawn))  # a model equal to the plant: its truth
+    own.configure(resolve_settings(ControllerSettings(), own.model))
     own.set_pressure(300.0)
     assert own._cs[L.S_INTEGRAL] == pytest.approx(truth, rel=1e-12)

@@ -12,6 +12,7 @@ from artmouth.kernels.valve import valve_flow_m3s
 from artmouth.plant import static_model as sm
 from artmouth.regulate import controller_preset
 from artmouth.regulate import targets as tg
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.rig import RigParameters, SimulatedRig
 
 
@@ -31,7 +32,7 @@ def test_equilibrium_flow_balance(clean_rig, load):
 def test_small_step_matches_eq19(clean_rig, pm0):
     """Open-loop command step around Pm0: gain ri Ksv and time constant nu ri of eq. 19."""
     rig = SimulatedRig(clean_rig)
-    rig.configure(controller_preset("open-loop"))
+    rig.configure(resolve_settings(controller_preset("open-loop"), rig.model))
     rig.set_pressure(pm0)
     v0 = sm.command_for_pressure(clean_rig, pm0)
     dv = 0.002 * (v0 - sm.opening_command_v(clean_rig)) + 0.01

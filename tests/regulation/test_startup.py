@@ -13,6 +13,7 @@ import pytest
 from artmouth.experiments import regulation as ex
 from artmouth.regulate import controller_preset
 from artmouth.regulate import law as L
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import PRESETS
 from artmouth.rig import RigParameters, SimulatedRig
 
@@ -97,7 +98,7 @@ def test_estimator_holds_outside_the_quasi_static_band():
 def test_the_start_matters():
     """The check can fail: the same run without the start-up rule (first period already past) overshoots."""
     rig = SimulatedRig(RigParameters(), seed=0)
-    rig.configure(controller_preset("adaptive"))
+    rig.configure(resolve_settings(controller_preset("adaptive"), rig.model))
     rig._cs[L.S_PREV_TARGET] = TARGET * 1e-3  # the first period has "happened": K_hat stays at its floor
     pm = rig.run_block(np.full(7500, TARGET)).control["pm_true_pa"]
     assert pm.max() > 1.5 * TARGET

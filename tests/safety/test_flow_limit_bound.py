@@ -9,6 +9,7 @@ import pytest
 from artmouth.kernels import loop as K
 from artmouth.plant.parameters import RigParameters
 from artmouth.regulate import controller_preset
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.rig import SimulatedRig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository: bench.*
@@ -40,7 +41,7 @@ def test_an_open_loop_jump_to_any_command_keeps_the_most_adverse_valve_under_the
     most adverse valve within the declared tolerances: the armature's overshoot, the play and the extra flow are
     all bounded; the governor cut the command."""
     rig = SimulatedRig(ADVERSE, seed=3, declared=DECLARED)
-    rig.configure(controller_preset("open-loop"))
+    rig.configure(resolve_settings(controller_preset("open-loop"), rig.model))
     n = 12_500  # 0.5 s
     block = rig.run_block(np.zeros(n), np.full(n, command_v))
     pm = block.control["pm_true_pa"]
@@ -56,7 +57,7 @@ def test_without_the_governor_the_same_jump_would_pass_the_limit():
     pressure past the limit, though the cavity smooths most of it (about 1001 Pa, against 957 with the governor,
     and 998.6 at the cap's own equilibrium: the most adverse valve at the cap holds the limit, by construction)."""
     rig = SimulatedRig(ADVERSE, seed=3, declared=DECLARED)
-    rig.configure(controller_preset("open-loop"))
+    rig.configure(resolve_settings(controller_preset("open-loop"), rig.model))
     cap = float(rig._x[K.X_CMD_CEIL])
     n = 12_500
     rig._q[K.Q_SAFE_ON] = 0.0  # no interlock: the command itself held at the steady cap
@@ -72,7 +73,7 @@ def test_the_auto_zero_removes_an_offset_and_the_trip_allows_for_the_declared_ca
     max_pressure_pa (1 - gain_tolerance) less the zero's residual, recorded in the rig's description."""
     params = DECLARED.with_overrides({"sensor": {"offset_pa": 80.0, "gain_tolerance": 0.05, "gain_error": -0.05}})
     rig = SimulatedRig(params, seed=2)
-    rig.configure(controller_preset("open-loop"))
+    rig.configure(resolve_settings(controller_preset("open-loop"), rig.model))
     rest = rig.run_block(np.zeros(2500), np.full(2500, -10.0)).control["pm_measured_pa"]
     assert abs(float(np.mean(rest))) < 0.1 and abs(rig.sensor_zero_pa - 80.0) < 0.1
     d = rig.describe()

@@ -12,6 +12,7 @@ from artmouth.errors import InputFileError, ParameterError
 from artmouth.plant.parameters import RigParameters
 from artmouth.protocol.loader import load_protocol_text
 from artmouth.protocol.plan import make_plan
+from artmouth.regulate.resolve import resolve_settings
 from artmouth.regulate.settings import controller_preset
 from artmouth.rig.simulated import SimulatedRig
 
@@ -37,7 +38,7 @@ def test_the_hostile_supply_really_opens_the_valve_at_the_fail_safe_command():
     a supply rising to 5 bar, injected past the plan's check, fills the mouth at the fail-safe command."""
     rig = RigParameters().with_overrides({"valve": RISING["valve"], "safety": {"max_pressure_pa": 1000.0}})
     sim = SimulatedRig(rig, seed=1)
-    sim.configure(controller_preset("fixed"))
+    sim.configure(resolve_settings(controller_preset("fixed"), sim.model))
     sim.close_valve()  # the fail-safe command from the first period on
     n = int(0.1 * rig.loop.control_rate_hz)
     before = sim.run_block(np.zeros(n)).control
