@@ -2,8 +2,8 @@
 
 :class:`LinkedRig` is the base of :class:`~artmouth.firmware.rig.PilRig` (the firmware in QEMU, the
 plant simulated on the host) and :class:`~artmouth.firmware.serial_rig.SerialRig` (a board, the plant
-real). The host side is a :class:`~artmouth.rig.simulated.SimulatedRig` that resolves and packs the
-settings the firmware gets (and, for PIL, steps the plant). The base holds what both do alike: the
+real). The host side is a :class:`~artmouth.rig.simulated.SimulatedRig` that checks (resolved) and packs
+the settings the firmware gets (and, for PIL, steps the plant). The base holds what both do alike: the
 operator's link log, the lost link (recorded once, the valve then in its fail-safe state), the clean
 stop (:class:`~artmouth.rig.interface.Stoppable`), the latched close that another thread may ask for
 mid-block, the firmware's safety trip, and the firmware's identity. What differs - the transport, how

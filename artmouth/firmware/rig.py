@@ -56,7 +56,7 @@ class PilRig(LinkedRig, Presets, InjectsFaults):
 
     >>> rig = PilRig(RigParameters(), seed=1)
     >>> rig.connect()                       # QEMU, banner, HELLO (identity, versions, build id)
-    >>> rig.configure(controller_preset("adaptive")); rig.warm_up()   # settings + hash, state
+    >>> rig.configure(resolve_settings(controller_preset("adaptive"), RigParameters())); rig.warm_up()
     >>> block = rig.run_block(np.full(2500, 500.0))
 
     transport: ``semihosting`` (two FIFOs, ~10^4 periods/s) or ``uart`` (UART0 on stdio, ~10^3
@@ -219,8 +219,9 @@ class PilRig(LinkedRig, Presets, InjectsFaults):
 
     # ------------------------------------------------------------ Rig
     def configure(self, controller) -> None:
-        """Load controller settings: the host resolves them; the firmware gets them at warm-up (or now, if
-        connected), with their hash checked. New settings re-arm a tripped or closed firmware."""
+        """Load resolved controller settings (the host checks and packs them); the firmware gets them at
+        warm-up (or now, if connected), with their hash checked. New settings re-arm a tripped or closed
+        firmware."""
         with self._lock:
             self._sim.configure(controller)
             self._armed = False

@@ -101,7 +101,8 @@ class SerialRig(LinkedRig):
 
     >>> rig = SerialRig("/dev/ttyACM0", RigParameters())
     >>> rig.connect()                       # HELLO, versions, build id, STOP: fail-safe
-    >>> rig.configure(controller_preset("adaptive")); rig.warm_up()   # SETTINGS + hash, STREAM
+    >>> rig.configure(resolve_settings(controller_preset("adaptive"), RigParameters()))
+    >>> rig.warm_up()   # SETTINGS + hash, STREAM
     >>> block = rig.run_block(np.full(250, 500.0))   # 250 entries of 10 board periods
 
     decimation: board periods per target entry and per telemetry sample; lead_s: targets kept in the ring
@@ -220,7 +221,7 @@ class SerialRig(LinkedRig):
         return max(int(round(self.lead_s * self.control_rate_hz)), 1)
 
     def configure(self, controller) -> None:
-        """Controller settings, resolved for the board's rate; sent at warm-up with their hash checked."""
+        """Resolved controller settings, packed for the board's rate; sent at warm-up with their hash checked."""
         with self._lock:
             if self.stream is not None and self._index > 0:
                 raise ArtmouthError("new controller settings mid-run: not on a board (one configuration per run)")
