@@ -167,9 +167,9 @@ def verify(protocol: str, seconds: float = 2.0, *, transport: str = "semihosting
             counts_file = Path(tmp.name) / "counts"
             start, end = cast("tuple[int, int]", rng)  # the plugin is built only with a range
             qemu_args = ("-plugin", f"{plugin},arg=start={start:#x},arg=end={end:#x},arg=out={counts_file}")
-    from artmouth.rig.instrument import instrument_for
+    from artmouth.rig.instrument import seeded_copy
 
-    inst = instrument_for(loaded.protocol.instrument, seed=seed, pm_max_pa=loaded.protocol.safety.max_pressure_pa)
+    inst = seeded_copy(plan.sounding_model, seed)  # the plan's recorder model, the rig's own copy
     pil = PilRig(plan.rig, seed=seed, instrument=inst, transport=transport, elf=elf, qemu_args=qemu_args,
                  model=plan.model, declared=plan.nominal_rig)
     try:
