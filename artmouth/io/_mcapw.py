@@ -46,6 +46,10 @@ from mcap.records import (
     SummaryOffset,
 )
 
+#: zstd level of the chunks: level 1 costs half the CPU of level 3 for files ~7 % larger (a 121 s
+#: ramp_G4 run: 157 MB of records, 0.31 s against 0.60 s, 73.7 MB against 68.8 MB; docs/speed.md)
+ZSTD_LEVEL = 1
+
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 _MSG_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, log, publish
 _MSG_HEAD_SIZE = _MSG_HEAD.size  # 31
@@ -54,7 +58,7 @@ _MSG_HEAD_SIZE = _MSG_HEAD.size  # 31
 class McapFileWriter:
     """Writes a chunked, indexed MCAP file to an open binary file object."""
 
-    def __init__(self, file: BinaryIO, chunk_size: int = 1 << 20, zstd_level: int = 3):
+    def __init__(self, file: BinaryIO, chunk_size: int = 1 << 20, zstd_level: int = ZSTD_LEVEL):
         self._f = file
         self._pos = 0
         self.chunk_size = chunk_size

@@ -131,13 +131,18 @@ class _MsBinner:
             start = self.pending_start
         end = start + data.shape[1]
         k0, k_end = self._bin(start), self._bin(end)
-        bounds = [max(self._first(k) - start, 0) for k in range(k0, k_end + 1)]
+        num, den = self._frac
+        if (k_end + 1) * num < 1 << 62:  # the first sample of each millisecond, as _first, in one numpy pass
+            ks = np.arange(k0, k_end + 1, dtype=np.int64)
+            b = np.maximum(-((-ks * num) // (1000 * den)) - start, 0)
+        else:  # a rate whose exact fraction would overflow int64
+            b = np.asarray([max(self._first(k) - start, 0) for k in range(k0, k_end + 1)])
+        last = int(b[-1])
         if k_end > k0:
-            b = np.asarray(bounds)
             sums = np.add.reduceat(data[:, : b[-1]], b[:-1], axis=1)
             out.append((np.arange(k0, k_end), sums / np.diff(b)))
-        self.pending = data[:, bounds[-1] :]
-        self.pending_start = start + bounds[-1]
+        self.pending = data[:, last:]
+        self.pending_start = start + last
         return out
 
     def close(self):

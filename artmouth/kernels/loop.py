@@ -48,6 +48,9 @@ from artmouth.kernels.layout import slot_count
 from artmouth.kernels.recorder import recorder_step
 from artmouth.kernels.valve import valve_flow_m3s
 
+# error_model="numpy" as in kernels/recorder.py: IEEE divisions without the per-division zero test
+# (the same bits; docs/speed.md).
+
 #: the plant's parameter array (float64), packed by artmouth.rig.simulated.pack_plant
 N_PLANT_PARAMS = slot_count("Q_", [
     ('DT', 'control period (s)'),
@@ -303,7 +306,7 @@ OUT_TARGET, OUT_MEASURED, OUT_TRUE, OUT_COMMAND, OUT_CURRENT, OUT_OPENING, OUT_F
 N_OUT = 10
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def friction_play(z, y, half_play, caught, stiction, spot):
     """The friction play on the armature position y: its new output z and whether it is caught at the sticky spot.
 
@@ -328,7 +331,7 @@ def friction_play(z, y, half_play, caught, stiction, spot):
     return z, caught
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _cap_at(q, p1):
     """Highest command (V) of the flow-limit interlock at the supply ``p1`` (bar, relative)."""
     p1_abs = p1 * PA_PER_BAR + PATM_PA
@@ -341,7 +344,7 @@ def _cap_at(q, p1):
     return (i_cap - q[Q_CAP_AMP_OFFSET]) / q[Q_CAP_AMP_GAIN]
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def flow_cap_command_v(q, p1, p1_last):
     """The flow-limit interlock's cap on the spool (V of command) at the measured supply ``p1`` (bar, relative).
 
@@ -363,7 +366,7 @@ def flow_cap_command_v(q, p1, p1_last):
     return cap
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _quantise(x, lsb, full_scale):
     if x > full_scale:
         x = full_scale
@@ -372,7 +375,7 @@ def _quantise(x, lsb, full_scale):
     return math.floor(x * (1.0 / lsb) + 0.5) * lsb
 
 
-@nb.njit(cache=True, nogil=True)
+@nb.njit(cache=True, error_model="numpy", nogil=True)
 def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, acoustic_out):
     """Advance ``len(target_pa)`` control periods.
 

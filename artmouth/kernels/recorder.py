@@ -43,6 +43,10 @@ import numpy as np
 from artmouth.kernels.layout import slot_count
 from artmouth.kernels.random import next_u64
 
+# Every kernel here is compiled with error_model="numpy": a division is the IEEE one without numba's
+# per-division ZeroDivisionError test (no divisor of the model is ever zero; the results are the same
+# bits; ~10 % of the kernel's time, docs/speed.md).
+
 # ---- params layout ---------------------------------------------------------
 N_SCALAR_PARAMS = slot_count("P_", [
     ('FS', 'acoustic sample rate (Hz)'),
@@ -247,7 +251,7 @@ _IH_MEAN = 4.0 * 65535.0 / 2.0
 _IH_INV_STD = 1.0 / (65536.0 * np.sqrt(1.0 / 3.0))
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def noise_deviate(rng):
     """Zero-mean, unit-variance deviate: sum of the four 16-bit words of one draw.
 
@@ -264,7 +268,7 @@ def noise_deviate(rng):
 TANH_CLIP = 4.971786  # where the [7/6] Pade approximant of tanh reaches 1
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def fast_tanh(z):
     """tanh by its [7/6] Pade approximant, clipped to +-1 where it reaches 1.
 
@@ -283,7 +287,7 @@ def fast_tanh(z):
 LN2 = 0.6931471805599453
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _g_tanh(z, th):
     """G(z) = z tanh(z) - log cosh(z), the antiderivative of z sech^2(z) (even, -> ln 2).
 
@@ -295,7 +299,7 @@ def _g_tanh(z, th):
     return z * th - (az + np.log1p(np.exp(-2.0 * az)) - LN2)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _b3(x):
     """Centred cubic B-spline at |x| (support [-2, 2], unit area)."""
     if x < 1.0:
@@ -306,7 +310,7 @@ def _b3(x):
     return 0.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _update_coefficients(params, state, ue):
     """Jet-filter coefficients and convective delay for jet velocity ``ue``."""
     fs = params[P_FS]
@@ -372,7 +376,7 @@ def _update_coefficients(params, state, ue):
     state[S_UJC] = ue
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _acoustic_displacement(params, state, v):
     """Fletcher's receptivity: advance xi = int v dt (leaky, corner XI_LEAK_HZ) and return it; 0 otherwise."""
     if params[P_RECEPT] > 0.0:
@@ -382,7 +386,7 @@ def _acoustic_displacement(params, state, v):
     return 0.0
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _jet_taps(params, state, nj, widx):
     """The jet's convective-time FIR on the delay line: sum_k w_k x(t - s_k b/Uj), linear interpolation.
 
@@ -418,7 +422,7 @@ def _jet_taps(params, state, nj, widx):
     return xd
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _substep(params, state, pm_pa, uj_qs):
     """One step of the jet-drive loop at the internal rate M*fs_out.
 
@@ -516,7 +520,7 @@ def _substep(params, state, pm_pa, uj_qs):
     return _labium_and_pipe(params, state, u, xd, fs, uj)
 
 
-@nb.njit(cache=True, inline="always")
+@nb.njit(cache=True, error_model="numpy", inline="always")
 def _labium_and_pipe(params, state, u, xd, fs, uj):
     """Steps 4-7 of a sub-step: the jet at the labium (``xd``: the convected perturbation), the source,
     the noise, the losses and the resonator. Returns ``(uj, p_mic)``."""
@@ -596,7 +600,7 @@ def _labium_and_pipe(params, state, u, xd, fs, uj):
     return uj, p_mic
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def recorder_step(params, state, rng, pm_pa):
     """Advance the recorder by one acoustic (output) sample.
 
@@ -657,7 +661,7 @@ def recorder_step(params, state, rng, pm_pa):
     return flow, p_mic
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def drive(params, state, rng, pm_array):
     """Run the model on a block of mouth pressures sampled at the acoustic rate.
 

@@ -1,0 +1,240 @@
+"""Paired speed bench (issue 30, item 8): `protocol run ramp_G4.yaml` across builds, in one run.
+
+Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/tmp/speed_9023648 ...]
+                                         [--openwind-path DIR] [--analyze FILE.mcap ...]
+
+- Builds (default): 9023648 (the previous wave's main), e3e33e5 (this issue's start) and the working
+  tree this script lives in (this issue's end). Each build runs *its own* ``protocols/ramp_G4.yaml``
+  (the file's git blob and the instrument it names are printed: 9023648's is the fitted filter-chain
+  head ``G4``/``chamfered``, the later ones the predictive ``G4_bore``/``jetdrive_chamfered``, "the current
+  physics"). A build other than the working tree is a detached git worktree (``--tree SHA=PATH``, or made
+  under ``/tmp/artmouth-speed-SHA``) run with ``PYTHONPATH`` at that tree.
+- Each measurement is one child ``python -m artmouth.cli protocol run protocols/ramp_G4.yaml -o X
+  --quiet`` (imports included, as a user runs it); its CPU time is the child's user + system time
+  (``os.wait4``), its wall time the parent's clock. One warm-up per build (compilation caches), then
+  ``--rounds`` rounds alternating the order (A B C, C B A, ...); medians are printed. CPU time is the
+  measure on a shared machine; wall time is printed for reference.
+- The decoded channels (control, acoustic, telemetry) of the issue's start and end runs are compared
+  bit for bit (the same physics, the same numbers).
+- openwind's jet-drive recorder (GPL, bench-only: imported in a child process from ``--openwind-path``,
+  appended to ``sys.path``, never by the package) on a straight alto-sized bore, at its *default*
+  discretisation (``l_ele``/``order`` left to openwind) and at the *finer* mesh of bench_recorder.py
+  (``l_ele`` 0.01 m, order 4), for ``--openwind-seconds`` of simulated time; the ratio is openwind's CPU per
+  simulated second over each build's CPU per simulated second of the whole command.
+- ``--analyze FILE``: ``artmouth analyze FILE --json OUT`` in a child with each build that can read the
+  file (wall, CPU, peak RSS from ``os.wait4``); e.g. 10, 30 and 60 min recordings to see memory per minute.
+
+Targets (issue 30): end CPU <= 0.67 x 9023648's; >= 150x openwind at its default discretisation; a one-hour
+MCAP analysed in <= 20 s with <= 400 MB peak.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+PROTOCOL = "protocols/ramp_G4.yaml"
+START, PREVIOUS = "e3e33e5", "9023648"
+CPU_TARGET, OPENWIND_TARGET, HOUR_WALL_S, HOUR_MB = 0.67, 150.0, 20.0, 400.0
+
+
+@dataclass
+class Build:
+    """One build of artmouth: a label, a git tree and its measurements."""
+
+    label: str
+    tree: Path
+    cpu: list[float] = field(default_factory=list)
+    wall: list[float] = field(default_factory=list)
+    last_output: Path | None = None
+    duration_s: float = 121.0
+
+    def describe_protocol(self) -> str:
+        text = (self.tree / PROTOCOL).read_bytes()
+        blob = hashlib.sha1(b"blob %d\0" % len(text) + text).hexdigest()[:10]
+        inst = [ln.strip() for ln in text.decode().splitlines() if ln.strip().startswith(("fingering:", "geometry:"))]
+        return f"{PROTOCOL} @ {self.label} (blob {blob}; {', '.join(inst)})"
+
+
+def child(cmd: list[str], cwd: Path, tree: Path, extra_path: str | None = None) -> tuple[float, float, float, int]:
+    """Run ``cmd`` with ``PYTHONPATH=tree``; return (CPU s = user + sys, wall s, peak RSS MB, exit code)."""
+    env = dict(os.environ, PYTHONPATH=str(tree) + (os.pathsep + extra_path if extra_path else ""))
+    with tempfile.TemporaryFile() as err:
+        t0 = time.perf_counter()
+        p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=err)
+        _, status, ru = os.wait4(p.pid, 0)
+        wall = time.perf_counter() - t0
+        p.returncode = os.waitstatus_to_exitcode(status)
+        if p.returncode:
+            err.seek(0)
+            sys.stderr.write(err.read().decode(errors="replace")[-2000:])
+    return ru.ru_utime + ru.ru_stime, wall, ru.ru_maxrss / 1024.0, p.returncode
+
+
+def run_protocol(b: Build, out: Path) -> None:
+    cpu, wall, _, rc = child([sys.executable, "-m", "artmouth.cli", "protocol", "run", PROTOCOL, "-o", str(out),
+                              "--quiet"], b.tree, b.tree)
+    if rc:
+        raise SystemExit(f"error: protocol run failed with build {b.label} (exit {rc})")
+    b.cpu.append(cpu)
+    b.wall.append(wall)
+    b.last_output = out
+
+
+def tree_for(sha: str, given: dict[str, Path]) -> Path:
+    if sha in given:
+        return given[sha]
+    path = Path(tempfile.gettempdir()) / f"artmouth-speed-{sha}"
+    if not path.exists():
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), sha], check=True,
+                       capture_output=True)
+    return path
+
+
+def decoded_channels(path: Path) -> dict[str, np.ndarray]:
+    """Every decoded array of the run's control, acoustic and telemetry channels (this tree's reader)."""
+    from artmouth.io import open_run
+
+    run = open_run(path)
+    out = {f"control.{k}": v for k, v in run.control_arrays().items()}
+    out.update({f"acoustic.{k}": v for k, v in run.acoustic_arrays().items()})
+    out.update({f"telemetry.{k}": v for k, v in run.telemetry_arrays().items()})
+    return out
+
+
+def compare_runs(a: Path, b: Path) -> tuple[bool, str]:
+    """Bit-for-bit comparison of two runs' decoded channels; (identical, a line saying what differs)."""
+    ca, cb = decoded_channels(a), decoded_channels(b)
+    if ca.keys() != cb.keys():
+        return False, f"different channels: {sorted(set(ca) ^ set(cb))}"
+    diff = [k for k in ca if ca[k].shape != cb[k].shape or not np.array_equal(ca[k], cb[k], equal_nan=True)]
+    n = sum(v.size for v in ca.values())
+    if not diff:
+        return True, f"{len(ca)} arrays, {n} values: bit-identical"
+    return False, f"{len(diff)} of {len(ca)} arrays differ: {', '.join(diff[:6])}"
+
+
+_OPENWIND = """
+import contextlib, io, json, re, sys, time
+sys.path.append(sys.argv[1])
+import openwind
+from openwind import simulate
+from openwind.technical.default_excitator_parameters import SOPRANO_RECORDER
+mesh = json.loads(sys.argv[3])
+log = io.StringIO()
+t0, w0 = time.process_time(), time.perf_counter()
+with contextlib.redirect_stdout(log):
+    simulate(float(sys.argv[2]), [[0.0, 0.43, 0.00975, 0.00975, "linear"]], player=openwind.Player(dict(SOPRANO_RECORDER)),
+             losses="diffrepr", temperature=20, verbosity=1, **mesh)
+steps = re.search(r"n_steps\\s*=\\s*(\\d+)", log.getvalue())
+print(json.dumps(dict(cpu=time.process_time() - t0, wall=time.perf_counter() - w0, version=openwind.__version__,
+                      steps=int(steps.group(1)) if steps else None)))
+"""
+
+
+def openwind_cpu_per_s(path: str, seconds: float, mesh: dict) -> dict | None:
+    """openwind's CPU per simulated second in a child (imports excluded: timed inside), or None."""
+    import json
+
+    p = subprocess.run([sys.executable, "-c", _OPENWIND, path, str(seconds), json.dumps(mesh)],
+                       capture_output=True, text=True)
+    if p.returncode:
+        print(f"  openwind failed: {p.stderr.strip().splitlines()[-1] if p.stderr.strip() else p.returncode}")
+        return None
+    r: dict = json.loads(p.stdout.strip().splitlines()[-1])
+    r["cpu_per_s"] = r["cpu"] / seconds
+    return r
+
+
+def analyze(b: Build, mcap: Path, out: Path) -> tuple[float, float, float, int]:
+    return child([sys.executable, "-m", "artmouth.cli", "analyze", str(mcap), "--json", str(out)], b.tree, b.tree)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="1 round, 0.1 s of openwind (a smoke run)")
+    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--tree", action="append", default=[], metavar="SHA=PATH", help="an existing tree of a build")
+    ap.add_argument("--builds", default=f"{PREVIOUS},{START}", help="the commits compared with this tree")
+    ap.add_argument("--openwind-path", default=os.environ.get("OPENWIND_PATH"),
+                    help="a directory holding openwind (appended to sys.path in a child); none: skipped")
+    ap.add_argument("--openwind-seconds", type=float, default=1.0)
+    ap.add_argument("--analyze", action="append", default=[], type=Path, metavar="MCAP",
+                    help="a recording to analyse with each build (repeatable)")
+    a = ap.parse_args(argv)
+    rounds, ow_s = (1, 0.1) if a.quick else (a.rounds, a.openwind_seconds)
+    given = {k: Path(v) for k, v in (t.split("=", 1) for t in a.tree)}
+    builds = [Build(sha, tree_for(sha, given)) for sha in a.builds.split(",") if sha]
+    head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
+                          text=True).stdout.strip()
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "artmouth"], capture_output=True,
+                           text=True).stdout.strip()
+    builds.append(Build(f"{head}{'+changes' if dirty else ''} (this tree)", ROOT))
+    print("protocol files:")
+    for b in builds:
+        print(f"  {b.describe_protocol()}")
+    with tempfile.TemporaryDirectory(prefix="bench-speed-") as d:
+        tmp = Path(d)
+        for b in builds:  # warm-up: compilation caches of each tree
+            run_protocol(b, tmp / f"warm_{len(b.cpu)}_{builds.index(b)}.mcap")
+            b.cpu.clear()
+            b.wall.clear()
+        for r in range(rounds):
+            order = builds if r % 2 == 0 else builds[::-1]
+            for b in order:
+                run_protocol(b, tmp / f"run_{builds.index(b)}_{r}.mcap")
+        ref = builds[0]
+        print(f"\n`artmouth protocol run {PROTOCOL}` (121 s simulated), child CPU (user + sys) and wall, "
+              f"median of {rounds} paired rounds")
+        print(f"{'build':28s} {'CPU s':>7s} {'wall s':>7s} {'CPU / ' + ref.label:>16s}  all CPU s")
+        for b in builds:
+            cm, wm = statistics.median(b.cpu), statistics.median(b.wall)
+            print(f"{b.label:28s} {cm:7.2f} {wm:7.2f} {cm / statistics.median(ref.cpu):16.2f}  "
+                  + " ".join(f"{c:.2f}" for c in b.cpu))
+        end = builds[-1]
+        ratio = statistics.median(end.cpu) / statistics.median(ref.cpu)
+        print(f"target: end CPU <= {CPU_TARGET} x {ref.label}'s: {ratio:.2f}  {'PASS' if ratio <= CPU_TARGET else 'FAIL'}")
+        start = next((b for b in builds if b.label == START), None)
+        if start is not None and start.last_output and end.last_output:
+            same, note = compare_runs(start.last_output, end.last_output)
+            print(f"decoded channels, {START} against this tree: {note}")
+
+        if a.openwind_path:
+            print(f"\nopenwind (child process, {ow_s:g} s simulated, CPU per simulated second; "
+                  "ratio = openwind CPU / build CPU per simulated second)")
+            for name, mesh in (("openwind's default discretisation", {}),
+                               ("finer mesh (l_ele 0.01 m, order 4)", {"l_ele": 0.01, "order": 4})):
+                r = openwind_cpu_per_s(a.openwind_path, ow_s, mesh)
+                if r is None:
+                    continue
+                rate = f", {r['steps'] / ow_s / 1e3:.0f} kHz time step" if r["steps"] else ""
+                ratios = "  ".join(f"{b.label.split()[0]} {r['cpu_per_s'] / (statistics.median(b.cpu) / b.duration_s):.0f}x"
+                                   for b in builds)
+                print(f"  {name} (openwind {r['version']}{rate}): {r['cpu_per_s']:.2f} CPU s per s -> {ratios}")
+            print(f"  target: >= {OPENWIND_TARGET:.0f}x at openwind's default discretisation (this tree)")
+        else:
+            print("\nopenwind: skipped (no --openwind-path / OPENWIND_PATH)")
+
+        for mcap in a.analyze:
+            print(f"\nartmouth analyze {mcap.name} ({mcap.stat().st_size / 1e6:.0f} MB): wall, CPU, peak RSS")
+            for b in builds[1:]:
+                cpu, wall, mb, rc = analyze(b, mcap, tmp / "analysis.json")
+                verdict = "" if rc else (f"  (targets for one hour: <= {HOUR_WALL_S:.0f} s, <= {HOUR_MB:.0f} MB)")
+                print(f"  {b.label:28s} wall {wall:6.1f} s  CPU {cpu:6.1f} s  peak {mb:5.0f} MB"
+                      + (f"  exit {rc}" if rc else verdict))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

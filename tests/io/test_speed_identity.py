@@ -1,0 +1,91 @@
+"""The speed changes of issue 30 (item 8) keep the numbers: known answers and bit-for-bit digests.
+
+- The writer's millisecond binner computes its bin bounds in one numpy pass: the same integers as the
+  exact per-millisecond rule (``_first``), for integer and fractional rates and odd block splits.
+- A short run of the shipped recorder (``G4_bore`` / ``jetdrive_chamfered``, the physics of ramp_G4) decodes
+  to the same bits as at this issue's start (e3e33e5): the digest below was recorded there, before the
+  kernels were compiled with ``error_model="numpy"`` and the chunks with zstd level 1.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import textwrap
+from fractions import Fraction
+
+import numpy as np
+import pytest
+
+from artmouth.io import open_run
+from artmouth.io.writer import _MsBinner
+from artmouth.protocol.loader import load_protocol_text
+from artmouth.runner import run_protocol
+
+
+def _bins_by_rule(rate: float, n: int) -> list[tuple[int, int]]:
+    """(millisecond, first sample) by the exact rule floor(i * 1000 / rate) == k, sample by sample."""
+    f = Fraction(rate)
+    ks = [(i * 1000 * f.denominator) // f.numerator for i in range(n)]
+    return [(k, ks.index(k)) for k in sorted(set(ks))]
+
+
+@pytest.mark.parametrize("rate", [25_000.0, 44_100.0, 24_999.5, 7_333.25])
+def test_binner_bounds_are_the_exact_rule(rate):
+    rng = np.random.default_rng(3)
+    n = 4000
+    data = rng.standard_normal((2, n))
+    b = _MsBinner(2)
+    cuts = np.sort(rng.choice(np.arange(1, n), 9, replace=False))
+    got_ms, got_means = [], []
+    for s, e in zip(np.r_[0, cuts], np.r_[cuts, n], strict=True):
+        for ms, means in b.push(int(s), rate, data[:, s:e]):
+            got_ms += list(ms)
+            got_means.append(means)
+    rule = _bins_by_rule(rate, n)
+    f = Fraction(rate)
+    k_end = (n * 1000 * f.denominator) // f.numerator  # the millisecond sample n would open
+    complete = [(k, i) for k, i in rule if k < k_end]  # a later millisecond stays pending until close()
+    assert got_ms == [k for k, _ in complete]
+    firsts = [i for _, i in rule] + [n]
+    expect = np.stack([data[:, a:z].mean(axis=1) for a, z in zip(firsts[:-1], firsts[1:], strict=True)], axis=1)
+    np.testing.assert_allclose(np.concatenate(got_means, axis=1), expect[:, :len(complete)], rtol=1e-12, atol=1e-15)
+    tail = b.close()
+    if len(complete) == len(rule):
+        assert tail is None
+    else:
+        assert int(tail[0][0]) == rule[-1][0]
+        np.testing.assert_allclose(tail[1][:, 0], expect[:, -1], rtol=1e-12)
+
+
+_SHORT = textwrap.dedent("""\
+    version: 1
+    instrument: {model: recorder, fingering: G4_bore, geometry: jetdrive_chamfered, acoustic: true}
+    controller: {type: adaptive}
+    trajectory:
+      - {type: ramp, from_pa: 0.0, to_pa: 250.0, duration_s: 0.4}
+      - {type: hold, duration_s: 0.2}
+    safety: {max_pressure_pa: 1000.0, max_rate_pa_s: 1000.0}
+    seed: 1
+    """)
+
+#: SHA-256 of the decoded channels of _SHORT, recorded with e3e33e5 (this issue's start) on x86-64 Linux
+START_DIGEST = "0f871ebae33134318ec6e580d15bc7177953235d98aa2e2695e8390d9f0e0c15"
+
+
+def channel_digest(path) -> str:
+    """SHA-256 over every decoded control, acoustic and telemetry array (name, dtype, bytes) of a run."""
+    run = open_run(path)
+    h = hashlib.sha256()
+    for kind, arrays in (("control", run.control_arrays()), ("acoustic", run.acoustic_arrays()),
+                         ("telemetry", run.telemetry_arrays())):
+        for name in sorted(arrays):
+            a = np.ascontiguousarray(arrays[name])
+            h.update(f"{kind}.{name}:{a.dtype.str}:{a.size};".encode())
+            h.update(a.tobytes())
+    return h.hexdigest()
+
+
+def test_short_recorder_run_decodes_to_the_start_bits(tmp_path):
+    res = run_protocol(load_protocol_text(_SHORT, "short"), output=tmp_path / "short.mcap")
+    assert res.duration_s == pytest.approx(0.6, abs=0.01)
+    assert channel_digest(tmp_path / "short.mcap") == START_DIGEST
