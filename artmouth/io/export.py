@@ -33,7 +33,6 @@ import struct
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from artmouth import outputs
 from artmouth.errors import InputFileError, ParameterError
@@ -184,6 +183,8 @@ def _windows(run: Run, topic: str, names, t0: float, t1: float, rate: float, hol
 
 
 def _csv(path: Path, windows, names) -> int:
+    import pandas as pd  # here only: the package's commands that never write CSV do not import it
+
     rows = 0
     with open(path, "w", newline="") as f:
         header = True

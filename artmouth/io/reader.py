@@ -25,9 +25,9 @@ import struct
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 import zstandard
 from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
@@ -36,6 +36,9 @@ from mcap.records import Chunk
 from artmouth.errors import InputFileError, ParameterError
 
 from . import schemas as S
+if TYPE_CHECKING:  # pandas is imported where a DataFrame is built (~0.5 s of CPU a command saves)
+    import pandas as pd
+
 from ._common import RECORDING_RECORD, RUN_END_RECORD, RUN_RECORD, block_times, decode_record, one_line, window_mask
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
@@ -345,6 +348,8 @@ class Run:
         return self._arrays(S.CONTROL_TOPIC, start_s, end_s, signals)
 
     def control(self, start_s=None, end_s=None, signals=None) -> pd.DataFrame:
+        import pandas as pd
+
         return pd.DataFrame(self.control_arrays(start_s, end_s, signals), copy=False)
 
     def acoustic_arrays(self, start_s=None, end_s=None) -> dict[str, np.ndarray]:
@@ -352,6 +357,8 @@ class Run:
 
     def acoustic(self, start_s=None, end_s=None) -> pd.DataFrame:
         """``t_s``, ``p_acoustic_pa``; empty when the rig had no acoustic signal."""
+        import pandas as pd
+
         return pd.DataFrame(self.acoustic_arrays(start_s, end_s), copy=False)
 
     def telemetry_arrays(self, start_s=None, end_s=None, signals=None) -> dict[str, np.ndarray]:
@@ -388,6 +395,8 @@ class Run:
 
     def events(self) -> pd.DataFrame:
         """One row per event: ``t_s``, ``kind`` and the union of the event fields."""
+        import pandas as pd
+
         rows = []
         for _, _, data in self._messages(S.EVENTS_TOPIC, None, None):
             try:
