@@ -11,7 +11,8 @@ Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/
   under ``/tmp/artmouth-speed-SHA``) run with ``PYTHONPATH`` at that tree.
 - Each measurement is one child ``python -m artmouth.cli protocol run protocols/ramp_G4.yaml -o X
   --quiet`` (imports included, as a user runs it); its CPU time is the child's user + system time
-  (``os.wait4``), its wall time the parent's clock. One warm-up per build (compilation caches), then
+  (``getrusage(RUSAGE_CHILDREN)`` in a small wrapper process), its wall time the wrapper's clock. One
+  warm-up per build (compilation caches), then
   ``--rounds`` rounds alternating the order (A B C, C B A, ...); medians are printed. CPU time is the
   measure on a shared machine; wall time is printed for reference.
 - The decoded channels (control, acoustic, telemetry) of the issue's start and end runs are compared
@@ -22,7 +23,7 @@ Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/
   (``l_ele`` 0.01 m, order 4), for ``--openwind-seconds`` of simulated time; the ratio is openwind's CPU per
   simulated second over each build's CPU per simulated second of the whole command.
 - ``--analyze FILE``: ``artmouth analyze FILE --json OUT`` in a child with each build that can read the
-  file (wall, CPU, peak RSS from ``os.wait4``); e.g. 10, 30 and 60 min recordings to see memory per minute.
+  file (wall, CPU, peak RSS, measured as above); e.g. 10, 30 and 60 min recordings to see memory per minute.
 
 Targets (issue 30): end CPU <= 0.67 x 9023648's; >= 150x openwind at its default discretisation; a one-hour
 MCAP analysed in <= 20 s with <= 400 MB peak.
@@ -37,7 +38,6 @@ import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -67,19 +67,23 @@ class Build:
         return f"{PROTOCOL} @ {self.label} (blob {blob}; {', '.join(inst)})"
 
 
-def child(cmd: list[str], cwd: Path, tree: Path, extra_path: str | None = None) -> tuple[float, float, float, int]:
-    """Run ``cmd`` with ``PYTHONPATH=tree``; return (CPU s = user + sys, wall s, peak RSS MB, exit code)."""
-    env = dict(os.environ, PYTHONPATH=str(tree) + (os.pathsep + extra_path if extra_path else ""))
-    with tempfile.TemporaryFile() as err:
-        t0 = time.perf_counter()
-        p = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=subprocess.DEVNULL, stderr=err)
-        _, status, ru = os.wait4(p.pid, 0)
-        wall = time.perf_counter() - t0
-        p.returncode = os.waitstatus_to_exitcode(status)
-        if p.returncode:
-            err.seek(0)
-            sys.stderr.write(err.read().decode(errors="replace")[-2000:])
-    return ru.ru_utime + ru.ru_stime, wall, ru.ru_maxrss / 1024.0, p.returncode
+_WRAPPER = ("import os, resource, subprocess, sys, time; t = time.perf_counter(); "
+            "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE); "
+            "w = time.perf_counter() - t; u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "print(u.ru_utime + u.ru_stime, w, u.ru_maxrss, r.returncode); sys.stderr.write(r.stderr.decode()[-2000:])")
+
+
+def child(cmd: list[str], cwd: Path, tree: Path) -> tuple[float, float, float, int]:
+    """Run ``cmd`` with ``PYTHONPATH=tree``; return (CPU s = user + sys, wall s, peak RSS MB, exit code).
+
+    Measured by a small wrapper process (``resource.getrusage(RUSAGE_CHILDREN)`` of its one child): the peak
+    RSS of a child forked straight from this process would start at this process's own size."""
+    env = dict(os.environ, PYTHONPATH=str(tree))
+    p = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], cwd=cwd, env=env, capture_output=True, text=True)
+    cpu, wall, kb, rc = p.stdout.split()
+    if int(rc):
+        sys.stderr.write(p.stderr)
+    return float(cpu), float(wall), int(kb) / 1024.0, int(rc)
 
 
 def run_protocol(b: Build, out: Path) -> None:
@@ -135,8 +139,8 @@ mesh = json.loads(sys.argv[3])
 log = io.StringIO()
 t0, w0 = time.process_time(), time.perf_counter()
 with contextlib.redirect_stdout(log):
-    simulate(float(sys.argv[2]), [[0.0, 0.43, 0.00975, 0.00975, "linear"]], player=openwind.Player(dict(SOPRANO_RECORDER)),
-             losses="diffrepr", temperature=20, verbosity=1, **mesh)
+    simulate(float(sys.argv[2]), [[0.0, 0.43, 0.00975, 0.00975, "linear"]],
+             player=openwind.Player(dict(SOPRANO_RECORDER)), losses="diffrepr", temperature=20, verbosity=1, **mesh)
 steps = re.search(r"n_steps\\s*=\\s*(\\d+)", log.getvalue())
 print(json.dumps(dict(cpu=time.process_time() - t0, wall=time.perf_counter() - w0, version=openwind.__version__,
                       steps=int(steps.group(1)) if steps else None)))
@@ -204,7 +208,8 @@ def main(argv: list[str] | None = None) -> int:
                   + " ".join(f"{c:.2f}" for c in b.cpu))
         end = builds[-1]
         ratio = statistics.median(end.cpu) / statistics.median(ref.cpu)
-        print(f"target: end CPU <= {CPU_TARGET} x {ref.label}'s: {ratio:.2f}  {'PASS' if ratio <= CPU_TARGET else 'FAIL'}")
+        verdict = "PASS" if ratio <= CPU_TARGET else "FAIL"
+        print(f"target: end CPU <= {CPU_TARGET} x {ref.label}'s: {ratio:.2f}  {verdict}")
         start = next((b for b in builds if b.label == START), None)
         if start is not None and start.last_output and end.last_output:
             same, note = compare_runs(start.last_output, end.last_output)
@@ -219,8 +224,9 @@ def main(argv: list[str] | None = None) -> int:
                 if r is None:
                     continue
                 rate = f", {r['steps'] / ow_s / 1e3:.0f} kHz time step" if r["steps"] else ""
-                ratios = "  ".join(f"{b.label.split()[0]} {r['cpu_per_s'] / (statistics.median(b.cpu) / b.duration_s):.0f}x"
-                                   for b in builds)
+                ratios = "  ".join(
+                    f"{b.label.split()[0]} {r['cpu_per_s'] / (statistics.median(b.cpu) / b.duration_s):.0f}x"
+                    for b in builds)
                 print(f"  {name} (openwind {r['version']}{rate}): {r['cpu_per_s']:.2f} CPU s per s -> {ratios}")
             print(f"  target: >= {OPENWIND_TARGET:.0f}x at openwind's default discretisation (this tree)")
         else:
@@ -229,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
         for mcap in a.analyze:
             print(f"\nartmouth analyze {mcap.name} ({mcap.stat().st_size / 1e6:.0f} MB): wall, CPU, peak RSS")
             for b in builds[1:]:
-                cpu, wall, mb, rc = analyze(b, mcap, tmp / "analysis.json")
+                cpu, wall, mb, rc = analyze(b, mcap, tmp / f"analysis_{builds.index(b)}_{mcap.stem}.json")
                 verdict = "" if rc else (f"  (targets for one hour: <= {HOUR_WALL_S:.0f} s, <= {HOUR_MB:.0f} MB)")
                 print(f"  {b.label:28s} wall {wall:6.1f} s  CPU {cpu:6.1f} s  peak {mb:5.0f} MB"
                       + (f"  exit {rc}" if rc else verdict))

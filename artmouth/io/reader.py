@@ -23,6 +23,7 @@ import json
 import os
 import struct
 import zlib
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -36,12 +37,14 @@ from mcap.records import Chunk
 from artmouth.errors import InputFileError, ParameterError
 
 from . import schemas as S
+
 if TYPE_CHECKING:  # pandas is imported where a DataFrame is built (~0.5 s of CPU a command saves)
     import pandas as pd
 
 from ._common import RECORDING_RECORD, RUN_END_RECORD, RUN_RECORD, block_times, decode_record, one_line, window_mask
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
+CHUNK_CACHE = 8  #: decompressed chunks a Run keeps (each ~1 MiB)
 _OP_MESSAGE = 0x05
 _MSG_REC = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
 _REC_HEAD = struct.Struct("<BQ")
@@ -137,6 +140,14 @@ class Run:
             raise InputFileError(f"{name}: corrupt MCAP file ({what}); "
                                  f"`artmouth recover {name} FIXED.mcap` rebuilds it from its data") from None
         self._summary = summary
+        # the chunk indexes in file order, and their time spans as arrays: a window's chunks are found in
+        # one numpy pass (a 1 h run has ~7000 chunks and is read in ~3000 windows)
+        self._chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+        self._chunk_t0 = np.array([c.message_start_time for c in self._chunks], np.int64)
+        self._chunk_t1 = np.array([c.message_end_time for c in self._chunks], np.int64)
+        # the last few decompressed chunks: successive windows and the two topics read side by side
+        # share their boundary chunks (bounded: CHUNK_CACHE chunks of ~1 MiB)
+        self._chunk_cache: OrderedDict[int, bytes] = OrderedDict()
         self.metadata: dict = decode_record(records.get(RUN_RECORD, {}))
         self.recording: dict = decode_record(records.get(RECORDING_RECORD, {}))
         rec_end = records.get(RUN_END_RECORD)
@@ -253,15 +264,17 @@ class Run:
             return
         cid = ch.id
         name = str(self.path)
+        sel = np.ones(len(self._chunks), bool)
+        if lo is not None:
+            sel &= self._chunk_t1 >= lo
+        if hi is not None:
+            sel &= self._chunk_t0 < hi
         with open(self.path, "rb") as f:
-            for ci in sorted(self._summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
+            for k in np.flatnonzero(sel).tolist():
+                ci = self._chunks[k]
                 if ci.message_index_offsets and cid not in ci.message_index_offsets:
                     continue
-                if lo is not None and ci.message_end_time < lo:
-                    continue
-                if hi is not None and ci.message_start_time >= hi:
-                    continue
-                data = _read_chunk(f, ci.chunk_start_offset, name)
+                data = self._chunk(f, ci.chunk_start_offset, name)
                 if ci.message_index_offsets:
                     logs, offs = _read_message_index(f, ci.message_index_offsets[cid], cid, name)
                 else:
@@ -275,6 +288,19 @@ class Run:
                     keep &= logs < hi
                 if keep.any():
                     yield data, offs[keep], logs[keep]
+
+    def _chunk(self, f, offset: int, name: str) -> bytes:
+        """The decompressed records of the chunk at ``offset`` (from the small cache when it was just read)."""
+        cache = self._chunk_cache
+        data = cache.get(offset)
+        if data is None:
+            data = _read_chunk(f, offset, name)
+            cache[offset] = data
+            if len(cache) > CHUNK_CACHE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(offset)
+        return data
 
     def _messages(self, topic: str, lo: int | None, hi: int | None) -> list[tuple[int, int, memoryview]]:
         """``(log_time, sequence, data)`` of ``topic`` with ``lo <= log_time < hi``, sorted."""
