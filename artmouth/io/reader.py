@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # pandas is imported where a DataFrame is built (~0.5 s of CP
 from ._common import RECORDING_RECORD, RUN_END_RECORD, RUN_RECORD, block_times, decode_record, one_line, window_mask
 
 MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
-CHUNK_CACHE = 8  #: decompressed chunks a Run keeps (each ~1 MiB)
+CHUNK_CACHE = 16  #: decompressed chunks a Run keeps (each ~1 MiB; a 5 s window of a 50 kHz run is ~10)
 _OP_MESSAGE = 0x05
 _MSG_REC = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
 _REC_HEAD = struct.Struct("<BQ")
@@ -146,7 +146,7 @@ class Run:
         self._chunk_t0 = np.array([c.message_start_time for c in self._chunks], np.int64)
         self._chunk_t1 = np.array([c.message_end_time for c in self._chunks], np.int64)
         # the last few decompressed chunks: successive windows and the two topics read side by side
-        # share their boundary chunks (bounded: CHUNK_CACHE chunks of ~1 MiB)
+        # share their chunks (bounded: CHUNK_CACHE chunks of ~1 MiB)
         self._chunk_cache: OrderedDict[int, bytes] = OrderedDict()
         self.metadata: dict = decode_record(records.get(RUN_RECORD, {}))
         self.recording: dict = decode_record(records.get(RECORDING_RECORD, {}))
