@@ -89,3 +89,21 @@ def test_short_recorder_run_decodes_to_the_start_bits(tmp_path):
     res = run_protocol(load_protocol_text(_SHORT, "short"), output=tmp_path / "short.mcap")
     assert res.duration_s == pytest.approx(0.6, abs=0.01)
     assert channel_digest(tmp_path / "short.mcap") == START_DIGEST
+
+
+def test_windowed_reads_match_the_whole_run_with_a_bounded_chunk_cache(tmp_path):
+    """Windows read in turn (as the stream analysis does) give the whole run's samples, from the chunks the
+    numpy selection finds, while the run keeps at most CHUNK_CACHE decompressed chunks."""
+    from io_helpers import write_run
+
+    from artmouth.io import reader as R
+
+    path = tmp_path / "long.mcap"
+    write_run(path, 6.0, chunk_size=1 << 16)  # small chunks: many per window
+    run = open_run(path)
+    assert len(run._chunks) > 3 * R.CHUNK_CACHE
+    whole = run.control_arrays(signals=["pm_measured_pa"])
+    parts = [run.control_arrays(w, w + 0.5, signals=["pm_measured_pa"]) for w in np.arange(0.0, 6.0, 0.5)]
+    assert len(run._chunk_cache) <= R.CHUNK_CACHE
+    for k in ("t_s", "pm_measured_pa"):
+        np.testing.assert_array_equal(np.concatenate([p[k] for p in parts]), whole[k])
