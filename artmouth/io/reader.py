@@ -417,6 +417,8 @@ class Run:
 
     def telemetry(self, start_s=None, end_s=None, signals=None) -> pd.DataFrame:
         """1 kHz means: ``t_s`` (start of each ms), ``error_pa`` and every control signal."""
+        import pandas as pd
+
         return pd.DataFrame(self.telemetry_arrays(start_s, end_s, signals), copy=False)
 
     def events(self) -> pd.DataFrame:
