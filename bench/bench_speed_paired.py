@@ -220,14 +220,14 @@ def main(argv: list[str] | None = None) -> int:
                   "ratio = openwind CPU / build CPU per simulated second)")
             for name, mesh in (("openwind's default discretisation", {}),
                                ("finer mesh (l_ele 0.01 m, order 4)", {"l_ele": 0.01, "order": 4})):
-                r = openwind_cpu_per_s(a.openwind_path, ow_s, mesh)
-                if r is None:
+                ow = openwind_cpu_per_s(a.openwind_path, ow_s, mesh)
+                if ow is None:
                     continue
-                rate = f", {r['steps'] / ow_s / 1e3:.0f} kHz time step" if r["steps"] else ""
+                rate = f", {ow['steps'] / ow_s / 1e3:.0f} kHz time step" if ow["steps"] else ""
                 ratios = "  ".join(
-                    f"{b.label.split()[0]} {r['cpu_per_s'] / (statistics.median(b.cpu) / b.duration_s):.0f}x"
+                    f"{b.label.split()[0]} {ow['cpu_per_s'] / (statistics.median(b.cpu) / b.duration_s):.0f}x"
                     for b in builds)
-                print(f"  {name} (openwind {r['version']}{rate}): {r['cpu_per_s']:.2f} CPU s per s -> {ratios}")
+                print(f"  {name} (openwind {ow['version']}{rate}): {ow['cpu_per_s']:.2f} CPU s per s -> {ratios}")
             print(f"  target: >= {OPENWIND_TARGET:.0f}x at openwind's default discretisation (this tree)")
         else:
             print("\nopenwind: skipped (no --openwind-path / OPENWIND_PATH)")
