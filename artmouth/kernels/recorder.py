@@ -394,31 +394,29 @@ def _jet_taps(params, state, nj, widx):
     at the first use after a coefficient update and kept (S_JT), so a quasi-static jet velocity
     (updated at most once per output sample) reads them back; the same products either way.
     """
-    xd = 0.0
-    if state[S_JT_OK] > 0.0:
+    if not state[S_JT_OK] > 0.0:
+        # the offsets and weights for the current Uj, in a loop of their own (no gathers: ~8 % of the
+        # kernel against computing them inside the sum; the same values, the same sum)
+        per = state[S_C_DELAY]
+        off = 1.0 + params[P_BLSRC]
         for k in range(nj):
-            i = int(state[S_JT + 3 * k])
-            xd += state[S_JT + 3 * k + 1] * state[S_BUF + ((widx - i) & BUF_MASK)] \
-                + state[S_JT + 3 * k + 2] * state[S_BUF + ((widx - i - 1) & BUF_MASK)]
-        return xd
-    per = state[S_C_DELAY]
-    off = 1.0 + params[P_BLSRC]
+            dk = params[P_JFIR0 + 2 * k] * per - off
+            if dk < 0.0:
+                dk = 0.0
+            elif dk > MAX_DELAY:
+                dk = MAX_DELAY
+            i = int(dk)
+            f = dk - i
+            w = params[P_JFIR0 + 2 * k + 1]
+            state[S_JT + 3 * k] = i
+            state[S_JT + 3 * k + 1] = w * (1.0 - f)
+            state[S_JT + 3 * k + 2] = w * f
+        state[S_JT_OK] = 1.0
+    xd = 0.0
     for k in range(nj):
-        dk = params[P_JFIR0 + 2 * k] * per - off
-        if dk < 0.0:
-            dk = 0.0
-        elif dk > MAX_DELAY:
-            dk = MAX_DELAY
-        i = int(dk)
-        f = dk - i
-        w = params[P_JFIR0 + 2 * k + 1]
-        w0 = w * (1.0 - f)
-        w1 = w * f
-        state[S_JT + 3 * k] = i
-        state[S_JT + 3 * k + 1] = w0
-        state[S_JT + 3 * k + 2] = w1
-        xd += w0 * state[S_BUF + ((widx - i) & BUF_MASK)] + w1 * state[S_BUF + ((widx - i - 1) & BUF_MASK)]
-    state[S_JT_OK] = 1.0
+        i = int(state[S_JT + 3 * k])
+        xd += state[S_JT + 3 * k + 1] * state[S_BUF + ((widx - i) & BUF_MASK)] \
+            + state[S_JT + 3 * k + 2] * state[S_BUF + ((widx - i - 1) & BUF_MASK)]
     return xd
 
 
