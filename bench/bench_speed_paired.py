@@ -68,9 +68,9 @@ class Build:
 
 
 _WRAPPER = ("import os, resource, subprocess, sys, time; t = time.perf_counter(); "
-            "r = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE); "
+            "r = subprocess.run(sys.argv[1:], stdout=subprocess.PIPE, stderr=subprocess.STDOUT); "
             "w = time.perf_counter() - t; u = resource.getrusage(resource.RUSAGE_CHILDREN); "
-            "print(u.ru_utime + u.ru_stime, w, u.ru_maxrss, r.returncode); sys.stderr.write(r.stderr.decode()[-2000:])")
+            "print(u.ru_utime + u.ru_stime, w, u.ru_maxrss, r.returncode); sys.stderr.write(r.stdout.decode()[-2000:])")
 
 
 def child(cmd: list[str], cwd: Path, tree: Path) -> tuple[float, float, float, int]:
@@ -190,8 +190,12 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {b.describe_protocol()}")
     with tempfile.TemporaryDirectory(prefix="bench-speed-") as d:
         tmp = Path(d)
-        for b in builds:  # warm-up: compilation caches of each tree
-            run_protocol(b, tmp / f"warm_{len(b.cpu)}_{builds.index(b)}.mcap")
+        for b in builds:  # warm-up: compilation caches of each tree (a cold cache may stall the first run)
+            try:
+                run_protocol(b, tmp / f"warm_{builds.index(b)}.mcap")
+            except SystemExit as e:
+                print(f"  warm-up: {e}; once more")
+                run_protocol(b, tmp / f"warm_{builds.index(b)}_again.mcap")
             b.cpu.clear()
             b.wall.clear()
         for r in range(rounds):
