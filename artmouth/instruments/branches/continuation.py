@@ -59,6 +59,8 @@ def newton(pm: PeriodicModel, y: np.ndarray, tangent: np.ndarray | None = None, 
         dy = np.linalg.solve(a, -b)
         y += dy
         if np.max(np.abs(dy)) < tol * max(1.0, np.max(np.abs(y))) and np.max(np.abs(r)) < 1e-6:
+            if np.max(np.abs(y[1:n])) < 1e-8:
+                raise ArithmeticError("converged to the rest state")
             return y, it
     r = pm.residual(y[:n], y[n])
     if np.max(np.abs(r)) < 1e-7:
@@ -70,10 +72,13 @@ def tangent_of(pm: PeriodicModel, y: np.ndarray, previous: np.ndarray | None) ->
     """Unit tangent: the null vector of the (2H x 2H+1) Jacobian, oriented along ``previous``."""
     n = len(y) - 1
     jac = pm.jacobian(y[:n], y[n])
-    _, _, vt = np.linalg.svd(jac)
-    t = vt[-1]
+    if previous is None:
+        _, _, vt = np.linalg.svd(jac)
+        t = vt[-1]
+    else:  # [J; t_prev] t = [0; 1]: the null vector, oriented along the previous tangent
+        t = np.linalg.solve(np.vstack([jac, previous]), np.concatenate([np.zeros(n), [1.0]]))
     if previous is not None and t @ previous < 0:
-        t = -t
+        t = -t  # pragma: no cover - the solve above orients it
     return t / np.linalg.norm(t)
 
 

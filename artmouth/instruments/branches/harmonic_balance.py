@@ -136,11 +136,17 @@ class PeriodicModel:
     # ---- time signals -----------------------------------------------------------------------------
     def to_time(self, c: np.ndarray) -> np.ndarray:
         """Samples on the N-point period grid of sum_h 2 Re(c_h e^{i h w t})."""
-        return 2.0 * (self.E @ c).real
+        full = np.zeros(self.N // 2 + 1, dtype=complex)
+        full[1:self.H + 1] = c
+        return np.fft.irfft(full, self.N) * self.N
 
     def to_freq(self, x: np.ndarray) -> np.ndarray:
         """Coefficients c_h (h = 1..H) of N periodic samples (x = sum 2 Re(c_h e^{i h w t}) + mean)."""
-        return (np.conj(self.E).T @ x) / self.N
+        return np.fft.rfft(x)[1:self.H + 1] / self.N
+
+    def _columns_to_freq(self, a: np.ndarray) -> np.ndarray:
+        """:meth:`to_freq` of each column of ``a`` (FFTs: small BLAS products are slow when threaded)."""
+        return np.fft.fft(a, axis=0)[1:self.H + 1] / self.N
 
     def unpack(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """``x = [w/w1, Re Q1, Re Q2, Im Q2, ...]/q_scale`` -> (w rad/s, Q_h m^3/s)."""
@@ -218,9 +224,8 @@ class PeriodicModel:
         bq = np.concatenate([2.0 * self.E.real, -2.0 * self.E.imag], axis=1)  # N x 2H
         le = self.E * leta[None, :]
         beta = np.concatenate([2.0 * le.real, -2.0 * le.imag], axis=1)
-        fmat = np.conj(self.E).T / self.N  # H x N
-        dsrc = (self.spreading(z) * uj)[:, None] * (fmat @ (dth[:, None] * beta))
-        dloss = fmat @ ((2.0 * p[K.P_LOSS] * np.abs(qt))[:, None] * bq)
+        dsrc = (self.spreading(z) * uj)[:, None] * self._columns_to_freq(dth[:, None] * beta)
+        dloss = self._columns_to_freq((2.0 * p[K.P_LOSS] * np.abs(qt))[:, None] * bq)
         iq = np.concatenate([np.eye(self.H), 1j * np.eye(self.H)], axis=1)
         dr = iq - self.resonator(z)[:, None] * (dsrc - dloss)  # H x 2H complex, per m^3/s
         jr = np.empty((2 * self.H, 2 * self.H))

@@ -1,0 +1,162 @@
+"""Stability of a periodic solution by Hill's method, with the kernel's delays kept exact.
+
+A perturbation dQ(t) = e^{s t} sum_k d_k e^{i k w t} (k = -K..K) of the periodic solution obeys the
+loop linearised about it: d_k = Y(s + i k w) [S(s + i k w) Uj sum_l C_(k-l) L(s + i l w) d_l
+- sum_l D_(k-l) d_l], with Y the resonator, L the jet (leaky integral, taps, direct term), S the
+source's difference and B-spline spreading (all the kernel's transfer functions,
+:class:`~.harmonic_balance.PeriodicModel`, at z = e^{(s + i k w) T}), C the Fourier coefficients of
+the slope of the kernel's ``fast_tanh`` along the orbit (central differences of the compiled function,
+divided by b) and D those of the vortex loss's slope 2 P_LOSS |Q(t)|. The Floquet exponents are the s
+where the Hill matrix M(s) = I - ... is singular. Because of the delays M depends on s
+non-linearly, so its eigenvalues are found by Beyn's contour-integral method (
+Gauss-Legendre on each side of a rectangle -10/s <= Re s <= 2 w, |Im s| <= 0.55 w, a little taller
+than the strip so that period doubling (Im s = w/2) is inside; the exponents found are folded into
+the strip and their copies dropped).
+The trivial exponent (s = 0, a shift of the time origin) is found too and set aside; the solution is
+stable when no other exponent has Re s > 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from artmouth.kernels import recorder as K
+
+from .harmonic_balance import _TANH, PeriodicModel, _f
+
+GAUSS_POINTS = 40  #: Gauss-Legendre points per side of the contour
+PROBES = 24  #: columns of the probing matrix (more than the exponents the contour holds)
+TRIVIAL = 1e-3  #: |s| / w below which the exponent nearest 0 is the trivial one (a time shift)
+UNSTABLE = 1e-5  #: Re s / w above which an exponent is unstable
+LEFT_EDGE_PER_S = -10.0  #: left edge of the contour (1/s): exponents damped faster are not sought
+RIGHT_EDGE = 2.0  #: right edge, in units of w
+TOP_EDGE = 0.55  #: half height, in units of w (a little more than the strip: period doubling is inside)
+
+
+def _coefficients(x: np.ndarray, n: int) -> np.ndarray:
+    """Complex Fourier coefficients c_m, m = -n..n, of N periodic samples ``x`` (x = sum c_m e^{i m w t})."""
+    c = np.fft.fft(x) / len(x)
+    m = np.arange(-n, n + 1)
+    return c[m % len(x)]
+
+
+def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics: int | None = None,
+                      seed: int = 7) -> tuple[np.ndarray, float]:
+    """Floquet exponents s (1/s) of the solution ``x`` at ``theta`` in the fundamental strip, and w (rad/s).
+
+    The trivial exponent is included (the one nearest 0).
+    """
+    p = pm.p
+    w, q = pm.unpack(x)
+    uj = pm.jet_velocity(theta)
+    kk = pm.H if harmonics is None else int(harmonics)
+    k = np.arange(-kk, kk + 1)
+    z1 = np.exp(1j * pm.h * w * pm.T)
+    eta = pm.to_time(pm.jet(z1, uj) * q)
+    zz = (eta - p[K.P_Y0]) * p[K.P_INV_BJ]
+    eps = 1e-6
+    slope = (_f(_TANH(zz + eps)) - _f(_TANH(zz - eps))) / (2 * eps) * p[K.P_INV_BJ]
+    qt = pm.to_time(q)
+    c = _coefficients(slope, 2 * kk)
+    d = _coefficients(2.0 * p[K.P_LOSS] * np.abs(qt), 2 * kk)
+    idx = k[:, None] - k[None, :] + 2 * kk
+    cm, dm = c[idx], d[idx]
+    n = len(k)
+    rng = np.random.default_rng(seed)
+    v = rng.standard_normal((n, PROBES)) + 1j * rng.standard_normal((n, PROBES))
+    a0 = np.zeros((n, PROBES), dtype=complex)
+    a1 = np.zeros((n, PROBES), dtype=complex)
+    eye = np.eye(n)
+
+    def hill(s: complex) -> np.ndarray:
+        z = np.exp((s + 1j * k * w) * pm.T)
+        return eye - pm.resonator(z)[:, None] * ((pm.spreading(z) * uj)[:, None] * cm * pm.jet(z, uj)[None, :] - dm)
+
+    for s, ds in zip(*contour(w)):
+        sol = np.linalg.solve(hill(s), v) * ds
+        a0 += sol
+        a1 += s * sol
+    a0 /= 2j * np.pi
+    a1 /= 2j * np.pi
+    u, sv, wh = np.linalg.svd(a0, full_matrices=False)
+    r = int(np.sum(sv > sv[0] * 1e-8)) if sv[0] > 0 else 0
+    if r == 0:
+        return np.zeros(0, dtype=complex), w
+    bmat = u[:, :r].conj().T @ a1 @ wh[:r].conj().T / sv[:r]
+    vals, vecs = np.linalg.eig(bmat)
+    vecs = u[:, :r] @ vecs
+    lo, hi, top = LEFT_EDGE_PER_S, RIGHT_EDGE * w, TOP_EDGE * w
+    found = []
+    for e, x in zip(vals, vecs.T):
+        if not (lo < e.real < hi and abs(e.imag) < top):
+            continue
+        e = _refine(hill, e, x, w)  # Beyn's estimates are refined (and spurious ones dropped) by Newton
+        if e is not None and lo < e.real < hi:
+            found.append(e)
+    # the exponents are defined modulo i w: fold into the fundamental strip, drop the copies
+    ev = np.array(found, dtype=complex)
+    ev = ev.real + 1j * ((ev.imag + 0.5 * w) % w - 0.5 * w)
+    keep: list[complex] = []
+    for e in sorted(ev, key=lambda e: (e.real, e.imag)):
+        di = [abs(e.imag - o.imag) for o in keep]
+        if all(abs(e.real - o.real) + min(d, w - d) > 1e-3 * w for o, d in zip(keep, di)):
+            keep.append(e)
+    return np.array(keep, dtype=complex), w
+
+
+def _refine(hill, s: complex, x: np.ndarray, w: float, iterations: int = 8) -> complex | None:
+    """Newton on the non-linear eigenproblem M(s) x = 0, c^H x = 1; None when it does not converge."""
+    c = x / np.vdot(x, x)
+    n = len(x)
+    with np.errstate(all="ignore"):
+        return _newton_eig(hill, s, x, c, n, w, iterations)
+
+
+def _newton_eig(hill, s, x, c, n, w, iterations):
+    for _ in range(iterations):
+        m = hill(s)
+        h = 1e-4 * w
+        dm = (hill(s + h) - hill(s - h)) / (2 * h)
+        a = np.zeros((n + 1, n + 1), dtype=complex)
+        a[:n, :n] = m
+        a[:n, n] = dm @ x
+        a[n, :n] = c.conj()
+        rhs = -np.concatenate([m @ x, [np.vdot(c, x) - 1.0]])
+        try:
+            d = np.linalg.solve(a, rhs)
+        except np.linalg.LinAlgError:  # pragma: no cover
+            return None
+        x = x + d[:n]
+        s = s + d[n]
+        if not np.isfinite(s):
+            return None
+        if abs(d[n]) < 1e-7 * w:
+            return s if np.linalg.norm(hill(s) @ x) < 1e-6 * np.linalg.norm(x) else None
+    return None
+
+
+def contour(w: float) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes s and weights ds (Gauss-Legendre on each side) of the rectangle
+    LEFT_EDGE_PER_S <= Re s <= RIGHT_EDGE w, |Im s| <= TOP_EDGE w, counter-clockwise."""
+    x, wt = np.polynomial.legendre.leggauss(GAUSS_POINTS)
+    lo, hi, top = LEFT_EDGE_PER_S, RIGHT_EDGE * w, TOP_EDGE * w
+    corners = [lo - 1j * top, hi - 1j * top, hi + 1j * top, lo + 1j * top, lo - 1j * top]
+    nodes, weights = [], []
+    for a, b in zip(corners[:-1], corners[1:]):
+        nodes.append(0.5 * (a + b) + 0.5 * (b - a) * x)
+        weights.append(0.5 * (b - a) * wt)
+    return np.concatenate(nodes), np.concatenate(weights)
+
+
+def classify(exponents: np.ndarray, w: float) -> tuple[bool, float, np.ndarray]:
+    """(stable, largest real part of the non-trivial exponents (1/s), the non-trivial exponents).
+
+    The exponent nearest 0, when within TRIVIAL w of it, is the trivial one; a real part above
+    UNSTABLE w counts as unstable.
+    """
+    if len(exponents) == 0:
+        return True, float("-inf"), exponents
+    i0 = int(np.argmin(np.abs(exponents)))
+    rest = np.delete(exponents, i0) if abs(exponents[i0]) < TRIVIAL * w else exponents
+    worst = float(np.max(rest.real)) if len(rest) else float("-inf")
+    return bool(worst <= UNSTABLE * w), worst, rest
