@@ -29,6 +29,7 @@ LAZY_COMMANDS = {
     "firmware": "artmouth.commands.firmware:firmware",
     "campaign": "artmouth.commands.campaign:campaign",
     "calibrate": "artmouth.commands.calibrate:calibrate_command",
+    "instrument": "artmouth.commands.instrument:instrument",
 }
 
 

@@ -48,20 +48,20 @@ def validate_theta_range(model: RecorderModel, theta_range: tuple[float, float])
     return lo, hi
 
 
-def _validate_geometry(geometry) -> None:
-    """Refuse a geometry with a field outside its documented physical range (parameter_table.RANGES)."""
-    from ..parameter_table import RANGES, outside_range
+def _validate_geometry(geometry, overrides: dict) -> None:
+    """Refuse a geometry (preset or file) or an override outside its documented physical range
+    (:data:`~artmouth.instruments.parameter_table.RANGES`)."""
+    from ..parameter_table import RANGES, in_range, outside_range
 
     if isinstance(geometry, str):
         bad = outside_range(geometry)
         if bad:
-            from ..recorder import load_geometry
-
-            g = load_geometry(geometry)
-            name = bad[0]
+            raise ParameterError(f"geometry {geometry}", bad[0].split(" = ")[0], f"every field within its physical "
+                                 f"range: {'; '.join(bad)}")
+    for name, value in overrides.items():
+        if in_range(name, float(value)) is False:
             r = RANGES[name]
-            raise ParameterError(f"geometry {g.name}: {name}", getattr(g, name),
-                                 f"within its physical range {r.lo:g}-{r.hi:g} {r.unit}")
+            raise ParameterError(name, value, f"within its physical range {r.lo:g}-{r.hi:g} {r.unit}")
 
 
 def seed_point(pm: PeriodicModel, theta: float, regime: int) -> np.ndarray:
@@ -108,7 +108,7 @@ def compute_branches(fingering="G4_bore", geometry="jetdrive_straight", theta_ra
     Raises ParameterError for a theta range outside the model's validity or a geometry outside its
     parameter ranges, ContinuationError when a branch cannot be continued (never a partial diagram).
     """
-    _validate_geometry(geometry)
+    _validate_geometry(geometry, overrides)
     model = RecorderModel(fingering, geometry, turbulence_coefficient=0.0, **overrides)
     lo, hi = validate_theta_range(model, theta_range)
     pm = PeriodicModel(model, harmonics, points)

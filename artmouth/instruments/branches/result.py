@@ -134,12 +134,16 @@ class Branches:
         """Mode amplitudes against theta: one colour per pipe mode, a marker style per regime, stable
         solid, unstable dashed (stability not computed: dotted). ``over``: an analysis JSON (a ramp's,
         :meth:`AnalysisResult.to_dict`) whose regime changes are drawn as labelled vertical lines."""
-        import matplotlib.pyplot as plt
+        if ax is None:  # a Figure on the Agg canvas, no pyplot (as the analysis figures)
+            from matplotlib.backends.backend_agg import FigureCanvasAgg
+            from matplotlib.figure import Figure
 
-        if ax is None:
-            _, ax = plt.subplots(figsize=(7.0, 4.2))
+            fig = Figure(figsize=(7.0, 4.2))
+            FigureCanvasAgg(fig)
+            ax = fig.add_subplot()
         colours = ("tab:blue", "tab:red", "tab:green", "tab:purple")
         widths = {1: 1.8, 2: 1.1}
+        top = -np.inf
         for b in self.branches:
             st = np.array([-1 if v is None else int(bool(v)) for v in b.stable])
             for mode in modes:
@@ -151,8 +155,10 @@ class Branches:
                     s = min(st[k], st[k + 1])
                     ls = "-" if s == 1 else ("--" if s == 0 else ":")
                     ax.plot(b.theta[seg], y[seg], ls=ls, color=colours[(mode - 1) % 4], lw=widths.get(b.regime, 1.0))
-                ax.plot([], [], color=colours[(mode - 1) % 4], lw=widths.get(b.regime, 1.0),
-                        label=f"regime {b.regime}: mode {mode}")
+                if np.isfinite(y).any():
+                    ax.plot([], [], color=colours[(mode - 1) % 4], lw=widths.get(b.regime, 1.0),
+                            label=f"regime {b.regime}: mode {mode}")
+                    top = max(top, float(np.nanmax(y)))
         ax.plot([], [], "k-", label="stable")
         ax.plot([], [], "k--", label="unstable")
         if over is not None:
@@ -165,6 +171,8 @@ class Branches:
                 ax.annotate(f"ramp {tr.get('direction')} {tr.get('from_regime')}\u2192{tr.get('to_regime')}",
                             (th, 1.0), xycoords=("data", "axes fraction"), rotation=90, va="top", ha="right",
                             fontsize=6, color="0.3")
+        if np.isfinite(top):
+            ax.set_ylim(top - 60.0, top + 8.0)
         ax.set_xlabel(r"dimensionless jet velocity $\theta = U_j/(f_1 W)$")
         ax.set_ylabel("amplitude (dB re 20 \u00b5Pa)")
         ax.set_title(f"periodic branches: {self.meta.get('geometry')}, {self.meta.get('fingering')}", fontsize=9,

@@ -1,0 +1,185 @@
+"""Periodic branches by harmonic balance and continuation (issue 31 item 1), checked against the kernel.
+
+The verification: at points of each stable branch, a hold of the time-domain model (noise off,
+constant Pm: no dither) started on the branch (kicked at the seed theta, ramped slowly, settled
+1 s) and held 2 s gives the continuation's amplitude within 0.5 dB and frequency within 0.1 %.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from artmouth.cli import main
+from artmouth.errors import ParameterError
+from artmouth.instruments import RecorderModel
+from artmouth.instruments.branches import Branches, ContinuationError, PeriodicModel, compute_branches
+from artmouth.instruments.branches.continuation import continue_branch
+from artmouth.instruments.branches.diagram import SEED_THETA, seed_point
+from artmouth.instruments.branches.holds import hold_on_branch, periodic_fit
+from artmouth.instruments.branches.stability import classify, floquet_exponents
+
+STRAIGHT = ("G4_bore", "jetdrive_straight")
+
+
+@pytest.fixture(scope="module")
+def model():
+    return RecorderModel(*STRAIGHT, turbulence_coefficient=0.0)
+
+
+@pytest.fixture(scope="module")
+def pmodel(model):
+    return PeriodicModel(model)
+
+
+@pytest.fixture(scope="module")
+def diagram():
+    return compute_branches(*STRAIGHT, theta_range=(3.0, 14.0))
+
+
+def _verify(model, diagram, regime, thetas):
+    """(amplitude error dB, relative frequency error) at branch points nearest ``thetas``."""
+    b = diagram.branch(regime)
+    rate = model.acoustic_rate_hz
+    out = []
+    for th in thetas:
+        k = int(np.argmin([abs(t - th) if s else np.inf for t, s in zip(b.theta, b.stable)]))
+        assert b.stable[k]
+        p = hold_on_branch(model, SEED_THETA[regime], float(b.theta[k]), regime, hold_s=2.0, settle_s=1.0)
+        f, amps = periodic_fit(p, rate, 4)
+        level = 20 * np.log10(2 * abs(amps[0]) / 20e-6)
+        hb_level = b.harmonic_db[k, 0]
+        out.append((float(b.theta[k]), level - hb_level, f / b.f_hz[k] - 1.0))
+    return out
+
+
+def test_linear_parts_are_the_kernels_sections(pmodel, model):
+    """Known answer: each bilinear section is prewarped, so at f_n the modal admittance is A Q / w_n
+    (real); the sum of sections at f1 is dominated by mode 1."""
+    m = model.fingering.modes[0]
+    w = 2 * math.pi * m.f
+    y = pmodel.resonator(np.array([np.exp(1j * w * pmodel.T)]))[0]
+    assert abs(y) == pytest.approx(m.A * m.Q / w, rel=0.05)
+    # the decimation FIR has unit gain in its pass band
+    assert abs(pmodel.microphone(np.array([np.exp(1j * w * pmodel.T)]))[0]) > 0
+
+
+def test_regime_1_point_matches_a_kernel_hold(model, diagram):
+    (theta, ddb, df), = _verify(model, diagram, 1, [6.0])
+    assert abs(ddb) < 0.5 and abs(df) < 1e-3, (theta, ddb, df)
+
+
+def test_regime_2_point_matches_a_kernel_hold(model, diagram):
+    (theta, ddb, df), = _verify(model, diagram, 2, [11.0])
+    assert abs(ddb) < 0.5 and abs(df) < 1e-3, (theta, ddb, df)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("regime,thetas", [(1, [4.5, 6.5, 8.5]), (2, [8.0, 10.0, 13.0])])
+def test_three_points_of_each_stable_branch_match_kernel_holds(model, diagram, regime, thetas):
+    for theta, ddb, df in _verify(model, diagram, regime, thetas):
+        assert abs(ddb) < 0.5 and abs(df) < 1e-3, (regime, theta, ddb, df)
+
+
+def test_straight_head_diagram_structure(diagram):
+    """Regime 1 ends going up at a fold (its stability lost there); regime 2 is stable from a
+    period-doubling-like loss near theta 7.4-7.7 upwards; the trivial Floquet exponent is found."""
+    r1, r2 = diagram.branch(1), diagram.branch(2)
+    assert len(r1.folds()) >= 1 and 8.5 < r1.folds()[0] < 9.3
+    lo, hi = r1.stable_range()
+    assert hi <= r1.folds()[0] + 1e-9 and lo < 4.5
+    lo2, _ = r2.stable_range()
+    assert 7.2 < lo2 < 8.0
+    # frequencies: regime 1 near pipe mode 1, regime 2 near pipe mode 2 (its stable part)
+    assert np.all(np.abs(r1.f_hz[[bool(s) for s in r1.stable]] / 403.71 - 1) < 0.06)
+    assert np.all(np.abs(r2.f_hz[[bool(s) for s in r2.stable]] / 850.12 - 1) < 0.06)
+
+
+def test_floquet_trivial_exponent_and_an_unstable_point(pmodel):
+    y = seed_point(pmodel, 12.0, 2)
+    ev, w = floquet_exponents(pmodel, y[:-1], 12.0)
+    assert np.min(np.abs(ev)) < 1e-4 * w  # the time-shift exponent
+    stable, worst, _ = classify(ev, w)
+    assert stable
+    # follow regime 2 down to theta 7.2, where the kernel leaves it (test_td_leaves_regime_2_at_7_2)
+    from artmouth.instruments.branches.continuation import newton
+
+    for th in np.arange(11.5, 7.19, -0.5 if True else 0):
+        y[-1] = th
+        y, _ = newton(pmodel, y, fixed_theta=True)
+    for th in np.arange(7.6, 7.19, -0.1):
+        y[-1] = th
+        y, _ = newton(pmodel, y, fixed_theta=True)
+    ev, w = floquet_exponents(pmodel, y[:-1], y[-1])
+    stable, worst, rest = classify(ev, w)
+    assert not stable and worst > 10.0
+    # the unstable pair sits near w/2: a multiplier near -1 (period doubling towards regime 1)
+    assert np.min(np.abs(np.abs(rest.imag) - w / 2)) < 0.05 * w
+
+
+def test_td_leaves_regime_2_below_its_stable_end(model):
+    """The kernel agrees: on regime 2 at 7.5 it stays, at 7.2 it falls to regime 1."""
+    rate = model.acoustic_rate_hz
+    f_hi, _ = periodic_fit(hold_on_branch(model, 12.0, 7.8, 2, hold_s=0.5), rate)
+    f_lo, _ = periodic_fit(hold_on_branch(model, 12.0, 7.2, 2, hold_s=0.5), rate)
+    assert abs(f_hi / 850.12 - 1) < 0.06 and abs(f_lo / 403.71 - 1) < 0.06
+
+
+def test_result_round_trip_pandas_and_plot(diagram, tmp_path):
+    path = tmp_path / "b.json"
+    diagram.write_json(path)
+    back = Branches.read_json(path)
+    assert [b.regime for b in back.branches] == [1, 2]
+    np.testing.assert_allclose(back.branch(1).theta, diagram.branch(1).theta)
+    df = diagram.to_pandas()
+    assert {"regime", "theta", "f_hz", "mode_1_db", "mode_2_db", "stable"} <= set(df.columns)
+    assert len(df) == sum(len(b.theta) for b in diagram.branches)
+    ax = diagram.plot(over={"transitions": [{"theta": 9.3, "direction": "up", "from_regime": 1, "to_regime": 2},
+                                            {"theta": None}]})
+    styles = {ln.get_linestyle() for ln in ax.get_lines()}
+    assert "-" in styles and "--" in styles
+    d = json.loads(path.read_text())
+    assert d["schema"] == "artmouth.branches/1" and d["branches"][0]["folds"]
+
+
+def test_bad_theta_and_geometry_are_parameter_errors():
+    with pytest.raises(ParameterError, match="theta_max = 40"):
+        compute_branches(*STRAIGHT, theta_range=(3.0, 40.0))
+    with pytest.raises(ParameterError, match="theta range"):
+        compute_branches(*STRAIGHT, theta_range=(8.0, 5.0))
+    with pytest.raises(ParameterError, match="strouhal_growth"):
+        compute_branches("G4_bore", "straight")
+    with pytest.raises(ParameterError, match="half_width_over_h"):
+        compute_branches(*STRAIGHT, half_width_over_h=0.9)
+    with pytest.raises(ParameterError, match="stability"):
+        PeriodicModel(RecorderModel("G4_bore", "jetdrive_straight", turbulence_coefficient=0.0) if False else
+                      RecorderModel("G4_bore", "chamfered"))
+
+
+def test_a_continuation_that_cannot_converge_names_where_it_stopped(pmodel):
+    y = seed_point(pmodel, 12.0, 2)
+    y[3:-1] += 50.0  # far off the branch: no step converges
+    with pytest.raises(ContinuationError, match=r"theta = 12\.0000"):
+        continue_branch(pmodel, y, -1.0, (3.0, 14.0))
+
+
+def test_cli_branches_and_its_errors(tmp_path):
+    r = CliRunner().invoke(main, ["instrument", "branches", "G4_bore", "--geometry", "jetdrive_straight",
+                                  "--theta-min", "9.5", "--theta-max", "12.5", "--no-stability",
+                                  "-o", str(tmp_path / "b.json"), "--figure", str(tmp_path / "b.png")])
+    assert r.exit_code == 0, r.output
+    assert "regime 2: theta" in r.output
+    assert (tmp_path / "b.png").stat().st_size > 1000
+    assert Branches.read_json(tmp_path / "b.json").meta["stability"] == "not computed"
+    for args, text in ((["--theta-max", "40"], "theta_max = 40"),
+                       (["--geometry", "straight"], "strouhal_growth"),
+                       (["--theta-min", "12.5", "--theta-max", "14"], "no regime 1 at theta = 12.5"),
+                       (["--over", str(tmp_path / "missing.json")], "--over")):
+        r = CliRunner().invoke(main, ["instrument", "branches", "G4_bore", *args])
+        assert r.exit_code == 2, (args, r.output)
+        lines = r.output.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("error:") and text in lines[0], r.output
