@@ -25,18 +25,24 @@ def instrument() -> None:
 @click.option("--figure", type=click.Path(dir_okay=False), default=None, help="Write the diagram (PNG) here.")
 @click.option("--over", "over", type=click.Path(dir_okay=False), default=None,
               help="A ramp's analysis JSON (artmouth analyze --json): its regime changes drawn on the figure.")
+@click.option("--regimes", default="1,2", show_default=True, help="Regimes (pipe modes) to follow, comma-separated.")
 @click.option("--no-stability", is_flag=True, help="Skip the Floquet exponents (Hill's method).")
 @click.option("--harmonics", type=click.IntRange(8, 64), default=24, show_default=True,
               help="Harmonics of the balance.")
-def branches(fingering, geometry, theta_min, theta_max, output, figure, over, no_stability, harmonics):
+def branches(fingering, geometry, theta_min, theta_max, output, figure, over, regimes, no_stability, harmonics):
     """Periodic regimes 1 and 2 of the model against theta, with their stability and folds.
 
     Harmonic balance of the time-domain kernel's own loop, pseudo-arclength continuation, Hill's
     method (docs/branches.md). Prints one line per branch: its theta span, stable span, folds and
     stability changes.
     """
-    from artmouth.errors import InputFileError
+    from artmouth.errors import InputFileError, ParameterError
     from artmouth.instruments.branches import compute_branches
+
+    try:
+        regime_list = tuple(int(r) for r in regimes.split(","))
+    except ValueError:
+        raise ParameterError("--regimes", regimes, "pipe-mode numbers separated by commas, e.g. 1,2") from None
 
     over_d = None
     if over is not None:
@@ -47,7 +53,8 @@ def branches(fingering, geometry, theta_min, theta_max, output, figure, over, no
             raise InputFileError(f"--over {over}: not a readable analysis JSON ({exc})") from None
         if not isinstance(over_d, dict) or "transitions" not in over_d:
             raise InputFileError(f"--over {over}: no 'transitions' (an analysis JSON of artmouth analyze --json)")
-    result = compute_branches(fingering, geometry, (theta_min, theta_max), stability=not no_stability,
+    result = compute_branches(fingering, geometry, (theta_min, theta_max), regimes=regime_list,
+                              stability=not no_stability,
                               harmonics=harmonics, points=max(256, 8 * harmonics))
     if output:
         result.write_json(output)

@@ -169,7 +169,7 @@ def test_a_continuation_that_cannot_converge_names_where_it_stopped(pmodel):
 
 def test_cli_branches_and_its_errors(tmp_path):
     r = CliRunner().invoke(main, ["instrument", "branches", "G4_bore", "--geometry", "jetdrive_straight",
-                                  "--theta-min", "9.5", "--theta-max", "12.5", "--no-stability",
+                                  "--theta-min", "9.5", "--theta-max", "12.5", "--no-stability", "--regimes", "2",
                                   "-o", str(tmp_path / "b.json"), "--figure", str(tmp_path / "b.png")])
     assert r.exit_code == 0, r.output
     assert "regime 2: theta" in r.output
@@ -178,8 +178,55 @@ def test_cli_branches_and_its_errors(tmp_path):
     for args, text in ((["--theta-max", "40"], "theta_max = 40"),
                        (["--geometry", "straight"], "strouhal_growth"),
                        (["--theta-min", "12.5", "--theta-max", "14"], "no regime 1 at theta = 12.5"),
-                       (["--over", str(tmp_path / "missing.json")], "--over")):
+                       (["--over", str(tmp_path / "missing.json")], "--over"),
+                       (["--regimes", "one"], "--regimes"), (["--regimes", "3"], "regime = 3")):
         r = CliRunner().invoke(main, ["instrument", "branches", "G4_bore", *args])
         assert r.exit_code == 2, (args, r.output)
         lines = r.output.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error:") and text in lines[0], r.output
+
+
+def _hb_fold(pm: PeriodicModel) -> float:
+    """Theta of regime 1's upper fold: the turning point of the branch, a parabola through the 3 points
+    around the largest theta (in the branch's point index)."""
+    y0 = seed_point(pm, 6.0, 1)
+    up = continue_branch(pm, y0, +1.0, (3.0, 14.0), step=0.3)
+    th = np.array(up.theta)
+    k = int(np.argmax(th))
+    x = np.array(up.x)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(np.column_stack([x, th]), axis=0), axis=1))])
+    c = np.polyfit(s[k - 1:k + 2], th[k - 1:k + 2], 2)
+    return float(c[2] - c[1] ** 2 / (4 * c[0]))
+
+
+def _td_end(model: RecorderModel, lo: float, hi: float, tol: float = 0.002) -> float:
+    """Highest theta at which a hold started on regime 1 stays on it (bisection, holds of 2 s)."""
+    rate = model.acoustic_rate_hz
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        f, _ = periodic_fit(hold_on_branch(model, 6.0, mid, 1, hold_s=2.0, settle_s=1.0)[-int(0.5 * rate):], rate)
+        if abs(f / model.f1_hz - 1) < 0.06:
+            lo = mid
+        else:
+            hi = mid
+    return 0.5 * (lo + hi)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="FAIL (issue 31 item 1, open): the kernel's holds leave regime 1 at theta "
+                   "8.865 (8.849 with b/h 0.45), 0.4-0.6 % below the continuation's fold 8.902 (8.900); the "
+                   "shifts differ by 0.014 > 0.1 % of theta. Not the harmonics (H 40, N 512: same fold), the "
+                   "windway (quasi-static or no back action: kernel 8.869), nor the ramp rate (0.3 or 2 /s)")
+def test_moving_the_jet_width_shifts_the_branch_end_alike():
+    """One jet parameter (the Bickley half-width b/h, 0.434 -> 0.45): the continuation's fold of regime 1
+    and the kernel's end of regime 1 move by the same theta (within 0.1 % of theta)."""
+    ends = {}
+    for b in (0.434336, 0.45):
+        m = RecorderModel(*STRAIGHT, turbulence_coefficient=0.0, half_width_over_h=b)
+        fold = _hb_fold(PeriodicModel(m))
+        td = _td_end(m, fold - 0.1, fold + 0.1)
+        ends[b] = (fold, td)
+    (f0, t0), (f1, t1) = ends[0.434336], ends[0.45]
+    print(f"fold {f0:.4f} -> {f1:.4f}, kernel {t0:.4f} -> {t1:.4f}")
+    assert abs(f0 - t0) < 0.01 * f0 and abs(f1 - t1) < 0.01 * f1  # the ends themselves agree to 1 %
+    assert abs((f1 - f0) - (t1 - t0)) < 1e-3 * f0

@@ -99,7 +99,7 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
     keep: list[complex] = []
     for e in sorted(ev, key=lambda e: (e.real, e.imag)):
         di = [abs(e.imag - o.imag) for o in keep]
-        if all(abs(e.real - o.real) + min(d, w - d) > 1e-3 * w for o, d in zip(keep, di)):
+        if all(abs(e.real - o.real) + min(d, w - d) > 1e-5 * w for o, d in zip(keep, di)):
             keep.append(e)
     return np.array(keep, dtype=complex), w
 
