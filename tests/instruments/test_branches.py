@@ -47,7 +47,7 @@ def _verify(model, diagram, regime, thetas):
     rate = model.acoustic_rate_hz
     out = []
     for th in thetas:
-        k = int(np.argmin([abs(t - th) if s else np.inf for t, s in zip(b.theta, b.stable)]))
+        k = int(np.argmin([abs(t - th) if s else np.inf for t, s in zip(b.theta, b.stable, strict=False)]))
         assert b.stable[k]
         p = hold_on_branch(model, SEED_THETA[regime], float(b.theta[k]), regime, hold_s=2.0, settle_s=1.0)
         f, amps = periodic_fit(p, rate, 4)
@@ -108,7 +108,7 @@ def test_floquet_trivial_exponent_and_an_unstable_point(pmodel):
     # follow regime 2 down to theta 7.2, where the kernel leaves it (test_td_leaves_regime_2_at_7_2)
     from artmouth.instruments.branches.continuation import newton
 
-    for th in np.arange(11.5, 7.19, -0.5 if True else 0):
+    for th in np.arange(11.5, 7.9, -0.5):
         y[-1] = th
         y, _ = newton(pmodel, y, fixed_theta=True)
     for th in np.arange(7.6, 7.19, -0.1):
@@ -156,8 +156,7 @@ def test_bad_theta_and_geometry_are_parameter_errors():
     with pytest.raises(ParameterError, match="half_width_over_h"):
         compute_branches(*STRAIGHT, half_width_over_h=0.9)
     with pytest.raises(ParameterError, match="stability"):
-        PeriodicModel(RecorderModel("G4_bore", "jetdrive_straight", turbulence_coefficient=0.0) if False else
-                      RecorderModel("G4_bore", "chamfered"))
+        PeriodicModel(RecorderModel("G4_bore", "chamfered"))
 
 
 def test_a_continuation_that_cannot_converge_names_where_it_stopped(pmodel):

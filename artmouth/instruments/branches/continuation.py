@@ -50,6 +50,7 @@ def newton(pm: PeriodicModel, y: np.ndarray, tangent: np.ndarray | None = None, 
             extra_row[n] = 1.0
             extra = 0.0
         else:
+            assert tangent is not None and y_pred is not None
             extra_row = tangent
             extra = float(tangent @ (y - y_pred))
         a = np.vstack([jac, extra_row])

@@ -123,7 +123,7 @@ def compute_branches(fingering="G4_bore", geometry="jetdrive_straight", theta_ra
         xs = down.x[::-1] + up.x[1:]
         ths = down.theta[::-1] + up.theta[1:]
         rows = []
-        for x, th in zip(xs, ths):
+        for x, th in zip(xs, ths, strict=False):
             f, lev, modes = _levels(pm, x, th)
             if stability:
                 ev, w = floquet_exponents(pm, x, th)

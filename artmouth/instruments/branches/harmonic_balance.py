@@ -251,14 +251,3 @@ class PeriodicModel:
         w, q = self.unpack(x)
         dp = q / self.resonator(self._z(w))
         return w / (2 * math.pi), self.microphone(self._z(w)) * dp
-
-    def loop_gain(self, w: float, theta: float) -> complex:
-        """Linear loop gain of the rest state at angular frequency w (rad/s): Hopf points are gain 1."""
-        p = self.p
-        uj = self.jet_velocity(theta)
-        z = np.exp(1j * np.array([w]) * self.T)
-        # a rest state's z0 = -y0/b: the tanh's slope there, by the kernel's fast_tanh
-        z0 = -p[K.P_Y0] * p[K.P_INV_BJ]
-        slope = (K.fast_tanh(z0 + 1e-6) - K.fast_tanh(z0 - 1e-6)) / 2e-6 * p[K.P_INV_BJ]
-        g = self.resonator(z) * self.spreading(z) * uj * slope * self.jet(z, uj)
-        return complex(g[0])

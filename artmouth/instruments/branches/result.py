@@ -40,7 +40,7 @@ class Branch:
 
     @classmethod
     def from_rows(cls, regime, rows, mode_hz) -> Branch:
-        th, f, modes, lev, stable, worst, qa = zip(*rows)
+        th, f, modes, lev, stable, worst, qa = zip(*rows, strict=False)
         return cls(regime, np.array(th), np.array(f), np.array(modes), np.array(lev), list(stable),
                    np.array(worst, dtype=float), np.array(qa), list(mode_hz))
 

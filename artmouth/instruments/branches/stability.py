@@ -72,7 +72,7 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
         z = np.exp((s + 1j * k * w) * pm.T)
         return eye - pm.resonator(z)[:, None] * ((pm.spreading(z) * uj)[:, None] * cm * pm.jet(z, uj)[None, :] - dm)
 
-    for s, ds in zip(*contour(w)):
+    for s, ds in zip(*contour(w), strict=False):
         sol = np.linalg.solve(hill(s), v) * ds
         a0 += sol
         a1 += s * sol
@@ -87,7 +87,7 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
     vecs = u[:, :r] @ vecs
     lo, hi, top = LEFT_EDGE_PER_S, RIGHT_EDGE * w, TOP_EDGE * w
     found = []
-    for e, x in zip(vals, vecs.T):
+    for e, x in zip(vals, vecs.T, strict=False):
         if not (lo < e.real < hi and abs(e.imag) < top):
             continue
         e = _refine(hill, e, x, w)  # Beyn's estimates are refined (and spurious ones dropped) by Newton
@@ -99,7 +99,7 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
     keep: list[complex] = []
     for e in sorted(ev, key=lambda e: (e.real, e.imag)):
         di = [abs(e.imag - o.imag) for o in keep]
-        if all(abs(e.real - o.real) + min(d, w - d) > 1e-5 * w for o, d in zip(keep, di)):
+        if all(abs(e.real - o.real) + min(d, w - d) > 1e-5 * w for o, d in zip(keep, di, strict=False)):
             keep.append(e)
     return np.array(keep, dtype=complex), w
 
@@ -142,7 +142,7 @@ def contour(w: float) -> tuple[np.ndarray, np.ndarray]:
     lo, hi, top = LEFT_EDGE_PER_S, RIGHT_EDGE * w, TOP_EDGE * w
     corners = [lo - 1j * top, hi - 1j * top, hi + 1j * top, lo + 1j * top, lo - 1j * top]
     nodes, weights = [], []
-    for a, b in zip(corners[:-1], corners[1:]):
+    for a, b in zip(corners[:-1], corners[1:], strict=False):
         nodes.append(0.5 * (a + b) + 0.5 * (b - a) * x)
         weights.append(0.5 * (b - a) * wt)
     return np.concatenate(nodes), np.concatenate(weights)
