@@ -179,20 +179,26 @@ class PeriodicModel:
             return self.spreading(self._z(w)) * uj * self.to_freq(th)
         zi = 1.0 / self._z(w)
         z0 = zt(eta_coef * zi)
+        if p[K.P_BLSRC] <= 0.0:  # pragma: no cover - the former scheme
+            return self.to_freq(p[K.P_SRC] * uj * (_f(_TANH(z1)) - _f(_TANH(z0))) * self.fs)
+        out = np.zeros(self.H, dtype=complex)
+        for jj, g in enumerate(self.spread_terms(z0, z1, uj)):
+            out += self.to_freq(g) * zi ** jj
+        return out
+
+    def spread_terms(self, z0: np.ndarray, z1: np.ndarray, uj: float) -> list[np.ndarray]:
+        """The kernel's step from z0 to z1 (samples of the period): a _b3(1 + c - j), j = 0..3 (Pa), with
+        a = SRC Uj (fast_tanh(z1) - fast_tanh(z0)) fs and c the centroid from _g_tanh; sample j later
+        of each step gets term j."""
         th1, th0 = _f(_TANH(z1)), _f(_TANH(z0))
         g1, g0 = _f(_G(z1, th1)), _f(_G(z0, th0))
         dth = th1 - th0
         dz = z1 - z0
         ok = (np.abs(dz) > 1e-9) & (np.abs(dth) > 1e-12)
-        c = np.full(self.N, 0.5)
+        c = np.full(len(z1), 0.5)
         c[ok] = np.clip(((g1[ok] - g0[ok]) / dth[ok] - z0[ok]) / dz[ok], 0.0, 1.0)
-        a = p[K.P_SRC] * uj * dth * self.fs
-        if p[K.P_BLSRC] <= 0.0:  # pragma: no cover - the former scheme
-            return self.to_freq(a)
-        out = np.zeros(self.H, dtype=complex)
-        for jj, arg in enumerate((1.0 + c, c, 1.0 - c, 2.0 - c)):
-            out += self.to_freq(a * _f(_B3(arg))) * zi ** jj
-        return out
+        a = self.p[K.P_SRC] * uj * dth * self.fs
+        return [a * _f(_B3(arg)) for arg in (1.0 + c, c, 1.0 - c, 2.0 - c)]
 
     def residual(self, x: np.ndarray, theta: float, centroid: bool = True) -> np.ndarray:
         """Q_h - Y(z_h) DP_h for h = 1..H (real and imaginary parts, in units of q_scale)."""

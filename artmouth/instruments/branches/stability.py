@@ -22,7 +22,7 @@ import numpy as np
 
 from artmouth.kernels import recorder as K
 
-from .harmonic_balance import _TANH, PeriodicModel, _f
+from .harmonic_balance import PeriodicModel
 
 GAUSS_POINTS = 40  #: Gauss-Legendre points per side of the contour
 PROBES = 24  #: columns of the probing matrix (more than the exponents the contour holds)
@@ -52,15 +52,20 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
     kk = pm.H if harmonics is None else int(harmonics)
     k = np.arange(-kk, kk + 1)
     z1 = np.exp(1j * pm.h * w * pm.T)
-    eta = pm.to_time(pm.jet(z1, uj) * q)
-    zz = (eta - p[K.P_Y0]) * p[K.P_INV_BJ]
+    eta_c = pm.jet(z1, uj) * q
+    zz1 = (pm.to_time(eta_c) - p[K.P_Y0]) * p[K.P_INV_BJ]
+    zz0 = (pm.to_time(eta_c / z1) - p[K.P_Y0]) * p[K.P_INV_BJ]  # the previous step's z
+    # slopes of the kernel's step (PeriodicModel.spread_terms: fast_tanh, the centroid, _b3) in z1 and z0,
+    # by central differences of the compiled functions, per metre of eta
     eps = 1e-6
-    slope = (_f(_TANH(zz + eps)) - _f(_TANH(zz - eps))) / (2 * eps) * p[K.P_INV_BJ]
+    up1, dn1 = pm.spread_terms(zz0, zz1 + eps, uj), pm.spread_terms(zz0, zz1 - eps, uj)
+    up0, dn0 = pm.spread_terms(zz0 + eps, zz1, uj), pm.spread_terms(zz0 - eps, zz1, uj)
+    g1 = [_coefficients((u - d) / (2 * eps) * p[K.P_INV_BJ], 2 * kk) for u, d in zip(up1, dn1, strict=True)]
+    g0 = [_coefficients((u - d) / (2 * eps) * p[K.P_INV_BJ], 2 * kk) for u, d in zip(up0, dn0, strict=True)]
     qt = pm.to_time(q)
-    c = _coefficients(slope, 2 * kk)
     d = _coefficients(2.0 * p[K.P_LOSS] * np.abs(qt), 2 * kk)
     idx = k[:, None] - k[None, :] + 2 * kk
-    cm, dm = c[idx], d[idx]
+    g1m, g0m, dm = [g[idx] for g in g1], [g[idx] for g in g0], d[idx]
     n = len(k)
     rng = np.random.default_rng(seed)
     v = rng.standard_normal((n, PROBES)) + 1j * rng.standard_normal((n, PROBES))
@@ -70,7 +75,9 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
 
     def hill(s: complex) -> np.ndarray:
         z = np.exp((s + 1j * k * w) * pm.T)
-        return eye - pm.resonator(z)[:, None] * ((pm.spreading(z) * uj)[:, None] * cm * pm.jet(z, uj)[None, :] - dm)
+        lj = pm.jet(z, uj)
+        src = sum(z[:, None] ** -j * (g1m[j] * lj[None, :] + g0m[j] * (lj / z)[None, :]) for j in range(4))
+        return eye - pm.resonator(z)[:, None] * (src - dm)
 
     for s, ds in zip(*contour(w), strict=False):
         sol = np.linalg.solve(hill(s), v) * ds
