@@ -99,6 +99,31 @@ def _levels(pm: PeriodicModel, x: np.ndarray, theta: float) -> tuple[float, np.n
     return f, lev, modes
 
 
+def _refine_change(pm: PeriodicModel, xs, ths, branch: Branch, change: dict, tol: float = 2e-3) -> dict:
+    """A stability change located by bisection in theta (points at fixed theta, corrected from the
+    bracket's stable end; Hill's method at each); the bracket as it was when a point does not converge
+    (near a fold the branch is not a function of theta)."""
+    a, b = change["between"]
+    ia = int(np.argmin(np.abs(np.asarray(ths) - a)))
+    y_a = np.append(xs[ia], ths[ia])
+    stable_a = branch.stable[ia]
+    lo, hi = a, b
+    while abs(hi - lo) > tol:
+        mid = 0.5 * (lo + hi)
+        y = y_a.copy()
+        y[-1] = mid
+        try:
+            y, _ = newton(pm, y, fixed_theta=True)
+        except (ArithmeticError, np.linalg.LinAlgError):
+            break
+        stable, _, _ = classify(*floquet_exponents(pm, y[:-1], mid))
+        if stable == stable_a:
+            lo, y_a = mid, y
+        else:
+            hi = mid
+    return {**change, "theta": 0.5 * (lo + hi), "between": sorted([lo, hi])}
+
+
 def compute_branches(fingering="G4_bore", geometry="jetdrive_straight", theta_range=(3.0, 14.0), regimes=(1, 2),
                      harmonics: int = 24, points: int = 256, stability: bool = True, step: float = 0.15,
                      **overrides) -> Branches:
@@ -131,7 +156,10 @@ def compute_branches(fingering="G4_bore", geometry="jetdrive_straight", theta_ra
             else:
                 stable, worst = None, float("nan")
             rows.append((th, f, modes, lev[:8], stable, worst, abs(pm.unpack(x)[1][0]) * 2))
-        out.append(Branch.from_rows(regime, rows, pm.model.mode_frequencies_hz))
+        branch = Branch.from_rows(regime, rows, pm.model.mode_frequencies_hz)
+        if stability:
+            branch.refined_changes = [_refine_change(pm, xs, ths, branch, c) for c in branch.stability_changes()]
+        out.append(branch)
     return Branches(out, {"fingering": model.fingering.name, "geometry": model.geometry.name,
                           "theta_range": [lo, hi], "harmonics": pm.H, "points": pm.N,
                           "internal_rate_hz": model.internal_rate_hz, "overrides": dict(overrides),

@@ -37,6 +37,8 @@ class Branch:
     max_real_exponent: np.ndarray  #: largest real part of the non-trivial Floquet exponents (1/s)
     flow_amplitude_m3_s: np.ndarray  #: amplitude of the fundamental of the window flow
     mode_hz: list[float] = field(default_factory=list)
+    #: the stability changes located by bisection (diagram._refine_change); empty: not refined
+    refined_changes: list[dict] = field(default_factory=list)
 
     @classmethod
     def from_rows(cls, regime, rows, mode_hz) -> Branch:
@@ -51,7 +53,10 @@ class Branch:
         return [float(self.theta[k]) for k in i]
 
     def stability_changes(self) -> list[dict]:
-        """Points where the stability flips: theta midway between the two points on each side."""
+        """Points where the stability flips: theta midway between the two points on each side (by
+        bisection when :attr:`refined_changes` holds them)."""
+        if self.refined_changes:
+            return self.refined_changes
         out = []
         for k in range(1, len(self.stable)):
             a, b = self.stable[k - 1], self.stable[k]
@@ -73,7 +78,8 @@ class Branch:
                 "harmonic_db": [[_none(float(v)) for v in row] for row in self.harmonic_db],
                 "stable": self.stable, "max_real_exponent": [_none(float(v)) for v in self.max_real_exponent],
                 "flow_amplitude_m3_s": self.flow_amplitude_m3_s.tolist(),
-                "folds": self.folds(), "stability_changes": self.stability_changes()}
+                "folds": self.folds(), "stability_changes": self.stability_changes(),
+                "refined_changes": self.refined_changes}
 
     @classmethod
     def from_dict(cls, d: dict) -> Branch:
@@ -81,7 +87,8 @@ class Branch:
         return cls(int(d["regime"]), np.array(d["theta"], float), np.array(d["f_hz"], float), f(d["mode_db"]),
                    f(d["harmonic_db"]), list(d["stable"]),
                    np.array([np.nan if v is None else v for v in d["max_real_exponent"]], float),
-                   np.array(d["flow_amplitude_m3_s"], float), list(d.get("mode_hz", [])))
+                   np.array(d["flow_amplitude_m3_s"], float), list(d.get("mode_hz", [])),
+                   list(d.get("refined_changes", [])))
 
 
 @dataclass
