@@ -155,13 +155,15 @@ class Branches:
             st = np.array([-1 if v is None else int(bool(v)) for v in b.stable])
             for mode in modes:
                 y = b.mode_db[:, mode - 1]
-                for k in range(len(b.theta) - 1):
-                    seg = slice(k, k + 2)
-                    if not np.all(np.isfinite(y[seg])):
+                # one line per run of points of the same stability (dashes must not restart per segment)
+                start = 0
+                for k in range(1, len(b.theta) + 1):
+                    if k < len(b.theta) and st[k] == st[start]:
                         continue
-                    s = min(st[k], st[k + 1])
-                    ls = "-" if s == 1 else ("--" if s == 0 else ":")
+                    seg = slice(start, min(k + 1, len(b.theta)))
+                    ls = "-" if st[start] == 1 else ("--" if st[start] == 0 else ":")
                     ax.plot(b.theta[seg], y[seg], ls=ls, color=colours[(mode - 1) % 4], lw=widths.get(b.regime, 1.0))
+                    start = k
                 if np.isfinite(y).any():
                     ax.plot([], [], color=colours[(mode - 1) % 4], lw=widths.get(b.regime, 1.0),
                             label=f"regime {b.regime}: mode {mode}")
