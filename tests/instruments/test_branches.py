@@ -229,3 +229,27 @@ def test_moving_the_jet_width_shifts_the_branch_end_alike():
     print(f"fold {f0:.4f} -> {f1:.4f}, kernel {t0:.4f} -> {t1:.4f}")
     assert abs(f0 - t0) < 0.01 * f0 and abs(f1 - t1) < 0.01 * f1  # the ends themselves agree to 1 %
     assert abs((f1 - f0) - (t1 - t0)) < 1e-3 * f0
+
+
+def test_hill_matrix_at_zero_is_the_exact_linearisation_of_the_balance(pmodel):
+    """Known answer: for s = 0 and a real perturbation, M(0) dQ is the derivative of the harmonic-balance
+    residual (kernel's centroid included) along dQ, by central differences."""
+    from artmouth.instruments.branches.stability import hill_matrix
+
+    y = seed_point(pmodel, 6.0, 1)
+    x, th = y[:-1], y[-1]
+    hill, _ = hill_matrix(pmodel, x, th)
+    kk = pmodel.H
+    rng = np.random.default_rng(1)
+    dq = (rng.standard_normal(kk) + 1j * rng.standard_normal(kk)) * 1e-3 * pmodel.q_scale
+    dq[0] = dq[0].real
+    full = np.concatenate([np.conj(dq[::-1]), [0.0], dq])
+    w, q = pmodel.unpack(x)
+
+    def res(qv):
+        r = pmodel.residual(pmodel.pack(w, qv), th)
+        return (r[0::2] + 1j * r[1::2]) * pmodel.q_scale
+
+    fd = (res(q + 1e-3 * dq) - res(q - 1e-3 * dq)) / 2e-3
+    out = (hill(0.0) @ full)[kk + 1:]
+    assert np.max(np.abs(out - fd)) < 1e-6 * np.max(np.abs(fd))

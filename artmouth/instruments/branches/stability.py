@@ -40,12 +40,9 @@ def _coefficients(x: np.ndarray, n: int) -> np.ndarray:
     return c[m % len(x)]
 
 
-def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics: int | None = None,
-                      seed: int = 7) -> tuple[np.ndarray, float]:
-    """Floquet exponents s (1/s) of the solution ``x`` at ``theta`` in the fundamental strip, and w (rad/s).
-
-    The trivial exponent is included (the one nearest 0).
-    """
+def hill_matrix(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics: int | None = None):
+    """``(M, w)``: M(s) the Hill matrix (a function of the complex exponent s, 1/s) of the solution ``x`` at
+    ``theta`` on the harmonics -K..K of dQ (K = ``harmonics``, default H), and w (rad/s)."""
     p = pm.p
     w, q = pm.unpack(x)
     uj = pm.jet_velocity(theta)
@@ -66,12 +63,7 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
     d = _coefficients(2.0 * p[K.P_LOSS] * np.abs(qt), 2 * kk)
     idx = k[:, None] - k[None, :] + 2 * kk
     g1m, g0m, dm = [g[idx] for g in g1], [g[idx] for g in g0], d[idx]
-    n = len(k)
-    rng = np.random.default_rng(seed)
-    v = rng.standard_normal((n, PROBES)) + 1j * rng.standard_normal((n, PROBES))
-    a0 = np.zeros((n, PROBES), dtype=complex)
-    a1 = np.zeros((n, PROBES), dtype=complex)
-    eye = np.eye(n)
+    eye = np.eye(len(k))
 
     def hill(s: complex) -> np.ndarray:
         z = np.exp((s + 1j * k * w) * pm.T)
@@ -79,6 +71,21 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
         src = sum(z[:, None] ** -j * (g1m[j] * lj[None, :] + g0m[j] * (lj / z)[None, :]) for j in range(4))
         return eye - pm.resonator(z)[:, None] * (src - dm)
 
+    return hill, w
+
+
+def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics: int | None = None,
+                      seed: int = 7) -> tuple[np.ndarray, float]:
+    """Floquet exponents s (1/s) of the solution ``x`` at ``theta`` in the fundamental strip, and w (rad/s).
+
+    The trivial exponent is included (the one nearest 0).
+    """
+    hill, w = hill_matrix(pm, x, theta, harmonics)
+    n = 2 * (pm.H if harmonics is None else int(harmonics)) + 1
+    rng = np.random.default_rng(seed)
+    v = rng.standard_normal((n, PROBES)) + 1j * rng.standard_normal((n, PROBES))
+    a0 = np.zeros((n, PROBES), dtype=complex)
+    a1 = np.zeros((n, PROBES), dtype=complex)
     for s, ds in zip(*contour(w), strict=False):
         sol = np.linalg.solve(hill(s), v) * ds
         a0 += sol
