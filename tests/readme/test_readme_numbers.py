@@ -106,6 +106,10 @@ LEFT_OUT: list[LeftOut] = [
     LeftOut("The objective is deterministic (one noise", "0.434 0.485 0.053 +0.97 +11 −3 −0.02 1.17 2 −7.40 23.6 "
             "2 1 0.57 1.60 40", LONG),
     LeftOut("The objective is deterministic (one noise", "10 5", COUNT),
+    LeftOut("computes the model's periodic regimes 1 and 2", "1 2 1 2", REFERENCE),
+    LeftOut("computes the model's periodic regimes 1 and 2", "2 0.5 0.1", SETTING),
+    LeftOut("computes the model's periodic regimes 1 and 2", "0.08 0.021 0.5", DOC),
+    LeftOut("Speed: `python bench/bench_speed_paired.py", "9023648", REFERENCE),
     LeftOut("`instrument.windway: dynamic` puts", "12 30 10 300", SETTING),
     LeftOut("On ramp_G4 the overpressure interlock ends it", "0.64", LONG),
     LeftOut("regulates the coupled recorder with the paper's structure", "1 0.05", SETTING),
