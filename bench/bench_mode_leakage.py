@@ -26,7 +26,7 @@ from artmouth.acoustics.analysis_settings import AnalysisSettings  # noqa: E402
 from artmouth.acoustics.label_runs import runs  # noqa: E402
 from artmouth.acoustics.regimes import PERIODIC  # noqa: E402
 from artmouth.acoustics.stft import P_REF_PA  # noqa: E402
-from artmouth.io.acoustic_input import load_mcap  # noqa: E402
+from artmouth.io.acoustic_input import close_run, open_mcap, recording_from_run  # noqa: E402
 
 
 def band_power(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float:
@@ -49,7 +49,11 @@ def main(argv=None) -> int:
     ap.add_argument("--window", default=None, help="amplitude window (default: the analysis default)")
     ap.add_argument("--window-periods", type=float, default=None)
     a = ap.parse_args(argv)
-    rec = load_mcap(a.run)
+    run = open_mcap(a.run)
+    try:
+        rec = recording_from_run(run, source=str(a.run))
+    finally:
+        close_run(run)
     over = {k: v for k, v in (("window", a.window), ("window_periods", a.window_periods)) if v is not None}
     res = analyze(rec, AnalysisSettings(**over))
     fr, amps = res.frames, res.amplitudes

@@ -369,17 +369,18 @@ def _mark_spans(ax, spans=()) -> None:
         ax.axvspan(a, b, color=EXCLUDED_COLOUR, alpha=0.35, lw=0, zorder=2.5, gid="excluded-span")
 
 
-def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20_000):
-    """Mouth pressure Pm (Pa, left axis, black) and theta (right axis, red) against time, ``spans``
-    shaded, regime changes dashed: the blowing under a spectrogram (shares its time axis when
-    ``ax`` does). Without a mouth pressure, a note saying so."""
+def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20_000, pressure=None):
+    """Mouth pressure Pm (Pa, left axis, black; of ``pressure``, a recording at the full control rate,
+    when given, else the result's) and theta (right axis, red) against time, ``spans`` shaded, regime
+    changes dashed: the blowing under a spectrogram (shares its time axis when ``ax`` does). Without a
+    mouth pressure, a note saying so."""
     ax = _axes(ax, (9.0, 2.5))
     rec = result.recording
     ax.set_xlabel("time (s)")
     if not rec.has_pressure:
         ax.text(0.5, 0.5, "no mouth pressure recorded", transform=ax.transAxes, ha="center", va="center")
         return ax
-    pm, rate = rec.pressure()
+    pm, rate = (pressure or rec).pressure()
     step = max(1, len(pm) // max_points)
     ax.plot(np.arange(0, len(pm), step) / rate, pm[::step], lw=0.8, color="0.1", label="Pm")
     ax.set_ylabel("Pm (Pa)")
@@ -394,17 +395,18 @@ def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20
     return ax
 
 
-def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None):
-    """Fig. 20 with the blowing: :func:`plot_spectrogram` on ``axes[0]`` over :func:`plot_blowing` on
-    ``axes[1]``, sharing the time axis (a new 9 x 7 in figure titled ``title``, default
-    :func:`run_title`, when ``axes`` is None); returns the two axes."""
+def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None, spec=None,
+                       pressure=None):
+    """Fig. 20 with the blowing: :func:`plot_spectrogram` (of ``spec`` when given) on ``axes[0]`` over
+    :func:`plot_blowing` (of ``pressure`` when given) on ``axes[1]``, sharing the time axis (a new 9 x 7 in figure titled ``title``,
+    default :func:`run_title`, when ``axes`` is None); returns the two axes."""
     if axes is None:
         fig = Figure(figsize=(9.0, 7.0), layout="constrained")
         axes = list(fig.subplots(2, 1, sharex=True, height_ratios=(3, 1)))
         fig.suptitle(title if title is not None else run_title(result), fontsize=10)
-    plot_spectrogram(result, axes[0], spans=spans)
+    plot_spectrogram(result, axes[0], spans=spans, spec=spec)
     axes[0].set_xlabel("")
-    plot_blowing(result, axes[1], spans)
+    plot_blowing(result, axes[1], spans, pressure=pressure)
     return axes
 
 

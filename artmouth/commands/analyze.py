@@ -331,10 +331,10 @@ def analyze(recording, f1_hz, fingering, W_m, rho, modes_text, window_periods, j
 
             t0, t1 = explain_span(result, explain_t)
             if Path(recording).suffix.lower() == ".mcap":
-                from artmouth.io.acoustic_input import load_any
+                from artmouth.io.acoustic_input import acoustic_segment
 
-                rate = result.recording.acoustic_rate_hz
-                seg = load_any(recording).acoustic_pa[int(round(t0 * rate)):int(round(t1 * rate))]
+                seg = acoustic_segment(recording, t0, t1, result.recording.acoustic_rate_hz,
+                                       float(d["recording"].get("t0_s") or 0.0))
             else:
                 from artmouth.sources.front_door import SoundSource
 

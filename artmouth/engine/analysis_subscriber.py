@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
+from artmouth.acoustics.control_variable import resolve_instrument
 from artmouth.acoustics.stream import LiveFrame, LiveTransition, StreamAnalyzer
 from artmouth.engine.core import Start, Stop, Subscriber
 from artmouth.signals import SignalBlock
@@ -30,13 +31,13 @@ if TYPE_CHECKING:
 
 
 def _instrument(metadata: dict[str, Any]) -> dict[str, Any] | None:
-    inst = dict((metadata or {}).get("instrument") or {})
-    f1, W = inst.get("f1_hz"), inst.get("W_m")
-    if not f1 or not W:
+    """The StreamAnalyzer's instrument arguments, as the offline analysis resolves them
+    (:func:`artmouth.acoustics.control_variable.resolve_instrument`); None without theta (no f1 or W)."""
+    inst = resolve_instrument(metadata)
+    if not inst.f1_hz or not inst.W_m:
         return None
-    modes = inst.get("mode_frequencies_hz")
-    return {"f1_hz": float(f1), "W_m": float(W), "rho_kg_m3": inst.get("rho_kg_m3"),
-            "mode_frequencies_hz": tuple(float(f) for f in modes) if modes else None}
+    return {"f1_hz": float(inst.f1_hz), "W_m": float(inst.W_m), "rho_kg_m3": inst.rho_kg_m3,
+            "mode_frequencies_hz": inst.mode_frequencies_hz}
 
 
 class AnalysisSubscriber(Subscriber):

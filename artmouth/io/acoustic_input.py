@@ -1,13 +1,16 @@
-"""Adapter from an artmouth MCAP run (:func:`artmouth.io.open_run`) to the acoustics: a Recording, or a stream.
+"""The front door of an artmouth MCAP run (:func:`artmouth.io.open_run`, or a run kept in memory): opened once, analysed streamed.
 
-:func:`load_any` and :func:`analyze_any` take any recording file: an MCAP run here,
-a WAV or CSV through :mod:`artmouth.acoustics` (which reads no MCAP: the analysis
-imports no I/O layer).
+:func:`open_mcap` opens a run file (every command and report that reads a run opens it here);
+:func:`stream_run` analyses an open :class:`artmouth.io.recorded.RecordedRun` (a file's or a memory
+run) window by window through :class:`artmouth.acoustics.stream.StreamAnalyzer`, the analysis
+``artmouth analyze``, the reports and the campaigns share. :func:`recording_from_run` is the whole-array
+view of an open run, for the fits that need all samples at once (``artmouth calibrate``, ``--pm-from``).
+The instrument (f1, W, rho, pipe modes, its control variable) is decided by
+:func:`artmouth.acoustics.control_variable.resolve_instrument`, here as for any other recording.
 
-Uses ``run.acoustic()`` (``t_s``, ``p_acoustic_pa``), ``run.control()`` (``t_s``,
-``pm_measured_pa``, ``target_pa``) and ``run.metadata["instrument"]`` (``f1_hz``,
-``W_m``, ``rho_kg_m3``, ``mode_frequencies_hz``, ``fingering``, ``geometry``). Both
-signals are cut to their common start; ``meta["t0_s"]`` keeps that start.
+Uses the run's ``/acoustic`` (``t_s``, ``p_acoustic_pa``) and ``/control`` (``t_s``,
+``pm_measured_pa``, ``target_pa``) signals and ``metadata["instrument"]``. Both signals are cut to
+their common start; ``meta["t0_s"]`` keeps that start.
 """
 
 from __future__ import annotations
@@ -18,8 +21,16 @@ from typing import cast
 
 import numpy as np
 
-from artmouth.acoustics.recording import Recording, run_air
+from artmouth.acoustics.control_variable import ResolvedInstrument, resolve_instrument
+from artmouth.acoustics.recording import Recording
 from artmouth.errors import ArtmouthError, InputFileError
+from artmouth.io.recorded import RecordedRun
+
+ACOUSTIC_TOPIC, CONTROL_TOPIC = "/acoustic", "/control"  #: the run file's topics
+
+
+class NoAcousticSignal(InputFileError):
+    """The run holds no acoustic samples (a rig without a microphone, or a silent instrument)."""
 
 
 def _rate(t: np.ndarray, what: str, source: str) -> float:
@@ -49,13 +60,47 @@ def run_modulation_hz(meta: dict) -> list[float]:
     return []
 
 
-def recording_from_run(run, *, f1_hz: float | None = None, W_m: float | None = None,
-                       rho_kg_m3: float | None = None, fingering: str | None = None,
-                       mode_frequencies_hz: tuple[float, ...] | None = None,
-                       source: str = "<mcap run>") -> Recording:
-    """Recording from an open run; arguments given here override the metadata."""
-    meta = dict(getattr(run, "metadata", None) or {})
-    inst = dict(meta.get("instrument") or {})
+def open_mcap(path: str | Path) -> RecordedRun:
+    """Open an artmouth MCAP run for reading: the one opener of a run file. Errors name the file
+    (missing, a directory, unreadable); close the run when done."""
+    p = Path(path)
+    if not p.exists():
+        raise InputFileError(f"{p}: run file not found")
+    if p.is_dir():
+        raise InputFileError(f"{p}: is a directory, not a run file")
+    from artmouth.io import open_run
+
+    try:
+        return open_run(p)
+    except ArtmouthError:
+        raise
+    except (OSError, ValueError) as e:
+        raise InputFileError(f"{p}: cannot read the run ({e})") from None
+
+
+def close_run(run: RecordedRun) -> None:
+    """Free an opened run (a memory run's :meth:`close`; a file's :class:`~artmouth.io.reader.Run` holds
+    no handle)."""
+    close = getattr(run, "close", None)
+    if callable(close):
+        close()
+
+
+def run_instrument(run: RecordedRun, **overrides) -> ResolvedInstrument:
+    """The instrument of an open run: its metadata with ``overrides`` (f1_hz, W_m, rho_kg_m3,
+    fingering, mode_frequencies_hz) given precedence (:func:`resolve_instrument`)."""
+    return resolve_instrument(run.metadata, **overrides)
+
+
+def _meta(run: RecordedRun, inst: ResolvedInstrument, t0: float) -> dict:
+    return {**inst.labels, "modulation_hz": run_modulation_hz(dict(run.metadata or {})), "t0_s": t0,
+            "environment": inst.environment}
+
+
+def recording_from_run(run: RecordedRun, *, source: str = "<mcap run>", **overrides) -> Recording:
+    """The whole-array Recording of an open run; ``overrides`` (f1_hz, W_m, rho_kg_m3, fingering,
+    mode_frequencies_hz) take precedence over the metadata."""
+    inst = run_instrument(run, **overrides)
     ac, ct = run.acoustic(), run.control()
     t_ac = _column(ac, "t_s", "acoustic data", source)
     p_ac = _column(ac, "p_acoustic_pa", "acoustic data", source)
@@ -63,44 +108,15 @@ def recording_from_run(run, *, f1_hz: float | None = None, W_m: float | None = N
     pm = _column(ct, "pm_measured_pa", "control data", source)
     target = ct["target_pa"].to_numpy(dtype=np.float64) if "target_pa" in ct.columns else None
     if len(t_ac) == 0:
-        raise InputFileError(f"{source}: the run has no acoustic signal (silent rig?)")
+        raise NoAcousticSignal(f"{source}: the run has no acoustic signal (silent rig?)")
     t0 = max(float(t_ac[0]), float(t_ct[0]) if len(t_ct) else float(t_ac[0]))
     ia, ic = np.searchsorted(t_ac, t0 - 1e-12), np.searchsorted(t_ct, t0 - 1e-12)
-    if fingering is None:
-        fingering = inst.get("fingering")
-    if f1_hz is None:
-        f1_hz = inst.get("f1_hz")
-    if f1_hz is None and fingering:
-        from artmouth.acoustics.readers import note_frequency
-
-        f1_hz = note_frequency(fingering)
-    if mode_frequencies_hz is None and inst.get("mode_frequencies_hz"):
-        mode_frequencies_hz = tuple(float(f) for f in inst["mode_frequencies_hz"])
-    extra = {k: inst[k] for k in ("fingering", "geometry") if isinstance(inst.get(k), str)}
-    extra["modulation_hz"] = run_modulation_hz(meta)
-    rho, environment = run_air(meta, rho_kg_m3)
     # f1 and W may still be None here: Recording rejects that ("missing f1 (Hz): it is required")
     return Recording(
         p_ac[ia:], _rate(t_ac, "acoustic data", source), pm[ic:],
-        _rate(t_ct, "control data", source), cast(float, f1_hz),
-        cast(float, W_m if W_m is not None else inst.get("W_m")), rho,
-        mode_frequencies_hz=mode_frequencies_hz,
-        target_pa=None if target is None else target[ic:], source=source,
-        meta={**extra, "t0_s": t0, "environment": environment})
-
-
-def load_mcap(path: str | Path, **overrides) -> Recording:
-    """Open an artmouth MCAP run and turn it into a Recording."""
-    p = Path(path)
-    if not p.exists():
-        raise InputFileError(f"recording not found: {p}")
-    run = _open(p)
-    try:
-        return recording_from_run(run, source=str(p), **overrides)
-    finally:
-        close = getattr(run, "close", None)
-        if callable(close):
-            close()
+        _rate(t_ct, "control data", source), cast(float, inst.f1_hz), cast(float, inst.W_m),
+        inst.rho_kg_m3, mode_frequencies_hz=inst.mode_frequencies_hz,
+        target_pa=None if target is None else target[ic:], source=source, meta=_meta(run, inst, t0))
 
 
 class _MedianStep:
@@ -139,64 +155,53 @@ class _MedianStep:
         return 1.0 / step
 
 
-def _windows(run, topic: str, signals, window_s: float):
-    """``(t, {signal: array})`` blocks of a topic, read window by window (bounded memory)."""
-    duration = float(getattr(run, "duration_s", 0.0) or 0.0)
+def _windows(run: RecordedRun, topic: str, signals: list[str], window_s: float):
+    """``(t, {signal: array})`` of a topic, read window by window (half-open windows of ``window_s``,
+    the first and the last open-ended, so every sample is read once; bounded memory)."""
+    duration = float(run.duration_s or 0.0)
     n = max(1, int(np.ceil(duration / window_s)) + 1)
     for w in range(n):
         start = None if w == 0 else w * window_s
         end = None if w == n - 1 else (w + 1) * window_s
-        for t, arrays, _rate in run.iter_blocks(topic, start, end, signals):
+        if topic == ACOUSTIC_TOPIC:
+            arrays = run.acoustic_arrays(start, end)
+        else:
+            arrays = run.control_arrays(start, end, signals=[k for k in signals if k in run.signals(topic)])
+        t = arrays.get("t_s")
+        if t is not None and len(t):
             yield t, arrays
 
 
-def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fingering=None,
-               mode_frequencies_hz=None, source: str = "<mcap run>", window_s: float = 5.0):
-    """The analysis of an open run, read block by block (``run.iter_blocks`` over
-    successive windows of ``window_s``): the same result as
-    ``analyze(recording_from_run(run))`` in bounded memory. Two passes over the file:
-    the first finds each topic's start and sample rate, the second feeds the analyser."""
-    from artmouth.acoustics.readers import note_frequency
+def stream_run(run: RecordedRun, settings=None, *, source: str = "<mcap run>", window_s: float = 5.0,
+               **overrides):
+    """The analysis of an open run (a file's or one kept in memory), read window by window
+    (:func:`_windows`): the same result as ``analyze(recording_from_run(run))`` in bounded memory.
+    ``overrides`` (f1_hz, W_m, rho_kg_m3, fingering, mode_frequencies_hz) take precedence over the
+    metadata; without W no theta. Two passes: the first finds each topic's start and sample rate, the second feeds the
+    analyser."""
     from artmouth.acoustics.stream import StreamAnalyzer
 
-    meta = dict(getattr(run, "metadata", None) or {})
-    inst = dict(meta.get("instrument") or {})
-    ac_topic, ct_topic = "/acoustic", "/control"  # the run file's topics
+    inst = run_instrument(run, **overrides)
     steps: dict[str, _MedianStep] = {}
     first: dict[str, float] = {}
-    for topic, sig in ((ac_topic, ["p_acoustic_pa"]), (ct_topic, ["pm_measured_pa"])):
+    for topic, sig in ((ACOUSTIC_TOPIC, ["p_acoustic_pa"]), (CONTROL_TOPIC, ["pm_measured_pa"])):
         m = _MedianStep()
         for t, _ in _windows(run, topic, sig, window_s):
             first.setdefault(topic, float(t[0]))
             m.add(t)
         steps[topic] = m
-    if ac_topic not in first:
-        raise InputFileError(f"{source}: the run has no acoustic signal (silent rig?)")
-    fs = steps[ac_topic].rate("acoustic data", source)
-    fs_pm = steps[ct_topic].rate("control data", source)
-    t0 = max(first[ac_topic], first.get(ct_topic, first[ac_topic]))
-    if fingering is None:
-        fingering = inst.get("fingering")
-    if f1_hz is None:
-        f1_hz = inst.get("f1_hz")
-    if f1_hz is None and fingering:
-        f1_hz = note_frequency(fingering)
-    if mode_frequencies_hz is None and inst.get("mode_frequencies_hz"):
-        mode_frequencies_hz = tuple(float(f) for f in inst["mode_frequencies_hz"])
-    extra = {k: inst[k] for k in ("fingering", "geometry") if isinstance(inst.get(k), str)}
-    extra["modulation_hz"] = run_modulation_hz(meta)
-    if f1_hz is None:
+    if ACOUSTIC_TOPIC not in first:
+        raise NoAcousticSignal(f"{source}: the run has no acoustic signal (silent rig?)")
+    fs = steps[ACOUSTIC_TOPIC].rate("acoustic data", source)
+    fs_pm = steps[CONTROL_TOPIC].rate("control data", source)
+    t0 = max(first[ACOUSTIC_TOPIC], first.get(CONTROL_TOPIC, first[ACOUSTIC_TOPIC]))
+    if inst.f1_hz is None:
         raise ArtmouthError("missing f1 (Hz): it is required")
-    if W_m is None and inst.get("W_m") is None:
-        raise ArtmouthError("missing W (m): it is required")
-    rho, environment = run_air(meta, rho_kg_m3)
-    # W_m or inst["W_m"] is not None: checked just above
-    sa = StreamAnalyzer(fs, fs_pm, f1_hz, cast(float, W_m if W_m is not None else inst.get("W_m")), rho,
-                        mode_frequencies_hz, settings, live=False, source=source,
-                        meta={**extra, "t0_s": t0, "environment": environment})
+    sa = StreamAnalyzer(fs, fs_pm, inst.f1_hz, inst.W_m, inst.rho_kg_m3, inst.mode_frequencies_hz, settings,
+                        live=False, source=source, meta=_meta(run, inst, t0))
     cut = t0 - 1e-12
-    ac = _windows(run, ac_topic, ["p_acoustic_pa"], window_s)
-    ct = _windows(run, ct_topic, ["pm_measured_pa", "target_pa"], window_s)
+    ac = _windows(run, ACOUSTIC_TOPIC, ["p_acoustic_pa"], window_s)
+    ct = _windows(run, CONTROL_TOPIC, ["pm_measured_pa", "target_pa"], window_s)
     # interleave by time so that live-style state stays small
     ac_t, ct_t = 0.0, 0.0
     ac_done = ct_done = False
@@ -226,53 +231,26 @@ def stream_run(run, settings=None, *, f1_hz=None, W_m=None, rho_kg_m3=None, fing
     return sa.finish()
 
 
-def stream_mcap(path: str | Path, settings=None, **overrides):
-    """Open an artmouth MCAP run and analyse it block by block (:func:`stream_run`)."""
-    p = Path(path)
-    if not p.exists():
-        raise InputFileError(f"recording not found: {p}")
-    run = _open(p)
+def analyse_mcap(path: str | Path, settings=None, **overrides):
+    """Open an MCAP run (:func:`open_mcap`) and analyse it streamed (:func:`stream_run`)."""
+    run = open_mcap(path)
     try:
-        return stream_run(run, settings, source=str(p), **overrides)
+        return stream_run(run, settings, source=str(path), **overrides)
     finally:
-        close = getattr(run, "close", None)
-        if callable(close):
-            close()
+        close_run(run)
 
 
-def _open(p: Path):
+def acoustic_segment(path: str | Path, t0_s: float, t1_s: float, rate_hz: float, start_s: float) -> np.ndarray:
+    """The acoustic samples (Pa) ``round(t0_s rate) .. round(t1_s rate)`` (exclusive) of an MCAP run counted
+    from its analysed start ``start_s`` (s, run time; the result's ``t0_s``), read from that window only."""
+    half = 0.5 / rate_hz
+    run = open_mcap(path)
     try:
-        from artmouth.io import open_run
-    except ImportError as e:
-        raise ArtmouthError(f"MCAP input needs artmouth.io.open_run, not available here: {e}") from None
-    try:
-        return open_run(p)
-    except ArtmouthError:
-        raise
-    except (OSError, ValueError) as e:
-        raise InputFileError(f"cannot read MCAP run {p.name}: {e}") from None
-
-
-def load_any(path: str | Path, **kwargs) -> Recording:
-    """A Recording from an MCAP run, WAV or CSV (see :func:`artmouth.acoustics.readers.load_recording`)."""
-    if Path(path).suffix.lower() == ".mcap":
-        return load_mcap(path, **{k: v for k, v in kwargs.items() if k in _MCAP_KEYS})
-    from artmouth.acoustics.readers import load_recording
-
-    return load_recording(path, **kwargs)
-
-
-def analyze_any(path: str | Path, settings=None, **kwargs):
-    """Analyse an MCAP run, WAV or CSV, streamed block by block (see :func:`artmouth.acoustics.stream.analyze_file`)."""
-    if Path(path).suffix.lower() == ".mcap":
-        return stream_mcap(path, settings, **{k: v for k, v in kwargs.items() if k in _MCAP_KEYS})
-    from artmouth.acoustics.stream import analyze_file
-
-    return analyze_file(path, settings, **kwargs)
-
-
-#: what an MCAP run takes from the caller (the channels and scales are the run's own)
-_MCAP_KEYS = ("f1_hz", "W_m", "rho_kg_m3", "fingering", "mode_frequencies_hz")
+        a = run.acoustic_arrays(start_s + round(t0_s * rate_hz) / rate_hz - half,
+                                start_s + round(t1_s * rate_hz) / rate_hz - half)
+    finally:
+        close_run(run)
+    return np.asarray(a["p_acoustic_pa"], dtype=np.float64)
 
 
 def recording_with_mouth_from_run(path: str | Path, run_path: str | Path, *, acoustic_channel: int = 0,
@@ -304,13 +282,11 @@ def recording_with_mouth_from_run(path: str | Path, run_path: str | Path, *, aco
     if not 0 <= acoustic_channel < data.shape[1]:
         raise InputFileError(f"{p}: --acoustic-channel {acoustic_channel} does not exist "
                              f"(the file has {data.shape[1]} channel(s))")
-    run = _open(Path(run_path))
+    run = open_mcap(run_path)
     try:
         base = recording_from_run(run, source=str(run_path), **overrides)
     finally:
-        close = getattr(run, "close", None)
-        if callable(close):
-            close()
+        close_run(run)
     acoustic = data[:, acoustic_channel] * _scale(acoustic_scale, "--acoustic-scale")
     t0 = float(base.meta["t0_s"])
     base_pm, base_rate = base.pressure()

@@ -11,7 +11,8 @@ sweep-to-sweep scatter); ``budget`` is the full uncertainty budget of the analys
 :mod:`artmouth.acoustics.uncertainty`) and ``combined_uncertainty`` its combination.
 Differences between runs use the statistical uncertainties: the runs of one rig share
 its air, sensor and (for one head) W, whose terms then cancel in a difference; widths and
-pressures propagate them in quadrature, u(Pm) = 2 Pm u(theta) / theta.
+pressures propagate them in quadrature, u(Pm) = Pm u(theta) / (s theta) with s = d ln theta / d ln Pm
+the instrument's control variable's sensitivity (:mod:`artmouth.acoustics.control_variable`; theta: 1/2).
 
 The first run is the reference: differences are ``run - reference``.
 """
@@ -24,6 +25,7 @@ from typing import cast
 
 import numpy as np
 
+from artmouth.acoustics.control_variable import ControlVariable, JetVelocityRatio, pressure_uncertainty
 from artmouth.acoustics.uncertainty import group_transitions, statistical
 from artmouth.errors import ArtmouthError
 
@@ -117,12 +119,12 @@ class Difference:
 
 
 def _threshold(direction: str, thetas: list[float], uncs: list[float],
-               pressures: list[float], budget: dict | None = None) -> Threshold:
+               pressures: list[float], cv: ControlVariable, budget: dict | None = None) -> Threshold:
     n = len(thetas)
     th = float(np.mean(thetas))
     u = statistical(thetas, uncs)
     p = float(np.mean(pressures))
-    return Threshold(direction, th, u, p, 2.0 * p * u / th if th > 0 else math.nan, n,
+    return Threshold(direction, th, u, p, pressure_uncertainty(cv, th, u, p), n,
                      [float(t) for t in thetas], budget)
 
 
@@ -133,9 +135,12 @@ def used_transitions(result, spans=()) -> list:
     return [tr for tr in result.transitions if not any(a <= tr.time_s <= b for _, a, b in spans)]
 
 
-def pair_summaries(result, spans=()) -> list[PairSummary]:
+def pair_summaries(result, spans=(), control_variable: ControlVariable | None = None) -> list[PairSummary]:
     """Per regime pair, the up and down thresholds of an :class:`AnalysisResult` (with their
-    uncertainty budgets) from :func:`used_transitions`, regime changes (both regimes sounding) first."""
+    uncertainty budgets) from :func:`used_transitions`, regime changes (both regimes sounding) first;
+    pressures' uncertainties through ``control_variable`` (default: the analysis' theta)."""
+    rec = result.recording
+    cv = control_variable or JetVelocityRatio(rec.f1_hz, rec.W_m or math.nan, rec.rho_kg_m3)
     budgets = {(b.pair, b.quantity): b.to_dict() for b in getattr(result, "budgets", [])}
     out = []
     for (lo, hi), g in group_transitions(used_transitions(result, spans)).items():
@@ -144,7 +149,7 @@ def pair_summaries(result, spans=()) -> list[PairSummary]:
         for d in ("up", "down"):
             trs = g[d]
             ths[d] = _threshold(d, [t.theta for t in trs], [t.theta_uncertainty for t in trs],
-                                [t.pressure_pa for t in trs], budgets.get((key, f"theta_{d}"))) if trs else None
+                                [t.pressure_pa for t in trs], cv, budgets.get((key, f"theta_{d}"))) if trs else None
         out.append(PairSummary(lo, hi, ths["up"], ths["down"], budgets.get((key, "width"))))
     out.sort(key=lambda s: (not s.is_regime_change, s.lower, s.higher))
     return out
@@ -300,7 +305,7 @@ def compare(runs: list[RunAnalysis], allow_mixed: bool = False) -> Comparison:
     if len(runs) < 1:
         raise ArtmouthError("nothing to compare: give at least one run")
     mixed = check_compatible(runs, allow_mixed)
-    summaries = [RunSummary(r, pair_summaries(r.result, r.spans)) for r in runs]
+    summaries = [RunSummary(r, pair_summaries(r.result, r.spans, r.control_variable)) for r in runs]
     ref = summaries[0]
     ref_pairs = {p.key: p for p in ref.pairs}
     diffs: list[Difference] = []

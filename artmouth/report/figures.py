@@ -81,7 +81,8 @@ def spectrogram_figure(runs: list[RunAnalysis]) -> Figure:
     fig = Figure(figsize=(max(9.0, 6.5 * n), 7.0), layout="constrained")
     grid = fig.subplots(2, n, squeeze=False, sharex="col", height_ratios=(3, 1))
     for k, run in enumerate(runs):
-        spectrogram_panels(run.result, [grid[0][k], grid[1][k]], spans=run.spans)
+        spectrogram_panels(run.result, [grid[0][k], grid[1][k]], spans=run.spans,
+                           spec=run.display_spectrogram(), pressure=run.recording)
         grid[0][k].set_title(_title(run), fontsize=9)
     return fig
 

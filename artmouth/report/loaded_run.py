@@ -1,10 +1,12 @@
 """One run for a report: its file, metadata, acoustic analysis and regulation quality.
 
-:func:`load_run` opens an MCAP run (:func:`artmouth.io.open_run`), refuses a run
-without acoustic data, analyses it (:func:`artmouth.acoustics.analyze`) and measures
-how well the mouth pressure followed its target, in Pa and as the scatter of theta
-it causes at each regime transition (theta ~ sqrt(Pm), so d(theta)/theta = dPm/(2 Pm)):
-a poor regulation must not pass for an instrument effect.
+:func:`load_run` opens an MCAP run through the front door (:func:`artmouth.io.acoustic_input.open_mcap`),
+refuses a run without acoustic data, analyses it streamed as ``artmouth analyze`` does
+(:func:`artmouth.io.acoustic_input.stream_run`; a run kept in memory the same way) and measures how
+well the mouth pressure followed its target, in Pa and as the scatter of the instrument's control
+variable it causes at each regime transition (:func:`artmouth.acoustics.control_variable.scatter`;
+theta ~ sqrt(Pm), so d(theta)/theta = dPm/(2 Pm)): a poor regulation must not pass for an
+instrument effect.
 
 Every error names the run (its path) and the problem.
 """
@@ -17,13 +19,34 @@ from pathlib import Path
 
 import numpy as np
 
-from artmouth.acoustics import AnalysisResult, AnalysisSettings, Recording, analyze
+from artmouth.acoustics import AnalysisResult, AnalysisSettings
+from artmouth.acoustics.control_variable import ControlVariable, scatter
+from artmouth.acoustics.recording import PressureChannel
 from artmouth.errors import ArtmouthError, InputFileError
+from artmouth.io.recorded import RecordedRun
 
 #: Half-width (s) of the window around a transition where the local tracking error is taken.
 TRANSITION_WINDOW_S = 0.5
 #: Start-up time (s) left out of the whole-run error statistics (valve opening, first settle).
 SKIP_START_S = 0.5
+
+
+@dataclass(frozen=True)
+class PressureTrace(PressureChannel):
+    """The mouth pressure of a run at its full control rate, from the analysed start (``t0_s``): measured
+    ``mouth_pa`` and ``target_pa`` (Pa) at ``mouth_rate_hz`` (Hz), with the instrument's f1 (Hz) and W (m),
+    what the regulation statistics and figure need (the acoustic pressure is not kept)."""
+
+    mouth_pa: np.ndarray
+    mouth_rate_hz: float
+    target_pa: np.ndarray | None
+    f1_hz: float
+    W_m: float | None
+    source: str
+
+    def pressure(self) -> tuple[np.ndarray, float]:
+        """``(mouth_pa, mouth_rate_hz)``."""
+        return self.mouth_pa, self.mouth_rate_hz
 
 
 @dataclass(frozen=True)
@@ -82,12 +105,14 @@ class RunAnalysis:
     metadata: dict
     status: str
     duration_s: float
-    recording: Recording
+    recording: PressureTrace
     result: AnalysisResult
     regulation: RegulationQuality
     #: stretches left out of the thresholds and statistics, ``(name, t_start_s, t_stop_s)``
     #: (recording time): the start ramp and the fail-safe tail (:func:`run_spans`)
     spans: tuple[tuple[str, float, float], ...] = ()
+    #: the instrument's control variable (theta of a recorder; None without W)
+    control_variable: ControlVariable | None = None
 
     @property
     def instrument(self) -> dict:
@@ -100,6 +125,25 @@ class RunAnalysis:
     @property
     def geometry(self) -> str | None:
         return self.instrument.get("geometry")
+
+    def display_spectrogram(self):
+        """The fig. 20 spectrogram (bins f1/200, :func:`artmouth.acoustics.spectrogram.display_spectrogram`)
+        of the acoustic pressure from the analysed start, read again from the run's file through the front
+        door (the analysis keeps no signal); None for a run with no file (kept in memory)."""
+        from artmouth.acoustics.plotting import spectrogram_band
+        from artmouth.acoustics.spectrogram import display_spectrogram
+        from artmouth.io.acoustic_input import close_run, open_mcap
+
+        if not self.path.is_file():
+            return None
+        rec = self.result.recording
+        run = open_mcap(self.path)
+        try:
+            a = run.acoustic_arrays(max(0.0, float(rec.meta.get("t0_s", 0.0)) - 1e-12))
+        finally:
+            close_run(run)
+        x = np.asarray(a["p_acoustic_pa"], dtype=np.float64)
+        return display_spectrogram(x, rec.acoustic_rate_hz, rec.f1_hz, spectrogram_band(self.result)[1])
 
     def describe(self) -> dict:
         """The metadata table row: geometry, fingering, controller, seed, date, ..."""
@@ -157,11 +201,14 @@ def run_spans(events, metadata: dict, t0_s: float, duration_s: float) -> tuple[t
     return tuple(out)
 
 
-def regulation_quality(recording: Recording, result: AnalysisResult,
-                       true_pa: np.ndarray | None = None, stop_s: float = math.inf) -> RegulationQuality:
+def regulation_quality(recording: PressureTrace, result: AnalysisResult,
+                       true_pa: np.ndarray | None = None, stop_s: float = math.inf,
+                       control_variable: ControlVariable | None = None) -> RegulationQuality:
     """Tracking error of ``recording`` (needs its target) and around each transition, from
     SKIP_START_S to ``stop_s`` (s, recording time: the run's end, so the fail-safe tail's
-    target of 0 Pa is left out)."""
+    target of 0 Pa is left out); the scatter of the transition's ``control_variable`` value it causes
+    (NaN without one: no W, no theta)."""
+    cv = control_variable
     if recording.target_pa is None:
         raise ArtmouthError(f"{recording.source}: the run has no pressure target; "
                             "its regulation quality cannot be measured")
@@ -188,9 +235,9 @@ def regulation_quality(recording: Recording, result: AnalysisResult,
         if w.size == 0:
             continue
         rms = float(np.sqrt(np.mean(w ** 2)))
-        p = max(float(tr.pressure_pa), 1e-9)
         trs.append(TransitionRegulation(tr.direction, tr.from_regime, tr.to_regime, tr.time_s,
-                                        tr.pressure_pa, tr.theta, rms, 0.5 * tr.theta * rms / p))
+                                        tr.pressure_pa, tr.theta, rms,
+                                        math.nan if cv is None else scatter(cv, tr.theta, tr.pressure_pa, rms)))
     return RegulationQuality(
         mean_error_pa=float(e.mean()), rms_error_pa=float(np.sqrt(np.mean(e ** 2))),
         max_abs_error_pa=float(np.max(np.abs(e))),
@@ -202,67 +249,78 @@ def regulation_quality(recording: Recording, result: AnalysisResult,
 
 def load_run(path: str | Path, settings: AnalysisSettings | None = None,
              label: str | None = None) -> RunAnalysis:
-    """Open, check and analyse one MCAP run; errors name the run."""
+    """Open (:func:`artmouth.io.acoustic_input.open_mcap`), check and analyse one MCAP run; errors name the run."""
+    from artmouth.io.acoustic_input import close_run
+
     p = Path(path)
     run = _open(p)
     try:
         return analyse_run(run, p, settings, label)
     finally:
-        close = getattr(run, "close", None)
-        if callable(close):
-            close()
+        close_run(run)
 
 
-def analyse_run(run, path: Path, settings: AnalysisSettings | None = None,
+def _pressure_trace(run: RecordedRun, result: AnalysisResult, source: str) -> tuple[PressureTrace, np.ndarray | None]:
+    """The run's measured and target mouth pressure (and, on a simulated rig, the true one) from the
+    analysed start ``t0_s`` at the control rate, as the analysis read them."""
+    rec = result.recording
+    t0 = float(rec.meta.get("t0_s", 0.0))
+    names = [k for k in ("pm_measured_pa", "target_pa", "pm_true_pa") if k in run.signals()]
+    ct = run.control_arrays(signals=names)
+    i0 = int(np.searchsorted(ct["t_s"], t0 - 1e-12))
+
+    def cut(k: str) -> np.ndarray | None:
+        return np.asarray(ct[k][i0:], dtype=np.float64) if k in ct else None
+
+    pm = cut("pm_measured_pa")
+    if pm is None:
+        raise InputFileError(f"{source}: control data has no column 'pm_measured_pa'")
+    trace = PressureTrace(pm, float(rec.mouth_rate_hz), cut("target_pa"), float(rec.f1_hz), rec.W_m, source)
+    return trace, cut("pm_true_pa")
+
+
+def analyse_run(run: RecordedRun, path: Path, settings: AnalysisSettings | None = None,
                 label: str | None = None) -> RunAnalysis:
     """Analyse an open run (a file's :class:`artmouth.io.reader.Run`, or a
-    :class:`artmouth.engine.memory_log.MemoryRun`); ``path`` names it in errors."""
-    from artmouth.io.acoustic_input import recording_from_run
+    :class:`artmouth.engine.memory_log.MemoryRun`) through the front door's
+    :func:`artmouth.io.acoustic_input.stream_run`; ``path`` names it in errors."""
+    from artmouth.io.acoustic_input import NoAcousticSignal, run_instrument, stream_run
 
     p = Path(path)
     try:
-        ac = run.acoustic_arrays()
-        if len(ac.get("t_s", ())) == 0 or "p_acoustic_pa" not in ac:
+        try:
+            result = stream_run(run, settings, source=str(p))
+        except NoAcousticSignal:
             raise InputFileError(f"{p}: the run has no acoustic data (recorded without the "
-                                 "acoustic pressure or with a silent instrument); a report needs it")
-        rec = recording_from_run(run, source=str(p))
-        true = None
-        if "pm_true_pa" in run.signals():
-            ct = run.control_arrays(signals=["pm_true_pa"])
-            t0 = float(rec.meta.get("t0_s", 0.0))
-            i0 = int(np.searchsorted(ct["t_s"], t0 - 1e-12))
-            true = np.asarray(ct["pm_true_pa"][i0:], dtype=np.float64)
-        result = analyze(rec, settings)
+                                 "acoustic pressure or with a silent instrument); a report needs it") from None
+        trace, true = _pressure_trace(run, result, str(p))
+        cv = run_instrument(run).control_variable
         meta = dict(run.metadata or {})
-        spans = run_spans(run.events(), meta,
-                          float(rec.meta.get("t0_s", 0.0)), rec.duration_s)
+        spans = run_spans(run.events(), meta, float(result.recording.meta.get("t0_s", 0.0)),
+                          result.recording.duration_s)
         tail = [a for name, a, _ in spans if name == "fail-safe tail"]
-        quality = regulation_quality(rec, result, true, tail[0] if tail else math.inf)
-        return RunAnalysis(p, label or p.stem, meta, run.status, float(run.duration_s), rec, result,
-                           quality, spans)
+        quality = regulation_quality(trace, result, true, tail[0] if tail else math.inf, cv)
+        return RunAnalysis(p, label or p.stem, meta, run.status, float(run.duration_s), trace, result,
+                           quality, spans, cv)
     except ArtmouthError as e:
         raise _run_error(p, e) from None
 
 
-def _open(p: Path):
-    from artmouth.io import open_run
+def _open(p: Path) -> RecordedRun:
+    from artmouth.io.acoustic_input import open_mcap
 
-    if not p.exists():
-        raise InputFileError(f"{p}: run file not found")
-    if p.is_dir():
-        raise InputFileError(f"{p}: is a directory, not a run file")
     try:
-        return open_run(p)
+        return open_mcap(p)
     except ArtmouthError as e:
         raise _run_error(p, e) from None
-    except (OSError, ValueError) as e:
-        raise InputFileError(f"{p}: cannot read the run ({e})") from None
 
 
 def precheck(paths, allow_mixed: bool = False) -> None:
     """Cheap checks of several runs before any analysis (metadata and channel counts
     only): each file is a readable run with acoustic data; the fingerings agree unless
     ``allow_mixed``."""
+    from artmouth.io.acoustic_input import close_run
+
     first = None
     for p in map(Path, paths):
         run = _open(p)
@@ -273,9 +331,7 @@ def precheck(paths, allow_mixed: bool = False) -> None:
                                      "acoustic pressure or with a silent instrument); a report needs it")
             fingering = (run.metadata.get("instrument") or {}).get("fingering")
         finally:
-            close = getattr(run, "close", None)
-            if callable(close):
-                close()
+            close_run(run)
         if first is None:
             first = (p, fingering)
         elif str(fingering) != str(first[1]) and not allow_mixed:

@@ -9,7 +9,7 @@ bounded memory (a v5 MATLAB file and a CSV are held whole). A separate pressure 
 ``t_log = offset_s + t_sound * (1 + drift_ppm * 1e-6)`` and resampled (linear interpolation) at its
 own rate onto the sound's clock; only the span both cover is analysed. :func:`analyze_path` feeds
 :class:`artmouth.acoustics.stream.StreamAnalyzer` (an MCAP run goes to
-:func:`artmouth.io.acoustic_input.stream_mcap`), :func:`align` measures the offset and drift (the alignment aid).
+:func:`artmouth.io.acoustic_input.analyse_mcap`), :func:`align` measures the offset and drift (the alignment aid).
 
 Lives in the I/O layer (unit ``sources``): it reads files (libsndfile, npTDMS, h5py) and dispatches to the MCAP reader,
 neither of which the acoustics (computation, a lower layer) may import.
@@ -26,6 +26,7 @@ import numpy as np
 
 from artmouth.acoustics.calibration import CALIBRATED, UNCALIBRATED
 from artmouth.acoustics.channel_checks import ChannelChecks
+from artmouth.acoustics.control_variable import resolve_instrument
 from artmouth.errors import ArtmouthError, InputFileError, ParameterError
 
 from .channel_files import ChannelFile, open_channels
@@ -298,26 +299,25 @@ def analyze_path(path: str | Path, settings=None, *, acoustic: str | int = 0, mo
                  stats: dict | None = None):
     """The analysis of any recording, streamed (:class:`artmouth.acoustics.stream.StreamAnalyzer`; without a
     mouth pressure acoustic-only, without W no theta); an MCAP
-    run through :func:`artmouth.io.acoustic_input.stream_mcap` (its channels, calibration and instrument are its own).
+    run through :func:`artmouth.io.acoustic_input.analyse_mcap` (its channels, calibration and instrument are its own).
     ``stats`` (a dict) receives how the file was read: ``blocks``, ``block_samples`` (the largest)."""
-    from artmouth.acoustics.readers import note_frequency
     from artmouth.acoustics.stream import StreamAnalyzer
 
     warn = on_warning or (lambda m: None)
     p = Path(path)
     if p.suffix.lower() == ".mcap":
-        from artmouth.io.acoustic_input import stream_mcap
+        from artmouth.io.acoustic_input import analyse_mcap
 
-        return stream_mcap(p, settings, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho_kg_m3, fingering=fingering,
-                           mode_frequencies_hz=mode_frequencies_hz)
-    if f1_hz is None and fingering is not None:
-        f1_hz = note_frequency(fingering)
+        return analyse_mcap(p, settings, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho_kg_m3, fingering=fingering,
+                            mode_frequencies_hz=mode_frequencies_hz)
     with SoundSource(p, acoustic, mouth, pressure_log, rate_hz, calibration, block_s, warn) as src:
-        if f1_hz is None:
+        inst = resolve_instrument(None, f1_hz=f1_hz, W_m=W_m, rho_kg_m3=rho_kg_m3, fingering=fingering,
+                                  mode_frequencies_hz=mode_frequencies_hz)
+        if inst.f1_hz is None:
             raise ArtmouthError(f"missing f1 for {p.name}: give the first pipe-mode frequency "
                                 "in Hz (--f1) or a fingering (--fingering)")
         meta = {**src.meta(), **({"fingering": fingering} if fingering else {})}
-        sa = StreamAnalyzer(src.fs, src.fs_m, f1_hz, W_m, rho_kg_m3, mode_frequencies_hz, settings,
+        sa = StreamAnalyzer(src.fs, src.fs_m, inst.f1_hz, inst.W_m, rho_kg_m3, inst.mode_frequencies_hz, settings,
                             live=False, source=str(p), meta=meta)
         largest = 0
         for ac, pm in src.blocks():

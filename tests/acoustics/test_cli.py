@@ -113,7 +113,7 @@ def test_bad_inputs_one_line(wav, tmp_path):
 
 def test_analyze_the_wav_that_export_writes_with_the_runs_mouth_pressure(tmp_path):
     """`export --to wav` holds the acoustic pressure only: --pm-from takes the mouth pressure from the run."""
-    from artmouth.io.acoustic_input import load_any, recording_with_mouth_from_run
+    from artmouth.io.acoustic_input import open_mcap, recording_from_run, recording_with_mouth_from_run
     from artmouth.protocol.loader import load_protocol_text
     from artmouth.runner import run_protocol
 
@@ -125,7 +125,7 @@ def test_analyze_the_wav_that_export_writes_with_the_runs_mouth_pressure(tmp_pat
     r = CliRunner().invoke(main, ["export", str(run), "--to", "wav", "--wav-format", "float32", "-o", str(wav)])
     assert r.exit_code == 0, r.output
     rec = recording_with_mouth_from_run(wav, run)
-    ref = load_any(run)
+    ref = recording_from_run(open_mcap(run), source=str(run))
     assert rec.f1_hz == ref.f1_hz and rec.W_m == ref.W_m and rec.acoustic_rate_hz == pytest.approx(ref.acoustic_rate_hz)
     np.testing.assert_allclose(rec.acoustic_pa[: ref.acoustic_pa.size], ref.acoustic_pa, rtol=0, atol=0)
     r = CliRunner().invoke(main, ["analyze", str(wav), "--pm-from", str(run), "--json", "-"])

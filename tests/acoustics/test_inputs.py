@@ -134,6 +134,11 @@ class FakeRun:
     def acoustic(self, start_s=None, end_s=None):
         return self._ac
 
+    def acoustic_arrays(self, start_s=None, end_s=None):
+        t = self._ac["t_s"].to_numpy()
+        keep = (t >= (start_s if start_s is not None else -np.inf)) & (t < (end_s if end_s is not None else np.inf))
+        return {k: self._ac[k].to_numpy()[keep] for k in self._ac.columns}
+
     def control(self, start_s=None, end_s=None):
         return self._ct
 
@@ -162,10 +167,12 @@ def test_mcap_path_goes_through_open_run(tmp_path, monkeypatch):
     monkeypatch.setattr(artmouth.io, "open_run", open_run)
     p = tmp_path / "run.mcap"
     p.write_bytes(b"\x89MCAP0\r\n")
-    from artmouth.io.acoustic_input import load_any
+    from artmouth.io.acoustic_input import acoustic_segment, open_mcap, recording_from_run
 
-    rec = load_any(p, W_m=5e-3)
-    assert rec.W_m == 5e-3 and rec.f1_hz == 392.0 and runs[0].closed
+    rec = recording_from_run(open_mcap(p), W_m=5e-3)
+    assert rec.W_m == 5e-3 and rec.f1_hz == 392.0
+    seg = acoustic_segment(p, 0.0, 0.01, 10_000.0, 0.0)  # 100 samples read through the same opener
+    assert len(seg) == 100 and runs[1].closed
 
 
 def test_fake_run_without_instrument_or_columns():

@@ -114,10 +114,10 @@ def ramp_g4(tmp_path_factory):
 
 
 def test_real_ramp_g4_streamed_identical(ramp_g4, tmp_path):
-    from artmouth.io.acoustic_input import analyze_any, load_any
+    from artmouth.io.acoustic_input import analyse_mcap, open_mcap, recording_from_run
 
-    whole = analyze(load_any(ramp_g4))
-    streamed = analyze_any(ramp_g4)
+    whole = analyze(recording_from_run(open_mcap(ramp_g4), source=str(ramp_g4)))
+    streamed = analyse_mcap(ramp_g4)
     _assert_same(whole, streamed)
     h = {(x.from_regime, x.to_regime): x for x in streamed.hysteresis}
     assert h[(1, 2)].width > 0  # the chamfered recorder's hysteresis is there
@@ -158,10 +158,10 @@ LIVE_LAG_S = 0.5  #: the live view's causal lag bound (issue 28, item 9)
 def test_live_register_changes_equal_the_offline_ones_within_the_lag(ramp_g4):
     """The live view's estimator is the offline one (the playing-frequency register): on the shipped
     ramp, every change between pipe modes it reports is an offline one, no later than the lag."""
-    from artmouth.io.acoustic_input import analyze_any, load_any
+    from artmouth.io.acoustic_input import analyse_mcap, open_mcap, recording_from_run
 
-    offline = [c for c in analyze_any(ramp_g4).register_changes if c.from_regime and c.to_regime]
-    rec = load_any(ramp_g4)
+    offline = [c for c in analyse_mcap(ramp_g4).register_changes if c.from_regime and c.to_regime]
+    rec = recording_from_run(open_mcap(ramp_g4))
     sa = StreamAnalyzer(rec.acoustic_rate_hz, rec.mouth_rate_hz, rec.f1_hz, rec.W_m, rec.rho_kg_m3,
                         keep_result=False)
     n_ac, n_pm = int(0.05 * rec.acoustic_rate_hz), int(0.05 * rec.mouth_rate_hz)

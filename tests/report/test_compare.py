@@ -66,12 +66,18 @@ def test_onset_pressure_difference_is_the_regulation_offset(cmp):
 
 
 def test_threshold_uncertainty_combines_resolution_and_scatter():
-    t = _threshold("up", [10.0, 10.2], [0.1, 0.1], [200.0, 204.0])
+    from artmouth.acoustics.control_variable import JetVelocityRatio, PressureRatio
+
+    t = _threshold("up", [10.0, 10.2], [0.1, 0.1], [200.0, 204.0], JetVelocityRatio(400.0, 4.5e-3, 1.2))
     own = 0.1 / math.sqrt(2)
     scatter = np.std([10.0, 10.2], ddof=1) / math.sqrt(2)
     assert t.theta == pytest.approx(10.1)
     assert t.theta_uncertainty == pytest.approx(math.hypot(own, scatter))
     assert t.pressure_pa == pytest.approx(202.0) and t.n == 2
+    # theta ~ sqrt(Pm): u(Pm) = 2 Pm u(theta) / theta; a reed's gamma ~ Pm: u(Pm) = Pm u(gamma) / gamma
+    assert t.pressure_uncertainty_pa == 2 * 202.0 * t.theta_uncertainty / 10.1
+    g = _threshold("up", [10.0, 10.2], [0.1, 0.1], [200.0, 204.0], PressureRatio(20.0))
+    assert g.pressure_uncertainty_pa == pytest.approx(202.0 * t.theta_uncertainty / 10.1, rel=1e-15)
 
 
 def test_two_cycles_give_two_sweeps_per_threshold(tmp_path):
@@ -121,12 +127,13 @@ def test_same_stem_labels_made_unique(synthetic_pair, tmp_path):
 
 
 def test_precheck_before_any_analysis(synthetic_pair, synthetic_eb, silent_run, monkeypatch):
+    import artmouth.io.acoustic_input as front
     from artmouth.report import loaded_run as runs_mod
 
     def no_analysis(*a, **k):
         raise AssertionError("precheck must not analyse")
 
-    monkeypatch.setattr(runs_mod, "analyze", no_analysis)
+    monkeypatch.setattr(front, "stream_run", no_analysis)
     runs_mod.precheck(list(synthetic_pair))
     with pytest.raises(ArtmouthError, match=r"eb\.mcap: fingering Eb5 differs"):
         runs_mod.precheck([synthetic_pair[0], synthetic_eb])
