@@ -33,9 +33,17 @@ from .recording import run_air
 class ControlVariable(Protocol):
     """A dimensionless control variable of the mouth pressure (see the module docstring)."""
 
-    name: str  #: what it is, in words
-    symbol: str  #: how the reports write it (``theta``, ``gamma``)
-    unit: str  #: its unit ("" when dimensionless)
+    @property
+    def name(self) -> str:
+        """What it is, in words."""
+
+    @property
+    def symbol(self) -> str:
+        """How the reports write it (``theta``, ``gamma``)."""
+
+    @property
+    def unit(self) -> str:
+        """Its unit ("" when dimensionless)."""
 
     def value(self, pm_pa):
         """The variable at mouth pressure(s) ``pm_pa`` (Pa); array in, array out."""
@@ -157,5 +165,5 @@ def resolve_instrument(metadata: dict | None = None, *, f1_hz: float | None = No
     return ResolvedInstrument(f1_hz, W_m, rho, environment, mode_frequencies_hz, fingering, labels)
 
 
-__all__ = ["ControlVariable", "JetVelocityRatio", "PressureRatio", "ResolvedInstrument", "pressure_uncertainty", "resolve_instrument",
-           "scatter"]
+__all__ = ["ControlVariable", "JetVelocityRatio", "PressureRatio", "ResolvedInstrument", "pressure_uncertainty",
+           "resolve_instrument", "scatter"]

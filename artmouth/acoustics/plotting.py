@@ -7,6 +7,7 @@ every function accepts ``ax=`` and returns the axes it drew on.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from matplotlib.artist import Artist
@@ -18,7 +19,6 @@ from artmouth.errors import InputFileError
 
 from .analysis import AnalysisResult, level_reference
 from .calibration import UNCALIBRATED
-from .recording import Recording
 from .stft import P_REF_PA
 
 #: Minimum width of a saved figure (px).
@@ -133,6 +133,16 @@ def transition_labels(result: AnalysisResult, direction: str, spans=()) -> list[
             text += f" ({where})"
         marks.append((float(tr.theta), text, out))
     return sorted(marks, key=lambda m: m[0])
+
+
+class PressureSignal(Protocol):
+    """What :func:`plot_pressure` draws: a mouth pressure with its target (a :class:`.Recording`, a
+    streamed one, or a report's full-rate trace)."""
+
+    @property
+    def target_pa(self) -> np.ndarray | None: ...
+
+    def pressure(self) -> tuple[np.ndarray, float]: ...
 
 
 class LabelLayout(Artist):
@@ -395,11 +405,11 @@ def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20
     return ax
 
 
-def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None, spec=None,
-                       pressure=None):
+def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None,
+                       spec=None, pressure=None):
     """Fig. 20 with the blowing: :func:`plot_spectrogram` (of ``spec`` when given) on ``axes[0]`` over
-    :func:`plot_blowing` (of ``pressure`` when given) on ``axes[1]``, sharing the time axis (a new 9 x 7 in figure titled ``title``,
-    default :func:`run_title`, when ``axes`` is None); returns the two axes."""
+    :func:`plot_blowing` (of ``pressure`` when given) on ``axes[1]``, sharing the time axis (a new 9 x 7
+    in figure titled ``title``, default :func:`run_title`, when ``axes`` is None); returns the two axes."""
     if axes is None:
         fig = Figure(figsize=(9.0, 7.0), layout="constrained")
         axes = list(fig.subplots(2, 1, sharex=True, height_ratios=(3, 1)))
@@ -410,7 +420,7 @@ def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str |
     return axes
 
 
-def plot_pressure(recording: Recording, ax=None, max_points: int = 20_000):
+def plot_pressure(recording: PressureSignal, ax=None, max_points: int = 20_000):
     """Target and measured mouth pressure (Pa) against time."""
     ax = _axes(ax)
     pm, pm_rate = recording.pressure()

@@ -167,11 +167,13 @@ def load_recording(path: str | Path, *, acoustic_channel: int = 0, mouth_channel
                    f1_hz: float | None = None, W_m: float | None = None,
                    rho_kg_m3: float | None = None, fingering: str | None = None,
                    mode_frequencies_hz: tuple[float, ...] | None = None) -> Recording:
-    """Read a WAV or CSV recording into a Recording (an MCAP run: :func:`artmouth.io.acoustic_input.recording_from_run`)."""
+    """Read a WAV or CSV recording into a Recording (an MCAP run:
+    :func:`artmouth.io.acoustic_input.recording_from_run`)."""
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".mcap":
-        raise InputFileError(f"{p}: an MCAP run is read through artmouth.io.acoustic_input.open_mcap (artmouth analyze does)")
+        raise InputFileError(f"{p}: an MCAP run is read through artmouth.io.acoustic_input.open_mcap "
+                             "(artmouth analyze does)")
     if suffix == ".wav":
         rate, data = read_wav(p)
         names = [f"channel {i}" for i in range(data.shape[1])]

@@ -180,7 +180,7 @@ def _run(spec: dict, attempt: Path, mcap: Path, t0: float) -> dict:
         analysed = load_run(attempt, label=label)
     else:
         try:
-            analysed = analyse_run(result.memory, Path(label), label=label)
+            analysed = analyse_run(cast("MemoryRun", result.memory), Path(label), label=label)
         finally:
             cast("MemoryRun", result.memory).close()  # record="memory": the run is in memory
     qs = quantities(analysed, spec["analyses"])

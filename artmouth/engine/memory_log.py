@@ -44,14 +44,20 @@ class _Channel:
         if rate > 0 and self.names and len(arrays[self.names[0]]):
             self.blocks.append((first, rate, {k: np.asarray(arrays[k], np.float32) for k in self.names}))
 
-    def arrays(self, names: tuple[str, ...]) -> dict[str, np.ndarray]:
-        if not self.blocks:
+    def arrays(self, names: tuple[str, ...], start_s: float | None = None,
+               end_s: float | None = None) -> dict[str, np.ndarray]:
+        """The blocks' samples with ``start_s <= t_s < end_s`` (either bound None: open); only the blocks
+        that overlap the window are concatenated, so reading a long run window by window stays linear."""
+        blocks = [b for b in self.blocks
+                  if (end_s is None or b[0] / b[1] < end_s)
+                  and (start_s is None or (b[0] + len(b[2][self.names[0]])) / b[1] >= start_s)]
+        if not blocks:
             return {"t_s": np.empty(0), **{k: np.empty(0, np.float32) for k in names}}
-        firsts = np.array([b[0] for b in self.blocks], np.int64)
-        rates = np.array([b[1] for b in self.blocks])
-        counts = np.array([len(b[2][self.names[0]]) for b in self.blocks], np.int64)
-        return {"t_s": block_times(firsts, rates, counts),
-                **{k: np.concatenate([b[2][k] for b in self.blocks]) for k in names}}
+        firsts = np.array([b[0] for b in blocks], np.int64)
+        rates = np.array([b[1] for b in blocks])
+        counts = np.array([len(b[2][self.names[0]]) for b in blocks], np.int64)
+        return _window({"t_s": block_times(firsts, rates, counts),
+                        **{k: np.concatenate([b[2][k] for b in blocks]) for k in names}}, start_s, end_s)
 
 
 class MemoryRun(RecordedRun):
@@ -92,7 +98,7 @@ class MemoryRun(RecordedRun):
         missing = [k for k in names if k not in self._control.names]
         if missing:
             raise KeyError(f"not kept in memory: {missing} (kept: {list(self._control.names)})")
-        return _window(self._control.arrays(names), start_s, end_s)
+        return self._control.arrays(names, start_s, end_s)
 
     def control(self, start_s: float | None = None, end_s: float | None = None,
                 signals: Iterable[str] | None = None) -> pd.DataFrame:
@@ -101,7 +107,7 @@ class MemoryRun(RecordedRun):
         return pd.DataFrame(self.control_arrays(start_s, end_s, signals), copy=False)
 
     def acoustic_arrays(self, start_s: float | None = None, end_s: float | None = None) -> dict[str, np.ndarray]:
-        return _window(self._acoustic.arrays(self._acoustic.names), start_s, end_s)
+        return self._acoustic.arrays(self._acoustic.names, start_s, end_s)
 
     def acoustic(self, start_s: float | None = None, end_s: float | None = None) -> pd.DataFrame:
         import pandas as pd

@@ -1,4 +1,4 @@
-"""The front door of an artmouth MCAP run (:func:`artmouth.io.open_run`, or a run kept in memory): opened once, analysed streamed.
+"""The front door of an artmouth MCAP run (or of one kept in memory): opened once, analysed streamed.
 
 :func:`open_mcap` opens a run file (every command and report that reads a run opens it here);
 :func:`stream_run` analyses an open :class:`artmouth.io.recorded.RecordedRun` (a file's or a memory
@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from pathlib import Path
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -25,6 +25,9 @@ from artmouth.acoustics.control_variable import ResolvedInstrument, resolve_inst
 from artmouth.acoustics.recording import Recording
 from artmouth.errors import ArtmouthError, InputFileError
 from artmouth.io.recorded import RecordedRun
+
+if TYPE_CHECKING:
+    from artmouth.io.reader import Run
 
 ACOUSTIC_TOPIC, CONTROL_TOPIC = "/acoustic", "/control"  #: the run file's topics
 
@@ -60,7 +63,7 @@ def run_modulation_hz(meta: dict) -> list[float]:
     return []
 
 
-def open_mcap(path: str | Path) -> RecordedRun:
+def open_mcap(path: str | Path) -> Run:
     """Open an artmouth MCAP run for reading: the one opener of a run file. Errors name the file
     (missing, a directory, unreadable); close the run when done."""
     p = Path(path)

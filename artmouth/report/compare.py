@@ -140,7 +140,7 @@ def pair_summaries(result, spans=(), control_variable: ControlVariable | None = 
     uncertainty budgets) from :func:`used_transitions`, regime changes (both regimes sounding) first;
     pressures' uncertainties through ``control_variable`` (default: the analysis' theta)."""
     rec = result.recording
-    cv = control_variable or JetVelocityRatio(rec.f1_hz, rec.W_m or math.nan, rec.rho_kg_m3)
+    cv: ControlVariable = control_variable or JetVelocityRatio(rec.f1_hz, rec.W_m or math.nan, rec.rho_kg_m3)
     budgets = {(b.pair, b.quantity): b.to_dict() for b in getattr(result, "budgets", [])}
     out = []
     for (lo, hi), g in group_transitions(used_transitions(result, spans)).items():

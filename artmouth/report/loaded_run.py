@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from artmouth.acoustics.control_variable import ControlVariable, scatter
 from artmouth.acoustics.recording import PressureChannel
 from artmouth.errors import ArtmouthError, InputFileError
 from artmouth.io.recorded import RecordedRun
+
+if TYPE_CHECKING:
+    from artmouth.io.reader import Run
 
 #: Half-width (s) of the window around a transition where the local tracking error is taken.
 TRANSITION_WINDOW_S = 0.5
@@ -275,6 +279,8 @@ def _pressure_trace(run: RecordedRun, result: AnalysisResult, source: str) -> tu
     pm = cut("pm_measured_pa")
     if pm is None:
         raise InputFileError(f"{source}: control data has no column 'pm_measured_pa'")
+    if rec.mouth_rate_hz is None:
+        raise InputFileError(f"{source}: the run has no mouth pressure")
     trace = PressureTrace(pm, float(rec.mouth_rate_hz), cut("target_pa"), float(rec.f1_hz), rec.W_m, source)
     return trace, cut("pm_true_pa")
 
@@ -306,7 +312,7 @@ def analyse_run(run: RecordedRun, path: Path, settings: AnalysisSettings | None 
         raise _run_error(p, e) from None
 
 
-def _open(p: Path) -> RecordedRun:
+def _open(p: Path) -> Run:
     from artmouth.io.acoustic_input import open_mcap
 
     try:

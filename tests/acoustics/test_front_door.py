@@ -245,3 +245,143 @@ def test_several_notes_from_the_command_line(tmp_path):
     assert [n["register_reference"] for n in json.loads(res.stdout)["notes"]] == ["fingering", "fingering"]
     track.write_text("t_start_s,t_stop_s,fingering\n0,3.2,X4\n")
     _one_line_error(_run(p, "--f1", "392", "--fingerings", track), "--fingerings", "X4")
+
+
+# ---------------------------------------------------------------------- one front door for runs, too
+
+SHORT_RUN = ("version: 1\ninstrument: {model: recorder, fingering: G4, geometry: chamfered}\n"
+             "trajectory:\n  - {type: ramp, from_pa: 10, to_pa: 300, duration_s: 2.0}\n"
+             "safety: {max_pressure_pa: 1000, max_rate_pa_s: 1000}\n")
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    from artmouth.protocol.loader import load_protocol_text
+    from artmouth.runner import run_protocol
+
+    return run_protocol(load_protocol_text(SHORT_RUN, "short"), output=tmp_path_factory.mktemp("fd") / "r.mcap").output
+
+
+def test_analyze_and_the_reports_open_a_run_through_the_same_front_door(short_run, monkeypatch):
+    """`artmouth analyze RUN.mcap` and a report's load_run open the file with io.acoustic_input.open_mcap and
+    analyse it with io.acoustic_input.stream_run, the same two functions (spied on), with the same numbers."""
+    import artmouth.io.acoustic_input as front
+    from artmouth.report.loaded_run import load_run
+
+    calls: list[tuple[str, object]] = []
+    opener, analyser = front.open_mcap, front.stream_run
+
+    def open_spy(path):
+        calls.append(("open", str(path)))
+        return opener(path)
+
+    def stream_spy(run, *a, **k):
+        calls.append(("stream", type(run).__name__))
+        return analyser(run, *a, **k)
+
+    monkeypatch.setattr(front, "open_mcap", open_spy)
+    monkeypatch.setattr(front, "stream_run", stream_spy)
+    res = _run(short_run, "--json", "-")
+    assert res.exit_code == 0, res.output
+    by_analyze, calls[:] = list(calls), []
+    report = load_run(short_run)
+    by_report = list(calls)
+    assert by_analyze == by_report == [("open", str(short_run)), ("stream", "Run")]
+    d = json.loads(res.stdout)
+    assert d["transitions"] == report.result.to_dict()["transitions"]
+    assert report.control_variable is not None and report.control_variable.symbol == "theta"
+
+
+def test_the_other_run_readers_are_gone():
+    """The whole-array readers the reports and analyze once had (and the private openers) are deleted: no
+    definition, import or use of them in the package, the benches, the tools or the tests."""
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    gone = {"load_mcap", "load_any", "analyze_any", "stream_mcap"}
+    hits = []
+    for folder in ("artmouth", "bench", "tools", "tests"):
+        for p in (root / folder).rglob("*.py"):
+            if p.resolve() == Path(__file__).resolve():
+                continue
+            for node in ast.walk(ast.parse(p.read_text(encoding="utf-8"))):
+                name = (node.name if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) else
+                        node.id if isinstance(node, ast.Name) else
+                        node.attr if isinstance(node, ast.Attribute) else None)
+                names = [a.name for a in node.names] if isinstance(node, ast.ImportFrom) else [name]
+                hits += [f"{p.relative_to(root)}:{node.lineno}: {n}" for n in names if n in gone]
+    assert not hits, hits
+    import artmouth.io.acoustic_input as front
+    import artmouth.report.loaded_run as loaded
+
+    assert not any(hasattr(front, n) for n in gone) and not hasattr(front, "_open")
+    assert loaded._open.__code__.co_names.count("open_mcap") == 1  # the report's opener is the front door's
+
+
+def _log_slope(cv, k, pm_pa, h=1e-6):
+    """d ln value / d ln k of a control variable at ``pm_pa``, numerically (central difference)."""
+    x0 = {"pm_pa": pm_pa, **cv.inputs()}
+
+    def f(x):
+        args = {**x0, k: x}
+        pm = args.pop("pm_pa")
+        return float(type(cv)(**args).value(pm))
+
+    return (np.log(f(x0[k] * (1 + h))) - np.log(f(x0[k] * (1 - h)))) / (np.log(1 + h) - np.log(1 - h))
+
+
+def test_control_variables_known_answers():
+    """theta = sqrt(2 Pm / rho) / (f1 W) and gamma = Pm / pM at known points; their inverses; the stated
+    logarithmic sensitivities equal the numerical ones."""
+    from artmouth.acoustics.control_variable import (
+        ControlVariable,
+        JetVelocityRatio,
+        PressureRatio,
+        pressure_uncertainty,
+        scatter,
+    )
+
+    th = JetVelocityRatio(400.0, 4.5e-3, 1.2)
+    # Pm = 240 Pa: Uj = sqrt(400) = 20 m/s, theta = 20 / (400 * 4.5e-3) = 11.111
+    assert float(th.value(240.0)) == pytest.approx(20.0 / 1.8, rel=1e-15)
+    assert float(th.pressure_for(20.0 / 1.8)) == pytest.approx(240.0, rel=1e-12)
+    assert float(th.value(-5.0)) == 0.0  # a suction gives no jet
+    gm = PressureRatio(2000.0)
+    assert float(gm.value(500.0)) == 0.25 and float(gm.pressure_for(0.25)) == 500.0
+    for cv in (th, gm):
+        assert isinstance(cv, ControlVariable) and cv.unit == "" and cv.name
+        for k, s in cv.sensitivities().items():
+            assert _log_slope(cv, k, 240.0) == pytest.approx(s, abs=1e-6), (cv.symbol, k)
+    assert th.symbol == "theta" and gm.symbol == "gamma"
+    # a 2 Pa error at 240 Pa scatters theta by theta * 2 / (2 * 240), gamma by gamma * 2 / 240
+    assert scatter(th, 11.0, 240.0, 2.0) == pytest.approx(11.0 / 240.0, rel=1e-15)
+    assert scatter(gm, 0.12, 240.0, 2.0) == pytest.approx(0.12 * 2.0 / 240.0, rel=1e-15)
+    assert pressure_uncertainty(th, 10.0, 0.1, 200.0) == pytest.approx(4.0, rel=1e-15)
+    assert np.isnan(pressure_uncertainty(th, 0.0, 0.1, 200.0))
+
+
+def test_the_resolver_decides_f1_w_and_rho_once():
+    """Given values beat the metadata, the metadata beats the fingering's note; without W no control
+    variable; the live view's instrument is the offline one (same rho from the logged environment)."""
+    from artmouth.acoustics.control_variable import resolve_instrument
+    from artmouth.acoustics.readers import note_frequency
+    from artmouth.engine.analysis_subscriber import _instrument
+
+    env = {"temperature_c": 30.0, "relative_humidity": 0.5, "pressure_pa": 95_000.0, "source": "measured"}
+    meta = {"instrument": {"f1_hz": 403.7, "W_m": 4.5e-3, "fingering": "G4", "geometry": "chamfered",
+                           "mode_frequencies_hz": [403.7, 810.0], "rho_kg_m3": 1.2}, "environment": env}
+    r = resolve_instrument(meta)
+    assert (r.f1_hz, r.W_m, r.mode_frequencies_hz, r.fingering) == (403.7, 4.5e-3, (403.7, 810.0), "G4")
+    assert r.labels == {"fingering": "G4", "geometry": "chamfered"}
+    assert r.rho_kg_m3 < 1.12 and r.environment["density_from"].startswith("environment")  # warm, thin air
+    cv = r.control_variable
+    assert cv is not None and cv.inputs() == {"f1_hz": 403.7, "W_m": 4.5e-3, "rho_kg_m3": r.rho_kg_m3}
+    assert resolve_instrument(meta, f1_hz=390.0, W_m=5e-3, rho_kg_m3=1.3).control_variable.inputs() == \
+        {"f1_hz": 390.0, "W_m": 5e-3, "rho_kg_m3": 1.3}
+    bare = resolve_instrument({"instrument": {"fingering": "G4"}})
+    assert bare.f1_hz == note_frequency("G4") and bare.W_m is None and bare.control_variable is None
+    assert resolve_instrument(None).f1_hz is None and resolve_instrument(None).control_variable is None
+    live = _instrument(meta)
+    assert live == {"f1_hz": 403.7, "W_m": 4.5e-3, "rho_kg_m3": r.rho_kg_m3, "mode_frequencies_hz": (403.7, 810.0)}
+    assert _instrument({"instrument": {"fingering": "G4"}}) is None  # no W: the live view stays off
