@@ -7,6 +7,7 @@ every function accepts ``ax=`` and returns the axes it drew on.
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 from matplotlib.artist import Artist
@@ -18,7 +19,6 @@ from artmouth.errors import InputFileError
 
 from .analysis import AnalysisResult, level_reference
 from .calibration import UNCALIBRATED
-from .recording import Recording
 from .stft import P_REF_PA
 
 #: Minimum width of a saved figure (px).
@@ -133,6 +133,16 @@ def transition_labels(result: AnalysisResult, direction: str, spans=()) -> list[
             text += f" ({where})"
         marks.append((float(tr.theta), text, out))
     return sorted(marks, key=lambda m: m[0])
+
+
+class PressureSignal(Protocol):
+    """What :func:`plot_pressure` draws: a mouth pressure with its target (a :class:`.Recording`, a
+    streamed one, or a report's full-rate trace)."""
+
+    @property
+    def target_pa(self) -> np.ndarray | None: ...
+
+    def pressure(self) -> tuple[np.ndarray, float]: ...
 
 
 class LabelLayout(Artist):
@@ -369,17 +379,18 @@ def _mark_spans(ax, spans=()) -> None:
         ax.axvspan(a, b, color=EXCLUDED_COLOUR, alpha=0.35, lw=0, zorder=2.5, gid="excluded-span")
 
 
-def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20_000):
-    """Mouth pressure Pm (Pa, left axis, black) and theta (right axis, red) against time, ``spans``
-    shaded, regime changes dashed: the blowing under a spectrogram (shares its time axis when
-    ``ax`` does). Without a mouth pressure, a note saying so."""
+def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20_000, pressure=None):
+    """Mouth pressure Pm (Pa, left axis, black; of ``pressure``, a recording at the full control rate,
+    when given, else the result's) and theta (right axis, red) against time, ``spans`` shaded, regime
+    changes dashed: the blowing under a spectrogram (shares its time axis when ``ax`` does). Without a
+    mouth pressure, a note saying so."""
     ax = _axes(ax, (9.0, 2.5))
     rec = result.recording
     ax.set_xlabel("time (s)")
     if not rec.has_pressure:
         ax.text(0.5, 0.5, "no mouth pressure recorded", transform=ax.transAxes, ha="center", va="center")
         return ax
-    pm, rate = rec.pressure()
+    pm, rate = (pressure or rec).pressure()
     step = max(1, len(pm) // max_points)
     ax.plot(np.arange(0, len(pm), step) / rate, pm[::step], lw=0.8, color="0.1", label="Pm")
     ax.set_ylabel("Pm (Pa)")
@@ -394,21 +405,22 @@ def plot_blowing(result: AnalysisResult, ax=None, spans=(), max_points: int = 20
     return ax
 
 
-def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None):
-    """Fig. 20 with the blowing: :func:`plot_spectrogram` on ``axes[0]`` over :func:`plot_blowing` on
-    ``axes[1]``, sharing the time axis (a new 9 x 7 in figure titled ``title``, default
-    :func:`run_title`, when ``axes`` is None); returns the two axes."""
+def spectrogram_panels(result: AnalysisResult, axes=None, spans=(), title: str | None = None,
+                       spec=None, pressure=None):
+    """Fig. 20 with the blowing: :func:`plot_spectrogram` (of ``spec`` when given) on ``axes[0]`` over
+    :func:`plot_blowing` (of ``pressure`` when given) on ``axes[1]``, sharing the time axis (a new 9 x 7
+    in figure titled ``title``, default :func:`run_title`, when ``axes`` is None); returns the two axes."""
     if axes is None:
         fig = Figure(figsize=(9.0, 7.0), layout="constrained")
         axes = list(fig.subplots(2, 1, sharex=True, height_ratios=(3, 1)))
         fig.suptitle(title if title is not None else run_title(result), fontsize=10)
-    plot_spectrogram(result, axes[0], spans=spans)
+    plot_spectrogram(result, axes[0], spans=spans, spec=spec)
     axes[0].set_xlabel("")
-    plot_blowing(result, axes[1], spans)
+    plot_blowing(result, axes[1], spans, pressure=pressure)
     return axes
 
 
-def plot_pressure(recording: Recording, ax=None, max_points: int = 20_000):
+def plot_pressure(recording: PressureSignal, ax=None, max_points: int = 20_000):
     """Target and measured mouth pressure (Pa) against time."""
     ax = _axes(ax)
     pm, pm_rate = recording.pressure()
