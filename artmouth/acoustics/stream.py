@@ -23,7 +23,7 @@ around a change. With ``keep_result=False`` nothing grows
 with the length of the stream (the live use during a run).
 
 Pure computation: arrays in, values out (no file, engine or I/O import here; the
-file readers are :func:`iter_wav_blocks` and :func:`artmouth.io.acoustic_input.stream_mcap`).
+file readers are :func:`iter_wav_blocks` and :func:`artmouth.io.acoustic_input.analyse_mcap`).
 """
 
 from __future__ import annotations
@@ -761,7 +761,7 @@ def analyze_file(path: str | Path, settings: AnalysisSettings | None = None, *,
     p = Path(path)
     suffix = p.suffix.lower()
     if suffix == ".mcap":
-        raise InputFileError(f"{p}: an MCAP run is analysed by artmouth.io.acoustic_input.analyze_any "
+        raise InputFileError(f"{p}: an MCAP run is analysed by artmouth.io.acoustic_input.analyse_mcap "
                              "(artmouth analyze does)")
     if suffix != ".wav":
         from .analysis import analyze
