@@ -144,8 +144,12 @@ class Run(RecordedRun):
         # the chunk indexes in file order, and their time spans as arrays: a window's chunks are found in
         # one numpy pass (a 1 h run has ~7000 chunks and is read in ~3000 windows)
         self._chunks = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
-        self._chunk_t0 = np.array([c.message_start_time for c in self._chunks], np.int64)
-        self._chunk_t1 = np.array([c.message_end_time for c in self._chunks], np.int64)
+        try:
+            self._chunk_t0 = np.array([c.message_start_time for c in self._chunks], np.int64)
+            self._chunk_t1 = np.array([c.message_end_time for c in self._chunks], np.int64)
+        except OverflowError:  # a chunk time past 2^63 ns (292 years): a damaged chunk index
+            raise InputFileError(f"{name}: corrupt MCAP file (a chunk index's time is past 2^63 ns); "
+                                 f"`artmouth recover {name} FIXED.mcap` rebuilds it from its data") from None
         # the last few decompressed chunks: successive windows and the two topics read side by side
         # share their chunks (bounded: CHUNK_CACHE chunks of ~1 MiB)
         self._chunk_cache: OrderedDict[int, bytes] = OrderedDict()
