@@ -43,7 +43,7 @@ METHOD = ("a property of the analysis method, shown by its known-answer tests (t
 LEFT_OUT: list[LeftOut] = [
     LeftOut("A Python toolkit for musical-acoustics", "30 25", SETTING),
     LeftOut("On a machine with Python 3.11", "3.11", REFERENCE),
-    LeftOut("The first command installs artmouth", "120 25 50 2", SETTING),
+    LeftOut("The first command installs artmouth", "120 25 50 2 1", SETTING),
     LeftOut("The first command installs artmouth", "27", REFERENCE),
     LeftOut("`analyze` prints the regime changes", "18 19 20", REFERENCE),
     LeftOut("`analyze` prints the regime changes", "4 1 -90 10 90 1.4", METHOD),
