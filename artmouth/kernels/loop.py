@@ -11,9 +11,9 @@ One call advances a block of control periods. Per period (dt = 1/25 kHz):
    reading); on a trip (or once the host commanded it) the fail-safe command
    (the amplifier's minimum current: closed at any supply pressure) is sent from
    that very period and the controller no longer runs; otherwise the controller
-   computes the command (:func:`artmouth.regulate.law.controller_step`); the
+   computes the command (:func:`artmouth.kernels.law.controller_step`); the
    flow-limit interlock caps it at the command whose steady flow holds the maximum
-   pressure (:func:`artmouth.plant.static_model.command_ceiling_v`);
+   pressure (:func:`artmouth.plant.flow_cap.command_ceiling_v`);
 3. the DAC quantises and clamps it, the amplifier turns it into a coil current
    (20 mA/V around 200 mA) clipped to 0..400 mA;
 4. the supply pressure P1 (with its optional sinusoidal and random drift) sets
