@@ -2,7 +2,7 @@
 
 Arrays in, data objects out: :func:`analyze` takes a :class:`Recording` and returns
 an :class:`AnalysisResult` (mode amplitudes, theta, frame regimes, transitions,
-hysteresis, whistle tones); :mod:`.plotting` draws them; :mod:`.cli` is the
+hysteresis, whistle tones); :mod:`.plotting` draws them; :mod:`artmouth.commands.analyze` is the
 ``artmouth analyze`` command.
 """
 

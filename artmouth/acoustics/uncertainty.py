@@ -34,7 +34,7 @@ The width's terms: statistical ones add in quadrature; W, rho and the sensor gai
 the width like theta (fully correlated between its two thresholds); the sensor offset and
 the rate biases enter as differences of the up and down terms.
 
-Run-to-run scatter (issue 29 item 2). Each budget's ``scatter`` says where its scatter comes
+Run-to-run scatter. Each budget's ``scatter`` says where its scatter comes
 from: the recording's repeated sweeps (n > 1: the sweep-to-sweep standard deviation, in the
 statistical term as sd / sqrt n), or several runs of one protocol (:func:`combine_runs`: the
 analyses of N runs, e.g. N seeds of a simulated protocol or a campaign's seeds, give the mean

@@ -1,4 +1,4 @@
-"""`artmouth calibrate`: fit at most three recorder-model parameters on a ramp run (issue 14 item 6)."""
+"""`artmouth calibrate`: fit at most three recorder-model parameters on a ramp run (few: the model predicts)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""`artmouth instrument ...`: tools on the instrument model itself (issue 31): ``branches``."""
+"""`artmouth instrument ...`: tools on the instrument model itself: ``branches``."""
 
 from __future__ import annotations
 

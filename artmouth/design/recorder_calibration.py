@@ -1,4 +1,4 @@
-"""Calibrate at most three recorder-model parameters on a measured ramp (issue 14 item 6).
+"""Calibrate at most three recorder-model parameters on a measured ramp (few: the model predicts).
 
 The model is driven by the run's own measured mouth pressure (so the run's regulation, good or bad,
 is part of the comparison), its sound goes through the same analysis as the run's
@@ -7,7 +7,7 @@ physical ranges from :mod:`artmouth.instruments.parameter_table` where they have
 model's 1 -> 2 thresholds going up and 2 -> 1 going down match the targets: by default the run's
 own, measured the same way. Everything else stays as the geometry file says.
 
-Statistics (issue 29 item 1). The objective is deterministic: every point is run with one noise
+Statistics (each fitted value has a standard error). The objective is deterministic: every point is run with one noise
 seed, :data:`OBJECTIVE_SEED` (never the truth run's own: a real recording has none), and each
 point once (:class:`ModelPoints` caches them, snapped to :data:`SNAP` of each interval). At the fit
 the model is re-run with :data:`SCATTER_SEEDS` more seeds: the thresholds' standard deviation there
@@ -39,7 +39,7 @@ from artmouth.acoustics.recording import Recording
 from artmouth.errors import ArtmouthError, ParameterError
 from artmouth.instruments.parameter_table import FIELDS_OF_MODEL, RANGES, numeric_fields
 
-MAX_FREE = 3  #: issue 14: at most three fitted parameters in the whole recorder model
+MAX_FREE = 3  #: at most three fitted parameters in the whole recorder model
 TARGETS = ("theta_up", "theta_down")
 #: A threshold the model does not show counts as this many times the whole theta span the model is
 #: driven over (a residual no shown threshold can reach), so that the search never prefers a model

@@ -32,7 +32,7 @@ re the fundamental; otherwise it is quasi-periodic, which the frame detector
 of :mod:`artmouth.acoustics` counts, and the alias test is unreliable there
 (pipe and alias lines are both combs of spacing f0; only their offsets differ).
 
-Criterion (issue 14, "steady regimes"): on periodic steady segments, aliases
+Criterion (steady regimes): on periodic steady segments, aliases
 and "other" lines at least 60 dB below the fundamental. Known limit: an alias
 within a pipe mode's combination band is taken for the pipe line.
 

@@ -1,4 +1,4 @@
-"""The jet's response from its linear stability, as a convective-time FIR (issue 14 item 4).
+"""The jet's response from its linear stability, as a convective-time FIR (no ad hoc filter shape).
 
 A perturbation of the transverse velocity v at the flue exit reaches the labium as the displacement
 eta(omega) = (h/Uj) v(omega) exp(-alpha_i W) exp(-j alpha_r W), alpha(St) the complex wavenumber of the Bickley jet's

@@ -1,4 +1,4 @@
-"""Linear stability of the recorder's jet: the spatial sinuous mode of the Bickley jet (issue 14 item 4).
+"""Linear stability of the recorder's jet: the spatial sinuous mode of the Bickley jet (physics, not an ad hoc filter).
 
 The jet leaving the flue is modelled in jet-drive models by the Bickley profile U(y) = Uj sech^2(y/b)
 (Verge et al. 1997; de la Cuadra 2005). Its inviscid perturbations obey Rayleigh's equation for the

@@ -1,11 +1,11 @@
-"""Every parameter of the recorder model: value, physical range, source, fitted or not (issue 14).
+"""Every parameter of the recorder model: value, physical range, source, fitted or not (at most three fitted).
 
 :data:`RANGES` documents each numeric field of :class:`~artmouth.instruments.recorder.Geometry` with the
 range a physical argument or a publication gives it, and what kind of quantity it is:
 
 - ``dimension``: a length or coefficient of the head that can be measured;
 - ``jet`` / ``labium``: a term of the jet-drive model with a published physical value;
-- ``ad hoc``: a filter shape that no publication motivates (issue 14 item 4 calls these defects);
+- ``ad hoc``: a filter shape that no publication motivates (a defect to remove);
 - ``normalisation``: a reference value with no physical content of its own (its range is None).
 
 :func:`parameter_table` lists every field of both shipped heads with its value, the range, whether it

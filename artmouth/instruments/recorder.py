@@ -245,7 +245,7 @@ MIN_ACOUSTIC_RATE_HZ = 40_000.0
 DEFAULT_ACOUSTIC_RATE_HZ = 50_000.0
 CONTROL_RATE_HZ = 25_000.0
 DEFAULT_OVERSAMPLING = 2    #: sub-steps of the loop per output sample (bench/bench_aliasing.py)
-#: the band-limited scheme (issue 14 item 1), the default: 2 sub-steps, centroid + B-spline source, decimation
+#: the band-limited scheme (alias-free sound), the default: 2 sub-steps, centroid + B-spline source, decimation
 #: FIR (>= 60 dB alias-free, docs/recorder-sound.md). ``FORMER_SCHEME`` is the aliasing one (comparisons only).
 BAND_LIMITED = {"oversampling": 2, "band_limited": True}
 FORMER_SCHEME = {"oversampling": 1, "band_limited": False}

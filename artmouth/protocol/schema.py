@@ -265,7 +265,7 @@ class Fault(_Strict):
     @field_validator("type", mode="before")
     @classmethod
     def _renamed(cls, value: Any) -> Any:
-        if value == "supply_drop":  # renamed in issue 27: a step may go either way; no silent alias
+        if value == "supply_drop":  # renamed supply_step: a step may go either way; no silent alias
             raise ValueError("supply_drop is now supply_step (a step of the supply to value bar, up or down, "
                              "within [0, the rig's highest supply])")
         return value

@@ -173,7 +173,7 @@ def armature_tf(rig: Plant) -> ct.TransferFunction:
 
 @dataclass(frozen=True)
 class Windway:
-    """The instrument's windway as a branch of the load (two-way coupling, issue 14 item 2).
+    """The instrument's windway as a branch of the load (two-way coupling: the instrument loads the mouth).
 
     Z(s) = ri + R_v s T_v / (1 + s T_v) + s L: the quasi-static resistance of the jet (eq. 17) in
     series with the inertance of the channel's air and the friction of its unsteady flow above the

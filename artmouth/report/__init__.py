@@ -1,9 +1,9 @@
-"""Reports (issue 6): comparison reports, single-run figures and the paper reproduction.
+"""Reports: comparison reports, single-run figures and the paper reproduction.
 
 :mod:`.loaded_run` loads a run with its analysis and regulation quality; :mod:`.compare`
 builds the comparison numbers; :mod:`.figures`, :mod:`.html` and :mod:`.pdf` draw and
 write them; :mod:`.reproduce` runs the paper's experiments and checks its claims;
-:mod:`.cli` holds the click objects ``report`` and ``reproduce``.
+:mod:`artmouth.commands.report` holds the click objects ``report`` and ``reproduce``.
 """
 
 from .compare import Comparison, compare

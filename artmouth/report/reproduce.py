@@ -59,10 +59,10 @@ WIDTH_REL_TOL = 0.25  #: hysteresis widths within 25 %
 WHISTLE_THETA = (2.5, 4.5)
 WHISTLE_MODE = {"chamfered": 1, "straight": 2}
 QUASI_PERIODIC_MAX = 0.01  #: combination-tone (bi-periodic) frames, fraction of sounding frames
-FITTED_GOAL = 3  #: issue 14: at most 3 fitted parameters in the whole recorder model
+FITTED_GOAL = 3  #: at most 3 fitted parameters in the whole recorder model
 RUNS = (("chamfered", "ramp_G4"), ("straight", "ramp_G4_straight"), ("Eb", "ramp_Eb"))
 #: The recorder heads of the shipped section V protocols (:data:`RUNS`; Eb blows the chamfered one): the
-#: predictive recorder (issue 14 items 3-6), a jet from the linear stability of its profile with Fletcher's
+#: predictive recorder (physical parameters, few fitted), a jet from the linear stability of its profile with Fletcher's
 #: receptivity, resonators computed from the bore, the two heads differing only in their chamfers
 #: (flue.chamfer_m); at most :data:`FITTED_GOAL` parameters fitted by ``artmouth calibrate`` on the chamfered
 #: G4 ramp's thresholds (the calibration record of its chamfered head).
@@ -104,7 +104,7 @@ class Reproduction:
     parameters: list[dict] = field(default_factory=list)
 
     def parameter_summary(self) -> dict:
-        """Fitted recorder parameters (issue 14's goal: at most :data:`FITTED_GOAL`; a value counts once,
+        """Fitted recorder parameters (the goal: at most :data:`FITTED_GOAL`; a value counts once,
         whichever heads share it), those outside their range, the ad hoc ones."""
         from artmouth.instruments.parameter_table import summary
 
@@ -709,7 +709,7 @@ def markdown_kinds(rows: list[ClaimRow], fitted: list[dict]) -> str:
 
 
 def markdown_parameters(res: Reproduction) -> str:
-    """Every recorder parameter: value, physical range, fitted, in range (issue 14's table)."""
+    """Every recorder parameter: value, physical range, fitted, in range."""
     if not res.parameters:
         return ""
     table, sm = res.parameters, res.parameter_summary()

@@ -48,6 +48,8 @@ COMMAND_RE = re.compile(r"(?:^[ \t]*|(?<=`)|(?<=\$ )|(?<=&& )|(?<=\| )|(?<=; ))a
                         r"(?: ([a-z][a-z0-9-]*))?", re.MULTILINE)
 #: packages that exist only in a built wheel (setup.py maps them onto top-level directories)
 WHEEL_ONLY = set(re.findall(r"\"(artmouth\.shipped_\w+)\"", (REPO / "setup.py").read_text()))
+#: a relative cross-reference in a docstring, ``:mod:`.stream``` or ``:func:`~.jet.frame_means```
+RELATIVE_RE = re.compile(r":(?:mod|func|class|data|meth|attr|exc):`~?(\.[A-Za-z_][\w.]*)`")
 ISSUE_RE = re.compile(r"\bissues? #?\d+", re.IGNORECASE)
 CODE_RE = re.compile(r"```.*?```|`[^`\n]+`", re.DOTALL)
 
@@ -79,8 +81,11 @@ def _source_texts() -> list[tuple[str, Path, str]]:
     return texts
 
 
-def _code_spans(text: str) -> str:
-    return "\n".join(m.group(0) for m in CODE_RE.finditer(text))
+def relative_exists(name: str, path: Path) -> bool:
+    """Whether ``.x.y`` in a docstring of ``path`` resolves against its package (or its own module)."""
+    module = ".".join(path.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+    package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+    return any(module_exists(base + name) for base in (package, module))
 
 
 def path_exists(name: str, base: Path) -> bool:
@@ -157,6 +162,12 @@ def command_exists(command: str, sub: str | None, commands: dict[str, set[str] |
     return subs is None or sub is None or sub in subs
 
 
+def _at(where: str, text: str, pos: int) -> str:
+    """``file:line`` of the character ``pos`` of a text that starts at ``where`` (a doc starts at line 1)."""
+    file, _, line = where.partition(":")
+    return f"{file}:{int(line or 1) + text.count(chr(10), 0, pos)}"
+
+
 def dangling_references() -> list[str]:
     """Every named path, module and command that does not exist, as ``where: kind name``."""
     commands = _cli_commands()
@@ -164,16 +175,22 @@ def dangling_references() -> list[str]:
     for where, base, text in _doc_texts():
         for m in PATH_RE.finditer(text):
             if not path_exists(m.group(1), base):
-                bad.append(f"{where}: path {m.group(1)}")
+                bad.append(f"{_at(where, text, m.start())}: path {m.group(1)}")
         for m in MODULE_RE.finditer(text):
             name = m.group(0).rstrip(".")
             if name.split(".")[-1] in FILE_SUFFIXES or name in WHEEL_ONLY:
                 continue
             if not module_exists(name):
-                bad.append(f"{where}: module {m.group(0)}")
-        for m in COMMAND_RE.finditer(_code_spans(text)):
-            if not command_exists(m.group(1), m.group(2), commands):
-                bad.append(f"{where}: command {m.group(0)}")
+                bad.append(f"{_at(where, text, m.start())}: module {name}")
+        if where.startswith("artmouth/"):
+            source = REPO / where.split(":")[0]
+            for m in RELATIVE_RE.finditer(text):
+                if not relative_exists(m.group(1), source):
+                    bad.append(f"{_at(where, text, m.start())}: module {m.group(1)}")
+        for span in CODE_RE.finditer(text):
+            for m in COMMAND_RE.finditer(span.group(0)):
+                if not command_exists(m.group(1), m.group(2), commands):
+                    bad.append(f"{_at(where, text, span.start() + m.start())}: command {m.group(0).strip()}")
     return bad
 
 
@@ -182,9 +199,31 @@ def test_no_dangling_doc_references():
     assert not bad, "named in the docs but missing:\n" + "\n".join(bad)
 
 
+def _layers_of_the_layer_test() -> dict[int, set[str]]:
+    """``LAYERS`` of tests/architecture/test_layers.py, read from its source."""
+    tree = ast.parse((REPO / "tests" / "architecture" / "test_layers.py").read_text())
+    node = next(n for n in tree.body if isinstance(n, ast.Assign) and ast.unparse(n.targets[0]) == "LAYERS")
+    return ast.literal_eval(node.value)
+
+
+def test_the_layer_table_is_the_layer_test():
+    """docs/architecture.md's layer table names the units of the layer test, each in its layer, and every
+    unit the layer test names exists."""
+    table = {}
+    for line in (REPO / "docs" / "architecture.md").read_text().splitlines():
+        m = re.match(r"\| (\d+) \| ((?:`\w+`(?:, )?)+) \|", line)
+        if m:
+            table[int(m.group(1))] = set(re.findall(r"`(\w+)`", m.group(2)))
+    layers = {level: units - {"__init__"} for level, units in _layers_of_the_layer_test().items()}
+    assert table == layers
+    units = {p.name if p.is_dir() else p.stem for p in PACKAGE.iterdir()}
+    assert set().union(*layers.values()) - units == set(), "a unit of LAYERS that does not exist"
+
+
 def test_no_comment_points_to_an_issue():
     """A comment or docstring states the decision, not "issue N" (the issue tracker is not shipped)."""
-    bad = [f"{where}: {m.group(0)}" for where, _, text in _source_texts() for m in ISSUE_RE.finditer(text)]
+    bad = [f"{_at(where, text, m.start())}: {m.group(0)}" for where, _, text in _source_texts()
+           for m in ISSUE_RE.finditer(text)]
     assert not bad, "state the decision instead of pointing to an issue:\n" + "\n".join(bad)
 
 
@@ -202,6 +241,13 @@ def test_the_path_check_sees_a_missing_path(name, exists):
     ("artmouth.clitools", False)])
 def test_the_module_check_sees_a_missing_module(name, exists):
     assert module_exists(name) is exists
+
+
+def test_the_relative_check_resolves_against_the_package():
+    assert relative_exists(".stream", PACKAGE / "acoustics" / "analysis.py")
+    assert relative_exists(".loaded_run", PACKAGE / "report" / "__init__.py")
+    assert relative_exists(".ArtmouthGroup", PACKAGE / "cli.py")
+    assert not relative_exists(".cli", PACKAGE / "report" / "__init__.py")
 
 
 def test_the_command_check_uses_the_click_group():

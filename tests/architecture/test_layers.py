@@ -27,7 +27,7 @@ LAYERS = {
     6: {"engine"},
     7: {"runner", "experiments"},
     8: {"report", "design", "campaign"},
-    9: {"cli", "clitools", "commands"},
+    9: {"cli", "commands"},
 }
 LAYER = {unit: level for level, units in LAYERS.items() for unit in units}
 

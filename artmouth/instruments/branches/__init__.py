@@ -1,4 +1,4 @@
-"""Periodic regimes of the recorder model by harmonic balance and continuation (issue 31 item 1).
+"""Periodic regimes of the recorder model by harmonic balance and continuation.
 
 :func:`compute_branches` returns a :class:`Branches` (``.plot()``, ``.to_pandas()``, JSON); see
 :mod:`.harmonic_balance` for what is shared with the time-domain kernel, :mod:`.continuation` for the
