@@ -1,4 +1,4 @@
-"""Benchmark (issue 17.2): peak memory of `artmouth analyze` on long recordings.
+"""Benchmark: peak memory of `artmouth analyze` on long recordings.
 
 Generates 10-minute and 60-minute 48 kHz two-channel 16-bit WAV recordings block by
 block (channel 0: acoustic pressure, channel 1: mouth pressure, 2000 Pa full scale;

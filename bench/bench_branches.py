@@ -1,4 +1,4 @@
-"""Wall time of one full branch diagram (issue 31 item 1): goal under 60 s on one core.
+"""Wall time of one full branch diagram: goal under 60 s on one core.
 
 Run: python bench/bench_branches.py [--repeats N]
 

@@ -1,4 +1,4 @@
-"""Campaign benchmark (issue 16): scaling of a 16-point campaign from 1 to 2 Dask workers, in one run.
+"""Campaign benchmark: scaling of a 16-point campaign from 1 to 2 Dask workers, in one run.
 
 Run: python bench/bench_campaign.py [--repeats N] [--points 16] [--leg-s S]
 

@@ -1,6 +1,6 @@
 """The one engine against the code before it, in the same run: 120 s of regulation and the ramp_G4 protocol.
 
-Issue 12's must-show: wall times before/after <= 1.1x. The "before" is a git ref (default:
+The engine's must-show: wall times before/after <= 1.1x. The "before" is a git ref (default:
 the last commit with two run loops) checked out in a temporary worktree and run with the
 same Python; each figure is the median of N runs after one warm-up run (numba's cache).
 

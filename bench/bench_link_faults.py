@@ -2,7 +2,7 @@
 
     python bench/bench_link_faults.py [--quick] [--seconds S] [--transport semihosting|uart] [--json FILE]
 
-Issue 27 item 4. One PIL run of ``tests/firmware/protocols/link_hold.yaml`` cut to ``--seconds``
+One PIL run of ``tests/firmware/protocols/link_hold.yaml`` cut to ``--seconds``
 (default 0.4 s: its ramp and the start of its hold, two segments) without a fault first: its census,
 the type of every frame the host sends, splits them into phases:
 

@@ -1,4 +1,4 @@
-"""Benchmark (issue 17.1): the live view's cost on a run.
+"""Benchmark: the live view's cost on a run.
 
 Runs `artmouth protocol run PROTOCOL` (default: ramp_G4.yaml, the paper's 121 s ramp)
 as a subprocess without and with `--live`; with `--live`, a WebSocket client in this

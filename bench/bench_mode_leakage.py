@@ -1,4 +1,4 @@
-"""Mode-1 level in regime 2 against the sound's own power near f1 (issue 28, item 1's must-show).
+"""Mode-1 level in regime 2 against the sound's own power near f1 (the analysis's must-show).
 
 In regime 2 the pipe's mode 1 holds no line, only a noise-driven resonance; the mode-1 amplitude
 the analysis reports there must equal (within 3 dB) the power of the exported sound in the

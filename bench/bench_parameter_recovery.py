@@ -12,7 +12,7 @@ shipped ramp (:data:`DRAW`; outside it a truth run has nothing to calibrate on, 
 2. ``calibrate`` of that one parameter from the shipped value, on the run's own thresholds;
 3. z = (fit - truth) / SE.
 
-Goals (issue 29 item 1): mean z within +-0.5, rms z in 0.7-1.4, at most one |z| > 2 per parameter; and, at one
+Goals: mean z within +-0.5, rms z in 0.7-1.4, at most one |z| > 2 per parameter; and, at one
 truth (:data:`SCATTER_TRUTH`), the stated SE within x1.5 of the fits' standard deviation over 5 truth runs
 of different noise seeds (the sampling scatter the SE claims to describe).
 
@@ -147,7 +147,7 @@ def _fmt(v: float | None, name: str) -> str:
 def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) -> str:
     """The recovery table, its z statistics and the SE check, as a markdown page."""
     lines = ["# Parameter recovery of `artmouth calibrate`", "",
-             "Made by `nice -n 5 python bench/bench_parameter_recovery.py` (issue 29 item 1): for each fitted "
+             "Made by `nice -n 5 python bench/bench_parameter_recovery.py`: for each fitted "
              "recorder parameter, truths drawn inside its physical range; a truth run (shipped `ramp_G4`, legs "
              f"of {args.leg_s:g} s, its own seed) and `calibrate` of that parameter alone, from the shipped "
              "value, on the run's own thresholds. z = (fit - truth) / SE. chamfer_m is in mm. The SE is the "

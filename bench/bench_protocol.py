@@ -1,4 +1,4 @@
-"""Protocol benchmarks (issue 3): the main job's wall time and a 1 h run's memory.
+"""Protocol benchmarks: the main job's wall time and a 1 h run's memory.
 
 Run: python bench/bench_protocol.py [--skip-hour]
 

@@ -1,4 +1,4 @@
-"""Bench (issue 28): artmouth's register changes on real recordings made elsewhere.
+"""Bench: artmouth's register changes on real recordings made elsewhere.
 
 For each recording of data/recordings/ (see its README.md): run artmouth's analysis,
 take its register changes (transitions between two pipe modes, from_regime >= 1 and

@@ -23,9 +23,9 @@ The heads: the shipped predictive ones (``jetdrive_chamfered`` / ``jetdrive_stra
 resonators ``G4_bore``: the jet from its linear stability, as convective-time taps; what ``ramp_G4`` blows),
 then the first wave's fitted filter-chain heads (``chamfered`` / ``straight`` with ``G4``) for comparison.
 
-Budgets: recorder alone <= 1.2 s, coupled rig + recorder <= 2 s (issue 4);
+Budgets: recorder alone <= 1.2 s, coupled rig + recorder <= 2 s;
 the whole ramp_G4 protocol <= 5 s wall and >= 100x faster than openwind per
-simulated second (issue 14, item 7).
+simulated second.
 """
 
 from __future__ import annotations

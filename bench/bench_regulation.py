@@ -1,4 +1,4 @@
-"""Regulation benchmarks (issue 2): the paper's section IV claims and the loop's speed.
+"""Regulation benchmarks: the paper's section IV claims and the loop's speed.
 
 Run: python bench/bench_regulation.py [--quick]
 
@@ -12,7 +12,7 @@ Prints, each against its target:
 - dither: quasi-static hysteresis width without / with the tuned dither (fig. 15);
 - speed: 120 s of closed loop (median of 5, after compilation) vs real time, and vs
   the same closed loop through python-control's input_output_response on a short window;
-  the same with the recorder model coupled in the loop (issue 4: <= 2 s);
+  the same with the recorder model coupled in the loop (<= 2 s);
 - memory: peak RSS of a 1 h run vs a 10 s run (separate processes).
 """
 
@@ -97,7 +97,7 @@ def steps() -> None:
 
 
 def startup() -> None:
-    print("start-up from rest to 500 Pa, friction and noise on (issue 15: the adaptive start no longer overshoots)")
+    print("start-up from rest to 500 Pa, friction and noise on (the adaptive start no longer overshoots)")
     peaks = {}
     for name in ("fixed", "adaptive", "adaptive-dither", "pole-compensating", "pole-compensating-dither"):
         d = ex.run_experiment(FULL, controller_preset(name), tg.constant(500.0, 0.3), signals=["pm_true_pa"],
@@ -173,7 +173,7 @@ def speed(quick: bool) -> None:
 
 
 def coupled(quick: bool) -> None:
-    """Issue 4's speed: rig at 25 kHz + recorder at 50 kHz in the same compiled loop."""
+    """The coupled loop's speed: rig at 25 kHz + recorder at 50 kHz in the same compiled loop."""
     from artmouth.rig.instrument import make_instrument, with_instrument_load
 
     print("speed: 120 s of rig + recorder (25 kHz control, 50 kHz acoustic), G4 ramp, one core")

@@ -1,4 +1,4 @@
-"""Report benchmarks (issue 6): the paper reproduction's wall time, and the chamfered
+"""Report benchmarks: the paper reproduction's wall time, and the chamfered
 vs straight comparison of ramp_G4.yaml and ramp_G4_straight.yaml against the paper.
 
 Run: python bench/bench_report.py [--skip-reproduce] [-o DIR]

@@ -1,13 +1,13 @@
 """Fault cases: the highest true mouth pressure over each run, relative to the safety limit.
 
-Issue 11's must-show: for every case (supply at 1.5 and at the schema's 10 bar limit,
+The safety layer's must-show: for every case (supply at 1.5 and at the schema's 10 bar limit,
 sensor faults, a stuck valve, leaks that clear while the integrator is wound up,
 supply steps, a stalled loop), max true Pm / max_pressure_pa <= 1.05, and the run ends
 in its documented state with the valve in its fail-safe state.
 
     python bench/bench_safety.py [--case NAME]
 
-Issue 27's search (``bench/safety_search.py`` draws the cases): at least 500 drawn
+The drawn search (``bench/safety_search.py`` draws the cases): at least 500 drawn
 combinations of supply level, steps and fluctuation, plants drawn within the declared
 tolerances, sensor calibration errors, faults, leaks and controller presets, each a
 <= 2 s protocol with the interlocks on; reports the worst true Pm / max_pressure_pa,

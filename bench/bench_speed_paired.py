@@ -1,4 +1,4 @@
-"""Paired speed bench (issue 30, item 8): `protocol run ramp_G4.yaml` across builds, in one run.
+"""Paired speed bench: `protocol run ramp_G4.yaml` across builds, in one run.
 
 Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/tmp/speed_9023648 ...]
                                          [--openwind-path DIR] [--analyze FILE.mcap ...]
@@ -25,7 +25,7 @@ Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/
 - ``--analyze FILE``: ``artmouth analyze FILE --json OUT`` in a child with each build that can read the
   file (wall, CPU, peak RSS, measured as above); e.g. 10, 30 and 60 min recordings to see memory per minute.
 
-Targets (issue 30): end CPU <= 0.67 x 9023648's; >= 150x openwind at its default discretisation; a one-hour
+Targets: end CPU <= 0.67 x 9023648's; >= 150x openwind at its default discretisation; a one-hour
 MCAP analysed in <= 20 s with <= 400 MB peak.
 """
 

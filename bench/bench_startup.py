@@ -1,4 +1,4 @@
-"""Start-up from rest (issue 15 item 4): peak of each controller against the fixed PI's (docs/startup.md).
+"""Start-up from rest: peak of each controller against the fixed PI's (docs/startup.md).
 
 Run: python bench/bench_startup.py [--seeds N]
 

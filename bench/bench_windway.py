@@ -1,4 +1,4 @@
-"""The two-way windway (issue 14 item 2): loop margins with the instrument attached, and the dithered ramp.
+"""The two-way windway: loop margins with the instrument attached, and the dithered ramp.
 
 Run: python bench/bench_windway.py [--no-runs]
 

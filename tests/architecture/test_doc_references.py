@@ -3,7 +3,8 @@ docs, the READMEs and the package's docstrings and comments exists, and no comme
 of stating the decision.
 
 Scanned: ``README.md``, ``docs/*.md``, ``firmware/README.md`` (whole text; commands only in code spans and
-fenced blocks, as everywhere) and, in ``artmouth/``, every docstring (module, class, function) and comment.
+fenced blocks, as everywhere) and, in ``artmouth/``, ``bench/`` and ``tools/``, every docstring (module, class,
+function) and comment.
 
 - A path (``artmouth/x/y.py``, ``docs/z.md``, ``bench/b.py``, ``protocols/p.yaml``, ``kernels/loop.py``, ...)
   is checked when its first component is a tracked top-level directory or a sub-package of ``artmouth``; it
@@ -13,6 +14,8 @@ fenced blocks, as everywhere) and, in ``artmouth/``, every docstring (module, cl
   then each remaining part a name defined at the top level of that module (or in the body of that class).
 - A command line ``artmouth <command> [<sub>]`` resolves through click's group introspection, in process: the
   command is one of the group's commands and, when it is itself a group, ``<sub>`` is one of its commands.
+- A relative cross-reference of a package docstring (``:mod:`.stream```) resolves against its package.
+- docs/architecture.md's layer table names exactly the units of tests/architecture/test_layers.py, which exist.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md")), REPO / "firmw
 #: top-level directories whose files a doc may name (a path starting elsewhere is an output or a placeholder)
 TOP_DIRS = {"artmouth", "docs", "bench", "protocols", "tests", "tools", "firmware", "examples", "campaigns",
             "layouts", "data"}
+#: the code whose docstrings and comments are scanned: the package, the benches and the tools
+SOURCE_ROOTS = (PACKAGE, REPO / "bench", REPO / "tools")
 SUBPACKAGES = {p.name for p in PACKAGE.iterdir() if (p / "__init__.py").exists()}
 #: firmware sub-directories, named relative to ``firmware/`` in its README and the firmware modules
 FIRMWARE_DIRS = {p.name for p in (REPO / "firmware").iterdir() if p.is_dir()}
@@ -59,14 +64,14 @@ def _doc_texts() -> list[tuple[str, Path, str]]:
     texts = []
     for doc in DOCS:
         texts.append((str(doc.relative_to(REPO)), doc.parent, doc.read_text()))
-    texts.extend(_source_texts())
+    texts.extend(_source_texts(SOURCE_ROOTS))
     return texts
 
 
-def _source_texts() -> list[tuple[str, Path, str]]:
-    """The docstrings and comments of every module of the package, each with its file:line."""
+def _source_texts(roots: tuple[Path, ...] = (PACKAGE,)) -> list[tuple[str, Path, str]]:
+    """The docstrings and comments of every module under ``roots`` (the package), each with its file:line."""
     texts = []
-    for path in sorted(PACKAGE.rglob("*.py")):
+    for path in sorted(p for root in roots for p in root.rglob("*.py")):
         source = path.read_text()
         rel = str(path.relative_to(REPO))
         for node in ast.walk(ast.parse(source)):
@@ -221,8 +226,12 @@ def test_the_layer_table_is_the_layer_test():
 
 
 def test_no_comment_points_to_an_issue():
-    """A comment or docstring states the decision, not "issue N" (the issue tracker is not shipped)."""
-    bad = [f"{_at(where, text, m.start())}: {m.group(0)}" for where, _, text in _source_texts()
+    """A comment or docstring (of the package, the benches and the tools) or a page of docs/ states the
+    decision, not "issue N" (the issue tracker is not shipped). The README is left out: its numbers test
+    (tests/readme) anchors rows on phrases that still name issues."""
+    texts = _source_texts(SOURCE_ROOTS)
+    texts += [(str(d.relative_to(REPO)), d.parent, d.read_text()) for d in DOCS if d.name != "README.md"]
+    bad = [f"{_at(where, text, m.start())}: {m.group(0)}" for where, _, text in texts
            for m in ISSUE_RE.finditer(text)]
     assert not bad, "state the decision instead of pointing to an issue:\n" + "\n".join(bad)
 
