@@ -2,7 +2,9 @@
 acoustic; 20 ms blocks) written from synthetic blocks through RunWriter and read
 back through open_run.  Prints the median of 3 and the ratio to real time.
 
-    python bench/bench_mcap.py [--duration 120] [--repeat 3] [--out DIR]
+    python bench/bench_mcap.py [--duration 120] [--repeat 3] [--out DIR] [--quick]
+
+``--quick``: a 2 s run, once (the slow tier's smoke run; its ratios are not the bench's numbers).
 """
 
 from __future__ import annotations
@@ -25,7 +27,10 @@ def main() -> None:
     ap.add_argument("--duration", type=float, default=120.0)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--out", default=None)
+    ap.add_argument("--quick", action="store_true", help="a 2 s run, once (smoke run)")
     args = ap.parse_args()
+    if args.quick:
+        args.duration, args.repeat = 2.0, 1
     blocks = list(synthetic_blocks(args.duration, block_s=0.02, acoustic_rate_hz=50_000.0, seed=1))
     out_dir = Path(args.out or tempfile.mkdtemp(prefix="bench_mcap_"))
     out_dir.mkdir(parents=True, exist_ok=True)
