@@ -1,6 +1,6 @@
 """Start-up from rest: peak of each controller against the fixed PI's (docs/startup.md).
 
-Run: python bench/bench_startup.py [--seeds N]
+Run: python bench/bench_startup.py [--seeds N] [--quick]   (``--quick``: the 500 Pa target, seed 0: a smoke run)
 
 For each target (10 Pa, 500 Pa, 3 kPa; 0.3 s from rest, friction and noise on, as ``regulate --target``)
 prints the true Pm's peak, its peak over a dither period's mean (dithered controllers: without the
@@ -56,8 +56,9 @@ def table(targets=TARGETS, seeds=(0,)) -> bool:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", type=int, default=1, help="seeds 0..N-1 (default 1)")
+    ap.add_argument("--quick", action="store_true", help="the 500 Pa target, seed 0 (a smoke run)")
     args = ap.parse_args()
-    ok = table(seeds=range(args.seeds))
+    ok = table(targets=TARGETS[:1], seeds=(0,)) if args.quick else table(seeds=range(args.seeds))
     print("all within the allowance" if ok else "some start-ups overshoot more than the fixed PI (FAIL above)")
 
 

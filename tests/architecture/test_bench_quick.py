@@ -22,7 +22,7 @@ WITHOUT_QUICK = {
     "bench_aliasing", "bench_analysis", "bench_analysis_memory", "bench_branches", "bench_campaign",
     "bench_engine", "bench_firmware", "bench_live", "bench_mode_leakage", "bench_parameter_recovery",
     "bench_protocol", "bench_real_recordings", "bench_recorder", "bench_report", "bench_robustness",
-    "bench_serial", "bench_startup", "bench_windway",
+    "bench_serial", "bench_windway",
 }
 #: benches whose quick mode needs more than the machine always has (QEMU; git trees of older builds)
 NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
