@@ -5,7 +5,7 @@ figs. 18-20) with a 1->2 regime jump at theta 10.6 going up and 2->1 at 8.6 goin
 down, a whistle tone at theta 3.2-3.6, noise and a slow amplitude drift. Prints the
 median wall time of several runs and its ratio to the 2 s target.
 
-    /work/venv/bin/python bench/bench_analysis.py [--runs 5]
+    /work/venv/bin/python bench/bench_analysis.py [--runs 5] [--quick]   (``--quick``: one run, a smoke run)
 """
 
 from __future__ import annotations
@@ -52,7 +52,10 @@ def synthetic_recording(seed: int = 0) -> Recording:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="one run (a smoke run)")
     args = ap.parse_args()
+    if args.quick:
+        args.runs = 1
     rec = synthetic_recording()
     times, result = [], None
     for _ in range(args.runs):
