@@ -9,7 +9,9 @@ wrapper process per recording), its wall time per recorded minute, and whether t
 thresholds were found in every cycle. The files are deleted afterwards.
 Target: peak RSS <= 400 MB for both lengths.
 
-    /work/venv/bin/python bench/bench_analysis_memory.py [--minutes 10,60] [--dir /tmp]
+    /work/venv/bin/python bench/bench_analysis_memory.py [--minutes 10,60] [--dir /tmp] [--quick]
+
+``--quick``: one 2-minute recording (one cycle; a smoke run, not the bench's lengths).
 """
 
 from __future__ import annotations
@@ -76,7 +78,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--minutes", default="10,60")
     ap.add_argument("--dir", default=None, help="where to write the recordings (default: a temp dir)")
+    ap.add_argument("--quick", action="store_true", help="one 2-minute recording (a smoke run)")
     a = ap.parse_args()
+    if a.quick:
+        a.minutes = "2"
     ok = True
     with tempfile.TemporaryDirectory(dir=a.dir, prefix="bench-analysis-memory-") as d:
         print(f"{'recording':>12} {'file MB':>8} {'peak RSS MB':>12} {'target':>7} {'s/min':>7} "
