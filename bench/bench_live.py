@@ -9,7 +9,9 @@ the start-up), the messages received per topic and the file sizes (the file must
 change with the viewer). The simulated rig runs some 30-60x faster than real time, so
 the live worker has 30-60x less time per run second than on a real rig.
 
-    /work/venv/bin/python bench/bench_live.py [--protocol ramp_G4.yaml] [--runs 3]
+    /work/venv/bin/python bench/bench_live.py [--protocol ramp_G4.yaml] [--runs 3] [--quick]
+
+``--quick``: one run each, a smoke run: the ratio is printed, not judged (one pair on a loaded machine is noise).
 """
 
 from __future__ import annotations
@@ -100,7 +102,10 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--protocol", default="ramp_G4.yaml")
     ap.add_argument("--runs", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="one run each; the ratio printed, not judged")
     a = ap.parse_args()
+    if a.quick:
+        a.runs = 1
     with tempfile.TemporaryDirectory(prefix="bench-live-") as d:
         run_once(a.protocol, Path(d) / "warm.mcap", False)  # compile cache warm
         sizes: dict[str, int]
@@ -122,7 +127,7 @@ def main() -> int:
         print(f"  run loop wall time {pl:6.2f} / {ql:6.2f} s   ratio {ql / pl:.2f}  ('N s simulated in X s')")
         print("  received: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
         print(f"  file size without / with --live: {sizes['plain'] / 1e6:.1f} / {sizes['live'] / 1e6:.1f} MB")
-        return 0 if q / p <= TARGET else 1
+        return 0 if q / p <= TARGET or a.quick else 1
 
 if __name__ == "__main__":
     raise SystemExit(main())
