@@ -2,7 +2,7 @@
 
 :class:`RecorderModel` is a jet-drive model of the alto recorder; the rig kernel
 advances it with the compiled :func:`recorder_step`, and :func:`drive` runs it
-standalone on a prescribed mouth pressure. See :mod:`.recorder` for equations.
+standalone on a prescribed mouth pressure. The equations are in docs/recorder-equations.md.
 """
 
 from artmouth.kernels.recorder import drive, recorder_step

@@ -2,7 +2,7 @@
 
 All physics of one acoustic sample lives in :func:`recorder_step`; the layout of
 the ``params`` and ``state`` float64 arrays is given by the ``P_*`` and ``S_*``
-indices below. See :mod:`artmouth.instruments.recorder` for the equations, the
+indices below. The equations are in docs/recorder-equations.md; :mod:`artmouth.instruments.recorder` gives the
 parameters and their calibration.
 
 Order of operations in one sample (dt = 1/fs), k the sample index:
