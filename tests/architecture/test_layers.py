@@ -5,7 +5,7 @@ layers, and a unit may import only from its own layer or below. Computation
 (controllers, targets, linear models, tuning, identification fits, acoustics)
 imports no simulator, engine, CLI or I/O; the simulator imports the control law,
 not the reverse; the engine imports no concrete rig; commands live in the CLI layer.
-There is no import cycle between units.
+There is no import cycle between units, and no module over 600 lines (except the listed ones not yet split).
 """
 
 import ast
@@ -161,3 +161,41 @@ def test_every_module_says_its_role():
     missing = [str(p.relative_to(ROOT.parent)) for p in sorted(ROOT.rglob("*.py"))
                if not ast.get_docstring(ast.parse(p.read_text()))]
     assert not missing, missing
+
+
+#: No module over this many lines (issue 30 item 5: modules with one role).
+MAX_MODULE_LINES = 600
+#: Modules still over :data:`MAX_MODULE_LINES`, not yet split, with their line count when listed: a listed
+#: module may shrink but not grow, and leaves the list once it is at or under the limit.
+NOT_YET_SPLIT = {
+    "kernels/loop.py": 603,  # not yet split: the control period is to become compiled stages (item 3)
+    "io/writer.py": 612,  # not yet split
+    "commands/design.py": 620,  # not yet split
+    "io/reader.py": 635,  # not yet split
+    "plant/parameters.py": 638,  # not yet split
+    "kernels/recorder.py": 676,  # not yet split: one compiled sample step, the params/state layout with it
+    "acoustics/stream.py": 811,  # not yet split
+}
+
+
+def _module_lines(root: Path = ROOT) -> dict[str, int]:
+    """Lines of every module under ``root``, by path relative to it (``wc -l`` for a file ending in a newline)."""
+    return {str(p.relative_to(root)): len(p.read_text(encoding="utf-8").splitlines()) for p in root.rglob("*.py")}
+
+
+def test_no_module_over_600_lines():
+    lines = _module_lines()
+    over = sorted(f"{m}: {n} lines" for m, n in lines.items() if n > MAX_MODULE_LINES and m not in NOT_YET_SPLIT)
+    assert not over, f"modules over {MAX_MODULE_LINES} lines (split them by role): {over}"
+    grown = sorted(f"{m}: {lines[m]} lines, listed at {n}" for m, n in NOT_YET_SPLIT.items()
+                   if m in lines and lines[m] > n)
+    assert not grown, f"a module not yet split grew (split it instead): {grown}"
+    done = sorted(m for m, n in NOT_YET_SPLIT.items() if lines.get(m, 0) <= MAX_MODULE_LINES)
+    assert not done, f"at or under {MAX_MODULE_LINES} lines, or gone: remove from NOT_YET_SPLIT: {done}"
+
+
+def test_the_line_count_sees_a_long_module(tmp_path):
+    (tmp_path / "pkg").mkdir()
+    (tmp_path / "pkg" / "long.py").write_text('"""m."""\n' + "x = 1\n" * 700)
+    (tmp_path / "short.py").write_text('"""m."""\n')
+    assert _module_lines(tmp_path) == {"pkg/long.py": 701, "short.py": 1}
