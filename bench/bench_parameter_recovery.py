@@ -51,7 +51,7 @@ SE_RATIO = 1.5  #: goal: stated SE / fits' scatter within x this
 def truth_run(name: str, value: float, seed: int, leg_s: float, workdir: Path) -> Path:
     """A shortened ramp_G4 run of the chamfered head with ``name`` = ``value`` (its own ``seed``)."""
     from artmouth.defaults import DEFAULT_GEOMETRY
-    from artmouth.design.recorder_calibration import YAML_PATH
+    from artmouth.experiments.recorder_calibration import YAML_PATH
     from artmouth.instruments.datafiles import find
     from artmouth.paths import protocols_dir
     from artmouth.protocol.loader import load_protocol_text
@@ -80,7 +80,7 @@ def truth_run(name: str, value: float, seed: int, leg_s: float, workdir: Path) -
 def fit(name: str, run: Path, seed: int, max_evaluations: int) -> dict:
     """``calibrate`` of ``name`` alone on the run's own thresholds, from the shipped head's value."""
     from artmouth.defaults import DEFAULT_FINGERING, DEFAULT_GEOMETRY
-    from artmouth.design.recorder_calibration import CalibrationError, calibrate
+    from artmouth.experiments.recorder_calibration import CalibrationError, calibrate
     from artmouth.instruments.datafiles import find
     from artmouth.io import open_run
     from artmouth.io.acoustic_input import recording_from_run
@@ -152,7 +152,7 @@ def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) ->
              f"of {args.leg_s:g} s, its own seed) and `calibrate` of that parameter alone, from the shipped "
              "value, on the run's own thresholds. z = (fit - truth) / SE. chamfer_m is in mm. The SE is the "
              "calibration's statistical one: the thresholds' scatter over noise seeds at the fit through "
-             "the Jacobian (`artmouth/design/recorder_calibration.py`).", ""]
+             "the Jacobian (`artmouth/experiments/recorder_calibration.py`).", ""]
     for name in PARAMETERS:
         mine = [r for r in rows if r["parameter"] == name]
         lo, hi = DRAW[name]

@@ -59,14 +59,14 @@ def calibrate_command(run_path, free, geometry, fingering, theta_up, theta_down,
     from artmouth.engine.interrupts import STOP
 
     STOP.guard()  # a signal is a flag from here on: the search stops before its next model run, nothing written
-    from artmouth.design.recorder_calibration import (
+    from artmouth.errors import ParameterError
+    from artmouth.experiments.recorder_calibration import (
         calibrate,
         check_free,
         check_targets,
         check_used,
         fitted_geometry_yaml,
     )
-    from artmouth.errors import ParameterError
     from artmouth.instruments.datafiles import find
     from artmouth.instruments.recorder import load_geometry
     from artmouth.io.acoustic_input import recording_from_run

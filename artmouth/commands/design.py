@@ -102,8 +102,8 @@ def _output_context() -> tuple[bool, tuple]:
 
 
 def _save(fig, out):
-    from artmouth.design import paper_figures as figures
     from artmouth.outputs import atomic_output
+    from artmouth.report import paper_figures as figures
 
     force, inputs = _output_context()
     with atomic_output(out, inputs=inputs, force=force, keep_suffix=True) as tmp:
@@ -234,7 +234,7 @@ def bode_command(points, controller, rig_file, windway_geometry, out, as_json):
                            f"  bandwidth {_fmt(m['bandwidth_hz'], '.1f')} Hz"
                            f"  {'stable' if m['closed_loop_stable'] else 'UNSTABLE'}")
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         fig = (figures.fig11_loop_bode(rig, pts, ctrl, windway=windway) if ctrl is not None
                else figures.fig10_plant_bode(rig, pts, windway=windway))
@@ -284,7 +284,7 @@ def nichols_command(points, controller, rig_file, simulate, out, as_json):
             for note in a.notes:
                 click.echo(f"      note: {note}")
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         _save(figures.nichols_figure(analyses), out)
 
@@ -323,7 +323,7 @@ def step_command(points, controller, rig_file, simulate, out, as_json):
                          f"overshoot {100 * sk.overshoot:.1f} %")
             click.echo(line)
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         gs = getattr(ctrl, "gain_schedule", "fixed")
         fig = (figures.fig12_steps if gs == "fixed" else figures.fig13_steps)(preds, sims)
@@ -429,10 +429,10 @@ def experiment_command(kind, out, profile, rig_file, seed):
               help="Seed of the simulated rig's noise (the experiment's sensor, flow meter and turbulence).")
 def figure_command(number, out, rig_file, seed):
     """One of the paper's figures 4, 5, 7, 8, 10, 11, 12, 13 from the simulated rig, in one command."""
-    from artmouth.design import paper_figures as figures
     from artmouth.experiments import identification as ex
     from artmouth.regulate import tuning
     from artmouth.regulate.settings import controller_preset
+    from artmouth.report import paper_figures as figures
 
     rig = _rig(rig_file)
     pts = (10.0, 3000.0)
@@ -518,7 +518,7 @@ def identify_kv_command(run, as_json, out):
     _print_estimates(f"kv from {fit.p1_rel_bar.size} supply pressures "
                      f"({fit.p1_rel_bar.min():.2f}-{fit.p1_rel_bar.max():.2f} bar):", fit.to_dict(), ["kv"], as_json)
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         _save(figures.fig4_kv(fit), out)
 
@@ -541,7 +541,7 @@ def identify_valve_command(runs, as_json, out):
             for k in ("onset_ma", "hysteresis_ma", "ksv"):
                 click.echo(f"  {k:<14} {d[k]['value']:.6g} ± {d[k]['stderr']:.2g} {d[k]['unit']}")
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         _save(figures.fig5_valve(fits), out)
 
@@ -558,7 +558,7 @@ def identify_armature_command(run, as_json, out):
     _print_estimates("armature (chirp, output-error fit with the play):", fit.to_dict(),
                      ["frequency_hz", "damping", "play_ma", "onset_ma", "span_ma"], as_json)
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         _save(figures.armature_figure(fit), out)
 
@@ -578,7 +578,7 @@ def identify_process_command(run, as_json, out):
                      ["exponent", "coefficient", "alpha", "nu", "tau_ri_exponent"],
                      as_json)
     if out:
-        from artmouth.design import paper_figures as figures
+        from artmouth.report import paper_figures as figures
 
         name = Path(out)
         _save(figures.fig7_process_gain(fit), name)

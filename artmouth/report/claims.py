@@ -245,7 +245,7 @@ def fitted_parameters() -> list[dict]:
     """The parameters of the recorder (:data:`HEADS`) fitted by ``artmouth calibrate``,
     read from the calibration record of its chamfered head: ``[{name, geometry, heads, parameter, value, target,
     standard_error, bounds}]``. Every other field of the two heads is a dimension or a published value."""
-    from artmouth.design.recorder_calibration import YAML_PATH
+    from artmouth.experiments.recorder_calibration import YAML_PATH
     from artmouth.instruments.datafiles import find
     from artmouth.yamlio import load_yaml
 

@@ -26,7 +26,7 @@ LAYERS = {
     5: {"io", "sources", "outputs"},
     6: {"engine"},
     7: {"runner", "experiments"},
-    8: {"report", "design", "campaign"},
+    8: {"report", "campaign"},
     9: {"cli", "clitools", "commands"},
 }
 LAYER = {unit: level for level, units in LAYERS.items() for unit in units}

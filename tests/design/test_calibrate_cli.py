@@ -18,9 +18,9 @@ from click.testing import CliRunner
 
 from artmouth.cli import ArtmouthGroup
 from artmouth.commands.calibrate import _stop_check, calibrate_command
-from artmouth.design import recorder_calibration as rc
 from artmouth.engine.interrupts import STOP
 from artmouth.errors import ArtmouthError
+from artmouth.experiments import recorder_calibration as rc
 from artmouth.instruments.recorder import load_geometry
 from artmouth.paths import data_dir, protocols_dir
 from artmouth.protocol.loader import load_protocol_text

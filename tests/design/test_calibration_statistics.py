@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from artmouth.design import recorder_calibration as rc
+from artmouth.experiments import recorder_calibration as rc
 
 BOUNDS = {"a": (0.0, 1.0), "b": (0.0, 2.0)}
 

@@ -21,10 +21,10 @@ from design_helpers import RIG, experiment_run
 from artmouth.cli import ArtmouthGroup
 from artmouth.commands import design as design_cmd
 from artmouth.commands.design import FIGURES, design, identify, parse_controller, parse_points
-from artmouth.design import paper_figures as pf
 from artmouth.errors import ParameterError
 from artmouth.experiments import identification as ex
 from artmouth.regulate import linear as lin
+from artmouth.report import paper_figures as pf
 
 cli = ArtmouthGroup(name="artmouth", commands={"design": design, "identify": identify})
 SMALL, BODE = (720, 504), (768, 672)  # pixels (width, height) of the 6.0 x 4.2 and 6.4 x 5.6 in figures at 120 dpi

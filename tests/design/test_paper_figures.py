@@ -1,4 +1,4 @@
-"""The paper's design and identification figures (artmouth.design.paper_figures): what each one draws.
+"""The paper's design and identification figures (artmouth.report.paper_figures): what each one draws.
 
 Every figure is checked against the data object it is drawn from: the number of axes and curves, the
 axis labels and units, and the physics the curve must show (a Bode magnitude at the static gain, the
@@ -19,7 +19,6 @@ from design_helpers import RIG, experiment_run
 from matplotlib.figure import Figure
 
 from artmouth.constants import LPM_PER_M3S
-from artmouth.design import paper_figures as pf
 from artmouth.experiments import identification as ex
 from artmouth.experiments.regulation import paper_step
 from artmouth.regulate import describing as dsc
@@ -27,6 +26,7 @@ from artmouth.regulate import identify as idf
 from artmouth.regulate import linear as lin
 from artmouth.regulate import tuning
 from artmouth.regulate.settings import controller_preset
+from artmouth.report import paper_figures as pf
 
 POINTS = (10.0, 3000.0)
 

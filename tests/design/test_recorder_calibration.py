@@ -154,7 +154,7 @@ def test_a_signal_during_the_search_ends_it_cleanly(known_run, sig_name, code):
 def test_a_missing_threshold_costs_more_than_any_misplaced_one():
     """The search must never prefer a model without the regime change (before this, a model that lost
     its 2 -> 1 change going down cost less than one showing it 0.4 off, and the search went there)."""
-    from artmouth.design.recorder_calibration import threshold_cost
+    from artmouth.experiments.recorder_calibration import threshold_cost
 
     targets = {"theta_up": 10.6, "theta_down": 8.6}
     span = 12.7  # the theta the ramp reaches
@@ -169,8 +169,8 @@ def test_a_point_the_model_refuses_is_a_cost_not_an_abort(known_run, monkeypatch
     used to end the whole search with an error; now that point costs more than any run and the search
     goes on."""
     import artmouth.instruments as instruments
-    from artmouth.design.recorder_calibration import calibrate, threshold_cost
     from artmouth.errors import ParameterError
+    from artmouth.experiments.recorder_calibration import calibrate, threshold_cost
     from artmouth.io import open_run
     from artmouth.io.acoustic_input import recording_from_run
 

@@ -1,1 +1,0 @@
-"""Control design and identification on the rig: experiments, figures and the ``design``/``identify`` CLI."""
