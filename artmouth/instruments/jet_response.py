@@ -48,8 +48,17 @@ def design_taps(w_over_b: float, start: float = TAP_START, step: float = TAP_STE
     """Taps (s_k in b/Uj, w_k) of the jet's response for a flue-labium distance of ``w_over_b`` half-widths.
 
     Returns ``(s, w, quality)``; ``quality`` holds the fit's largest error over the band (dB, rad) and the
-    largest gain above the neutral mode.
+    largest gain above the neutral mode. Read from the disk cache of :mod:`.tap_cache` when an earlier
+    process fitted the same inputs (the same bits), else fitted (:func:`fit_taps`) and stored there.
     """
+    from .tap_cache import cached
+
+    return cached(fit_taps, float(w_over_b), float(start), float(step), float(span), str(receptivity))
+
+
+def fit_taps(w_over_b: float, start: float = TAP_START, step: float = TAP_STEP,
+             span: float = SPAN_PER_WB, receptivity: str = "verge") -> tuple[np.ndarray, np.ndarray, dict]:
+    """The least-squares fit behind :func:`design_taps` (no cache)."""
     st = np.linspace(BAND[0], BAND[1], 800)
     target = response(st, w_over_b, receptivity)
     rel = 1.0 / np.abs(target)
@@ -69,4 +78,4 @@ def design_taps(w_over_b: float, start: float = TAP_START, step: float = TAP_STE
     return s, w, quality
 
 
-__all__ = ["BAND", "response", "design_taps"]
+__all__ = ["BAND", "response", "design_taps", "fit_taps"]

@@ -27,7 +27,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 NEUTRAL_STROUHAL = 4.0 / 3.0  #: St of the neutral sinuous mode (alpha b = 2, c = 2/3 Uj; exact)
 Y_FAR = 12.0  #: where the shooting starts (in b): sech^2 is 1.5e-10 there
@@ -43,6 +42,8 @@ def _rhs(y, z, alpha, c):
 
 def _residual(alpha: complex, st: float) -> complex:
     """phi'(0)/phi(0) of the solution that decays like exp(-alpha y): zero for a sinuous eigenmode."""
+    from scipy.integrate import solve_ivp  # only for computing the branch (tools/make_jet_table.py, tests)
+
     c = st / alpha
     e = np.exp(-alpha * Y_FAR)
     sol = solve_ivp(_rhs, (Y_FAR, 0.0), np.array([e, -alpha * e], dtype=complex), args=(alpha, c),
