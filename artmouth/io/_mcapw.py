@@ -55,6 +55,13 @@ _MSG_HEAD = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence
 _MSG_HEAD_SIZE = _MSG_HEAD.size  # 31
 
 
+def _gather(parts: list) -> np.ndarray:
+    """One uint64 array of a chunk index's parts: ints (one message each) and arrays (a batch each)."""
+    if all(isinstance(x, int) for x in parts):
+        return np.array(parts, np.uint64)
+    return np.concatenate([np.atleast_1d(np.asarray(x, np.uint64)) for x in parts])
+
+
 class McapFileWriter:
     """Writes a chunked, indexed MCAP file to an open binary file object."""
 
@@ -70,6 +77,7 @@ class McapFileWriter:
         self._metadata_indexes: list[MetadataIndex] = []
         self._counts: dict[int, int] = defaultdict(int)
         self._msg_count = 0
+        self._fixed_dtypes: dict[int, np.dtype] = {}  # record layout of add_messages_fixed, by payload size
         self._t_min: int | None = None
         self._t_max = 0
         self._reset_chunk()
@@ -156,17 +164,10 @@ class McapFileWriter:
         size = len(payload) // n
         if size * n != len(payload):
             raise ValueError("payload length is not a multiple of the message count")
-        dt = np.dtype(
-            [
-                ("op", "u1"),
-                ("len", "<u8"),
-                ("ch", "<u2"),
-                ("seq", "<u4"),
-                ("log", "<u8"),
-                ("pub", "<u8"),
-                ("data", f"V{size}"),
-            ]
-        )
+        dt = self._fixed_dtypes.get(size)
+        if dt is None:
+            dt = self._fixed_dtypes[size] = np.dtype([("op", "u1"), ("len", "<u8"), ("ch", "<u2"), ("seq", "<u4"),
+                                                      ("log", "<u8"), ("pub", "<u8"), ("data", f"V{size}")])
         rec = np.empty(n, dt)
         rec["op"] = Opcode.MESSAGE
         rec["len"] = 22 + size
@@ -212,9 +213,8 @@ class McapFileWriter:
         parts: list[bytes] = []
         pos = index_start
         for cid in sorted(self._idx_t):
-            t = np.concatenate([np.atleast_1d(np.asarray(x, np.uint64)) for x in self._idx_t[cid]])
-            o = np.concatenate([np.atleast_1d(np.asarray(x, np.uint64)) for x in self._idx_o[cid]])
-            order = np.argsort(t, kind="stable")
+            t, o = _gather(self._idx_t[cid]), _gather(self._idx_o[cid])
+            order = np.lexsort((o, t))  # by time, then by offset: the order the messages were added
             pairs = np.empty((len(t), 2), "<u8")
             pairs[:, 0] = t[order]
             pairs[:, 1] = o[order]

@@ -365,6 +365,7 @@ class BlockCodec:
         self._array_info = {f.number: (f.name, _float_dtype(f), _float_dtype(f).itemsize) for f in self._arrays}
         self._head_tags = (_tag(self._start.number, _VARINT), _tag(self._rate.number, _I64))
         self._array_tags = [(f.name, _tag(f.number, _LEN), f.dtype) for f in self._arrays]
+        self._row_plans: dict[tuple, tuple[np.ndarray, np.ndarray] | None] = {}
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -381,6 +382,35 @@ class BlockCodec:
             raw = np.ascontiguousarray(arrays[name], dtype=dtype).tobytes()
             parts += (tag, varint(len(raw)), raw)
         return b"".join(parts)
+
+    def encode_rows(self, start_index: int, rate_hz: float, names: Sequence[str], rows: np.ndarray) -> bytes:
+        """:meth:`encode` of arrays given as the rows of one 2-D array (``names[i]`` is row ``i``): the same
+        bytes, built in one numpy copy when every array field has this dtype and an equally long prefix."""
+        key = (tuple(names), rows.shape[1], rows.dtype.str)
+        if key not in self._row_plans:
+            self._row_plans[key] = self._row_plan(*key)
+        plan = self._row_plans[key]
+        if plan is None:
+            return self.encode(start_index, rate_hz, dict(zip(names, rows, strict=True)))
+        order, prefix = plan
+        body = np.empty((len(order), prefix.shape[1] + rows.shape[1] * rows.itemsize), np.uint8)
+        body[:, :prefix.shape[1]] = prefix
+        body[:, prefix.shape[1]:] = np.ascontiguousarray(rows[order]).view(np.uint8)
+        head = b"".join((self._head_tags[0], varint(int(start_index)), self._head_tags[1],
+                         struct.pack("<d", rate_hz)))
+        return head + body.tobytes()
+
+    def _row_plan(self, names: tuple[str, ...], n: int, dtype: str) -> tuple[np.ndarray, np.ndarray] | None:
+        """(row of each array field, the fields' tag + length prefixes) or None: use :meth:`encode`."""
+        index = {name: i for i, name in enumerate(names)}
+        if len(index) != len(names) or any(name not in index or np.dtype(dt).str != dtype
+                                           for name, _, dt in self._array_tags):
+            return None
+        prefixes = [tag + varint(n * np.dtype(dtype).itemsize) for _, tag, _ in self._array_tags]
+        if len({len(p) for p in prefixes}) != 1:
+            return None
+        order = np.array([index[name] for name, _, _ in self._array_tags], dtype=np.intp)
+        return order, np.frombuffer(b"".join(prefixes), np.uint8).reshape(len(prefixes), -1)
 
     def decode(self, data: WireBuffer) -> tuple[int, float, dict[str, np.ndarray]]:
         """Return ``(start_index, rate_hz, {signal: array})``; arrays view ``data``."""

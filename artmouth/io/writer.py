@@ -541,8 +541,8 @@ class RunWriter:
             self._register("control", rate)
         n = data.shape[1]
         log = clock.ns(start, rate)
-        arrays = dict(zip(self._control_signals, data, strict=False))
-        w.add_message(self._channels["control"], log, self._control_codec.encode(start, rate, arrays), seq)
+        body = self._control_codec.encode_rows(start, rate, self._control_signals, data)
+        w.add_message(self._channels["control"], log, body, seq)
         c = self._counts
         c["blocks"] += 1
         c["control_samples"] += n
@@ -555,7 +555,7 @@ class RunWriter:
             if "acoustic" not in self._channels:
                 self._register("acoustic", arate)
             alog = clock.ns(astart, arate)
-            body = self._acoustic_codec.encode(astart, arate, dict(zip(self._acoustic_signals, adata, strict=False)))
+            body = self._acoustic_codec.encode_rows(astart, arate, self._acoustic_signals, adata)
             w.add_message(self._channels["acoustic"], alog, body, seq)
             c["acoustic_samples"] += adata.shape[1]
             self._max_block_s = max(self._max_block_s, adata.shape[1] / arate)

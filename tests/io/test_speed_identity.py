@@ -107,3 +107,25 @@ def test_windowed_reads_match_the_whole_run_with_a_bounded_chunk_cache(tmp_path)
     assert len(run._chunk_cache) <= R.CHUNK_CACHE
     for k in ("t_s", "pm_measured_pa"):
         np.testing.assert_array_equal(np.concatenate([p[k] for p in parts]), whole[k])
+
+
+@pytest.mark.parametrize("n", [0, 1, 31, 32, 1000, 40_000])
+def test_block_rows_encode_to_the_same_bytes(n):
+    """The writer's one-copy block encoding (BlockCodec.encode_rows) gives encode()'s bytes, whatever the
+    order of the rows, and falls back to encode() for a dtype the fields do not have."""
+    from artmouth.io import schemas as S
+    from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS
+
+    rng = np.random.default_rng(n)
+    for spec, signals in ((S.control_spec(), tuple(CONTROL_SIGNALS)), (S.acoustic_spec(), tuple(ACOUSTIC_SIGNALS))):
+        codec = S.BlockCodec(spec)
+        names = signals[::-1]
+        rows = rng.standard_normal((len(names), n)).astype(np.float32)
+        arrays = dict(zip(names, rows, strict=True))
+        want = codec.encode(12_345_678, 25_000.0, arrays)
+        assert codec.encode_rows(12_345_678, 25_000.0, names, rows) == want
+        assert codec.decode(want)[2].keys() == set(names)
+        wide = rows.astype(np.float64)  # not the fields' dtype: encode() converts, so does the fallback
+        assert codec.encode_rows(12_345_678, 25_000.0, names, wide) == want
+    with pytest.raises(ValueError):  # a row without a name
+        codec.encode_rows(0, 1.0, names[:-1], rows)
