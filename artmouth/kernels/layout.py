@@ -22,7 +22,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 #: the kernel modules that declare layouts
-KERNEL_MODULES = ("law.py", "loop.py", "recorder.py")
+KERNEL_MODULES = ("law.py", "loop.py", "recorder_layout.py")
 _HERE = Path(__file__).resolve().parent
 
 

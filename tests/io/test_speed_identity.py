@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from artmouth.io import open_run
-from artmouth.io.writer import _MsBinner
+from artmouth.io.telemetry_bins import MsBinner
 from artmouth.protocol.loader import load_protocol_text
 from artmouth.runner import run_protocol
 
@@ -34,7 +34,7 @@ def test_binner_bounds_are_the_exact_rule(rate):
     rng = np.random.default_rng(3)
     n = 4000
     data = rng.standard_normal((2, n))
-    b = _MsBinner(2)
+    b = MsBinner(2)
     cuts = np.sort(rng.choice(np.arange(1, n), 9, replace=False))
     got_ms, got_means = [], []
     for s, e in zip(np.r_[0, cuts], np.r_[cuts, n], strict=True):
