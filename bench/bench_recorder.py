@@ -26,6 +26,10 @@ then the first wave's fitted filter-chain heads (``chamfered`` / ``straight`` wi
 Budgets: recorder alone <= 1.2 s, coupled rig + recorder <= 2 s;
 the whole ramp_G4 protocol <= 5 s wall and >= 100x faster than openwind per
 simulated second.
+
+``--quick`` (a smoke run, under a minute with warm caches): the shipped head only (``jetdrive_chamfered`` /
+``G4_bore``, its own scheme), a 20 s ramp with the budgets scaled to it, one timed run of each part after
+the warm-up, and 0.1 s of openwind.
 """
 
 from __future__ import annotations
@@ -83,9 +87,9 @@ def bench_protocol(name="ramp_G4", repeats=3, one_core=False, **scheme):
     return statistics.median(times[1:]), dur
 
 
-def bench_model(geo, repeats=3, fingering="G4", **scheme):
+def bench_model(geo, repeats=3, fingering="G4", ramp_s=RAMP_S, **scheme):
     m = RecorderModel(fingering, geo, seed=1, pm_max_pa=1000.0, **scheme)
-    pm = ramp_pm(m, RAMP_S)
+    pm = ramp_pm(m, ramp_s)
     m.drive(pm[:100])  # compile / load cache
     times = []
     for _ in range(repeats):
@@ -97,8 +101,8 @@ def bench_model(geo, repeats=3, fingering="G4", **scheme):
     return statistics.median(times), up, down
 
 
-def bench_coupled(geo, repeats=3, fingering="G4", **scheme):
-    """120 s of the simulated rig regulating the theta ramp into the recorder."""
+def bench_coupled(geo, repeats=3, fingering="G4", ramp_s=RAMP_S, **scheme):
+    """``ramp_s`` (120 s) of the simulated rig regulating the theta ramp into the recorder."""
     try:
         from artmouth.plant.parameters import RigParameters
         from artmouth.regulate.resolve import resolve_settings
@@ -113,7 +117,7 @@ def bench_coupled(geo, repeats=3, fingering="G4", **scheme):
             m = RecorderModel(fingering, geo, seed=1, pm_max_pa=1000.0, **scheme)
             rig = SimulatedRig(with_instrument_load(RigParameters(), m), seed=1, instrument=m)
             rig.configure(resolve_settings(controller_preset("adaptive"), rig.model))
-            n = int(RAMP_S * rig.control_rate_hz / 2)
+            n = int(ramp_s * rig.control_rate_hz / 2)
             up = np.linspace(m.pm_for_theta(1.5), m.pm_for_theta(14.0), n)
             target = np.concatenate([up, up[::-1]])
             t0 = time.perf_counter()
@@ -158,33 +162,40 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--openwind-seconds", type=float, default=1.0,
                     help="simulated duration of the openwind run (scaled to 120 s)")
+    ap.add_argument("--quick", action="store_true", help="a smoke run: the shipped head, a 20 s ramp, one run each")
     args = ap.parse_args(argv)
-    ow, ow_note = bench_openwind(args.openwind_seconds)
+    ramp_s, reps = (20.0, 1) if args.quick else (RAMP_S, 3)
+    scale = ramp_s / RAMP_S  # the budgets are for 120 s
+    heads = HEADS[:1] if args.quick else HEADS
+    ow, ow_note = bench_openwind(0.1 if args.quick else args.openwind_seconds)
     print(ow_note)
+    ow = ow * scale if ow else ow  # openwind's time for ramp_s
     schemes = (("", {}), (" former", FORMER))
-    print("recorder alone, 120 s ramp at 50 kHz (median of 3; budget 1.2 s)")
+    print(f"recorder alone, {ramp_s:g} s ramp at 50 kHz (median of {reps}; budget {1.2 * scale:.2g} s)")
     print(f"{'geometry':17s} {'wall s':>8s} {'x real time':>12s} {'x openwind':>11s}  theta_up theta_down")
-    for geo, fg in HEADS:
-        for tag, sch in (schemes if fg == "G4_bore" else schemes[:1]):
-            wall, up, down = bench_model(geo, fingering=fg, **sch)
+    for geo, fg in heads:
+        for tag, sch in (schemes if fg == "G4_bore" and not args.quick else schemes[:1]):
+            wall, up, down = bench_model(geo, repeats=reps, fingering=fg, ramp_s=ramp_s, **sch)
             ratio_ow = f"{ow / wall:11.0f}" if ow else f"{'n/a':>11s}"
             ref = PAPER[geo]
-            print(f"{geo + tag:17s} {wall:8.3f} {wall / RAMP_S:12.4f} {ratio_ow}  {up:8.2f} {down:10.2f}"
+            print(f"{geo + tag:17s} {wall:8.3f} {wall / ramp_s:12.4f} {ratio_ow}  {up:8.2f} {down:10.2f}"
                   f"   (paper {ref[0]} / {ref[1]})")
-    print("coupled rig + recorder, 120 s (25 kHz control, 50 kHz acoustic; median of 3; budget 2 s)")
-    for geo, fg in HEADS:
-        for tag, sch in (schemes if fg == "G4_bore" else schemes[:1]):
-            wall, note = bench_coupled(geo, fingering=fg, **sch)
+    print(f"coupled rig + recorder, {ramp_s:g} s (25 kHz control, 50 kHz acoustic; median of {reps}; "
+          f"budget {2 * scale:.2g} s)")
+    for geo, fg in heads:
+        for tag, sch in (schemes if fg == "G4_bore" and not args.quick else schemes[:1]):
+            wall, note = bench_coupled(geo, repeats=reps, fingering=fg, ramp_s=ramp_s, **sch)
             if wall is None:
                 print(f"{geo + tag:17s} n/a ({note})")
             else:
                 ratio_ow = f"{ow / wall:11.0f}" if ow else f"{'n/a':>11s}"
-                print(f"{geo + tag:17s} {wall:8.3f} {wall / RAMP_S:12.4f} {ratio_ow}  ({note})")
-    print("whole ramp_G4 protocol (run_protocol with recording; median of 3 after a warm-up; budget 5 s, "
+                print(f"{geo + tag:17s} {wall:8.3f} {wall / ramp_s:12.4f} {ratio_ow}  ({note})")
+    print(f"whole ramp_G4 protocol (run_protocol with recording; median of {reps} after a warm-up; budget 5 s, "
           ">= 100x openwind per simulated second)")
-    for tag, sch in schemes:
-        for one_core in (False, True):
-            wall, dur = bench_protocol("ramp_G4", one_core=one_core, **sch)
+    ow = ow / scale if ow else ow  # back to 120 s: the protocol's ratio is per simulated second
+    for tag, sch in (schemes[:1] if args.quick else schemes):
+        for one_core in ((False,) if args.quick else (False, True)):
+            wall, dur = bench_protocol("ramp_G4", repeats=reps, one_core=one_core, **sch)
             per_s = ow / RAMP_S if ow else None
             ratio_ow = f"{per_s * dur / wall:11.0f}" if per_s else f"{'n/a':>11s}"
             cores = "one core" if one_core else "writer on the 2nd core"

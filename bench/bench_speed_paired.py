@@ -25,6 +25,13 @@ Run: python bench/bench_speed_paired.py [--quick] [--rounds 5] [--tree 9023648=/
 - ``--analyze FILE``: ``artmouth analyze FILE --json OUT`` in a child with each build that can read the
   file (wall, CPU, peak RSS, measured as above); e.g. 10, 30 and 60 min recordings to see memory per minute.
 
+``--quick`` (a smoke run the slow tier runs from a clean checkout): one round, 0.1 s of openwind, and only
+the older builds whose trees exist (given with ``--tree`` or made by an earlier run under the temporary
+directory); it makes no worktree (each older build would be checked out and compiled, minutes), says which
+builds it skipped and why (``git cat-file`` tells whether the commit is in this checkout at all: a shallow
+clone has neither), and then measures the working tree alone. Without openwind (``--openwind-path`` or
+``OPENWIND_PATH`` not given, or openwind not importable there) its rows are skipped, saying so.
+
 Targets: end CPU <= 0.67 x 9023648's; >= 150x openwind at its default discretisation; a one-hour
 MCAP analysed in <= 20 s with <= 400 MB peak.
 """
@@ -96,14 +103,27 @@ def run_protocol(b: Build, out: Path) -> None:
     b.last_output = out
 
 
-def tree_for(sha: str, given: dict[str, Path]) -> Path:
+def has_commit(sha: str) -> bool:
+    """Whether this checkout's git objects hold commit ``sha`` (a shallow or exported tree may not)."""
+    p = subprocess.run(["git", "-C", str(ROOT), "cat-file", "-e", f"{sha}^{{commit}}"], capture_output=True)
+    return p.returncode == 0
+
+
+def tree_for(sha: str, given: dict[str, Path], make: bool = True) -> tuple[Path | None, str]:
+    """The tree of build ``sha`` and how it was found, or (None, why not). ``make``: add a detached git
+    worktree under the temporary directory when none exists (the full bench; ``--quick`` does not)."""
     if sha in given:
-        return given[sha]
+        return (given[sha], "given") if (given[sha] / PROTOCOL).exists() else (None, f"{given[sha]} has no {PROTOCOL}")
     path = Path(tempfile.gettempdir()) / f"artmouth-speed-{sha}"
-    if not path.exists():
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), sha], check=True,
-                       capture_output=True)
-    return path
+    if (path / PROTOCOL).exists():
+        return path, "existing worktree"
+    if not has_commit(sha):
+        return None, "not in this checkout's git objects (a shallow clone?)"
+    if not make:
+        return None, "no tree given or made earlier (--quick makes none: a checkout and a numba compile)"
+    subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(path), sha], check=True,
+                   capture_output=True)
+    return path, "new worktree"
 
 
 def decoded_channels(path: Path) -> dict[str, np.ndarray]:
@@ -161,6 +181,13 @@ def openwind_cpu_per_s(path: str, seconds: float, mesh: dict) -> dict | None:
     return r
 
 
+def openwind_importable(path: str) -> bool:
+    """Whether a child can import openwind from ``path`` (appended to ``sys.path``)."""
+    p = subprocess.run([sys.executable, "-c", "import sys; sys.path.append(sys.argv[1]); import openwind", path],
+                       capture_output=True)
+    return p.returncode == 0
+
+
 def analyze(b: Build, mcap: Path, out: Path) -> tuple[float, float, float, int]:
     return child([sys.executable, "-m", "artmouth.cli", "analyze", str(mcap), "--json", str(out)], b.tree, b.tree)
 
@@ -179,7 +206,13 @@ def main(argv: list[str] | None = None) -> int:
     a = ap.parse_args(argv)
     rounds, ow_s = (1, 0.1) if a.quick else (a.rounds, a.openwind_seconds)
     given = {k: Path(v) for k, v in (t.split("=", 1) for t in a.tree)}
-    builds = [Build(sha, tree_for(sha, given)) for sha in a.builds.split(",") if sha]
+    builds = []
+    for sha in (x for x in a.builds.split(",") if x):
+        tree, how = tree_for(sha, given, make=not a.quick)
+        if tree is None:
+            print(f"build {sha}: skipped: {how}")
+        else:
+            builds.append(Build(sha, tree))
     head = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                           text=True).stdout.strip()
     dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "artmouth"], capture_output=True,
@@ -211,15 +244,20 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{b.label:28s} {cm:7.2f} {wm:7.2f} {cm / statistics.median(ref.cpu):16.2f}  "
                   + " ".join(f"{c:.2f}" for c in b.cpu))
         end = builds[-1]
-        ratio = statistics.median(end.cpu) / statistics.median(ref.cpu)
-        verdict = "PASS" if ratio <= CPU_TARGET else "FAIL"
-        print(f"target: end CPU <= {CPU_TARGET} x {ref.label}'s: {ratio:.2f}  {verdict}")
+        if ref is end or ref.label != PREVIOUS:
+            print(f"target: end CPU <= {CPU_TARGET} x {PREVIOUS}'s: not judged ({PREVIOUS} not measured in this run)")
+        else:
+            ratio = statistics.median(end.cpu) / statistics.median(ref.cpu)
+            verdict = "PASS" if ratio <= CPU_TARGET else "FAIL"
+            print(f"target: end CPU <= {CPU_TARGET} x {ref.label}'s: {ratio:.2f}  {verdict}")
         start = next((b for b in builds if b.label == START), None)
         if start is not None and start.last_output and end.last_output:
             same, note = compare_runs(start.last_output, end.last_output)
             print(f"decoded channels, {START} against this tree: {note}")
 
-        if a.openwind_path:
+        if a.openwind_path and not openwind_importable(a.openwind_path):
+            print(f"\nopenwind: skipped (not importable from {a.openwind_path})")
+        elif a.openwind_path:
             print(f"\nopenwind (child process, {ow_s:g} s simulated, CPU per simulated second; "
                   "ratio = openwind CPU / build CPU per simulated second)")
             for name, mesh in (("openwind's default discretisation", {}),
@@ -238,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
 
         for mcap in a.analyze:
             print(f"\nartmouth analyze {mcap.name} ({mcap.stat().st_size / 1e6:.0f} MB): wall, CPU, peak RSS")
-            for b in builds[1:]:
+            for b in (b for b in builds if b.label != PREVIOUS):  # 9023648 cannot read the later format
                 cpu, wall, mb, rc = analyze(b, mcap, tmp / f"analysis_{builds.index(b)}_{mcap.stem}.json")
                 verdict = "" if rc else (f"  (targets for one hour: <= {HOUR_WALL_S:.0f} s, <= {HOUR_MB:.0f} MB)")
                 print(f"  {b.label:28s} wall {wall:6.1f} s  CPU {cpu:6.1f} s  peak {mb:5.0f} MB"

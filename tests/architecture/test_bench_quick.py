@@ -21,17 +21,15 @@ BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 WITHOUT_QUICK = {
     "bench_aliasing", "bench_branches", "bench_campaign",
     "bench_engine", "bench_firmware", "bench_mode_leakage", "bench_parameter_recovery",
-    "bench_protocol", "bench_real_recordings", "bench_recorder", "bench_report", "bench_robustness",
+    "bench_real_recordings", "bench_report", "bench_robustness",
     "bench_serial", "bench_windway",
 }
-#: benches whose quick mode needs more than the machine always has (QEMU; git trees of older builds)
+#: benches whose quick mode needs more than the machine always has (QEMU; git, for the older builds it looks up)
 NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
 #: benches with a --quick mode that the slow tier does not run yet, and why (work left)
 NOT_RUN = {
     "bench_link_faults": "its quick sweep printed a FAIL row (corrupt_reply in the clean-up, run 'complete') on a "
                          "loaded machine, not yet examined; tests/firmware/test_link_fault_sweep.py covers the sweep",
-    "bench_speed_paired": "needs git worktrees of 9023648 and e3e33e5 (a clean checkout may be shallow) and "
-                          "recompiles each build (~60 s)",
 }
 
 
