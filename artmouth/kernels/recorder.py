@@ -43,10 +43,6 @@ import numpy as np
 
 from artmouth.kernels.random import next_u64
 
-# Every kernel here is compiled with error_model="numpy": a division is the IEEE one without numba's
-# per-division ZeroDivisionError test (no divisor of the model is ever zero; the results are the same
-# bits; ~10 % of the kernel's time, docs/speed.md).
-
 # the params/state layout (its own module), re-exported: K.P_* and K.S_* for every user of the kernel
 from artmouth.kernels.recorder_layout import (  # noqa: F401
     BUF_MASK,
@@ -154,6 +150,10 @@ from artmouth.kernels.recorder_layout import (  # noqa: F401
     SMODE_STRIDE,
     UJ_REL_TOL,
 )
+
+# Every kernel here is compiled with error_model="numpy": a division is the IEEE one without numba's
+# per-division ZeroDivisionError test (no divisor of the model is ever zero; the results are the same
+# bits; ~10 % of the kernel's time, docs/speed.md).
 
 _M16 = np.uint64(0xFFFF)
 _IH_MEAN = 4.0 * 65535.0 / 2.0
