@@ -1,7 +1,10 @@
 """The speed changes of issue 30 (item 8) keep the numbers: known answers and bit-for-bit digests.
 
-- The writer's millisecond binner computes its bin bounds in one numpy pass: the same integers as the
-  exact per-millisecond rule (``_first``), for integer and fractional rates and odd block splits.
+- The writer's millisecond binner (``io/telemetry_bins.py``) computes its bin bounds in one numpy pass: the
+  same integers as the exact per-millisecond rule (``_first``), for integer and fractional rates and odd
+  block splits.
+- The writer encodes a block's rows in one numpy copy (``BlockCodec.encode_rows``): the same bytes as
+  ``encode``, whatever the order of the rows, with ``encode`` as the fallback.
 - A short run of the shipped recorder (``G4_bore`` / ``jetdrive_chamfered``, the physics of ramp_G4) decodes
   to the same bits as at this issue's start (e3e33e5): the digest below was recorded there, before the
   kernels were compiled with ``error_model="numpy"`` and the chunks with zstd level 1.
