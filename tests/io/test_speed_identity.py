@@ -1,7 +1,10 @@
 """The speed changes of issue 30 (item 8) keep the numbers: known answers and bit-for-bit digests.
 
-- The writer's millisecond binner computes its bin bounds in one numpy pass: the same integers as the
-  exact per-millisecond rule (``_first``), for integer and fractional rates and odd block splits.
+- The writer's millisecond binner (``io/telemetry_bins.py``) computes its bin bounds in one numpy pass: the
+  same integers as the exact per-millisecond rule (``_first``), for integer and fractional rates and odd
+  block splits.
+- The writer encodes a block's rows in one numpy copy (``BlockCodec.encode_rows``): the same bytes as
+  ``encode``, whatever the order of the rows, with ``encode`` as the fallback.
 - A short run of the shipped recorder (``G4_bore`` / ``jetdrive_chamfered``, the physics of ramp_G4) decodes
   to the same bits as at this issue's start (e3e33e5): the digest below was recorded there, before the
   kernels were compiled with ``error_model="numpy"`` and the chunks with zstd level 1.
@@ -17,7 +20,7 @@ import numpy as np
 import pytest
 
 from artmouth.io import open_run
-from artmouth.io.writer import _MsBinner
+from artmouth.io.telemetry_bins import MsBinner
 from artmouth.protocol.loader import load_protocol_text
 from artmouth.runner import run_protocol
 
@@ -34,7 +37,7 @@ def test_binner_bounds_are_the_exact_rule(rate):
     rng = np.random.default_rng(3)
     n = 4000
     data = rng.standard_normal((2, n))
-    b = _MsBinner(2)
+    b = MsBinner(2)
     cuts = np.sort(rng.choice(np.arange(1, n), 9, replace=False))
     got_ms, got_means = [], []
     for s, e in zip(np.r_[0, cuts], np.r_[cuts, n], strict=True):
@@ -107,3 +110,25 @@ def test_windowed_reads_match_the_whole_run_with_a_bounded_chunk_cache(tmp_path)
     assert len(run._chunk_cache) <= R.CHUNK_CACHE
     for k in ("t_s", "pm_measured_pa"):
         np.testing.assert_array_equal(np.concatenate([p[k] for p in parts]), whole[k])
+
+
+@pytest.mark.parametrize("n", [0, 1, 31, 32, 1000, 40_000])
+def test_block_rows_encode_to_the_same_bytes(n):
+    """The writer's one-copy block encoding (BlockCodec.encode_rows) gives encode()'s bytes, whatever the
+    order of the rows, and falls back to encode() for a dtype the fields do not have."""
+    from artmouth.io import schemas as S
+    from artmouth.signals import ACOUSTIC_SIGNALS, CONTROL_SIGNALS
+
+    rng = np.random.default_rng(n)
+    for spec, signals in ((S.control_spec(), tuple(CONTROL_SIGNALS)), (S.acoustic_spec(), tuple(ACOUSTIC_SIGNALS))):
+        codec = S.BlockCodec(spec)
+        names = signals[::-1]
+        rows = rng.standard_normal((len(names), n)).astype(np.float32)
+        arrays = dict(zip(names, rows, strict=True))
+        want = codec.encode(12_345_678, 25_000.0, arrays)
+        assert codec.encode_rows(12_345_678, 25_000.0, names, rows) == want
+        assert codec.decode(want)[2].keys() == set(names)
+        wide = rows.astype(np.float64)  # not the fields' dtype: encode() converts, so does the fallback
+        assert codec.encode_rows(12_345_678, 25_000.0, names, wide) == want
+    with pytest.raises(ValueError):  # a row without a name
+        codec.encode_rows(0, 1.0, names[:-1], rows)
