@@ -41,7 +41,7 @@ def _location(loc: tuple[int | str, ...]) -> str:
     for part in loc:
         if isinstance(part, int):
             out += f"[{part}]"
-        elif part in ("hold", "ramp", "up_down_ramp", "steps", "wait_until_settled") and out.endswith("]"):
+        elif part in ("hold", "ramp", "up_down_ramp", "steps", "staircase", "wait_until_settled") and out.endswith("]"):
             continue  # pydantic's discriminator tag in the location
         else:
             out += f".{part}" if out else str(part)

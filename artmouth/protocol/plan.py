@@ -20,7 +20,8 @@ from artmouth.errors import ParameterError
 from artmouth.paths import data_dir
 from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.protocol.safety_notes import safety_warnings
-from artmouth.protocol.schema import MAX_DURATION_S, Hold, Protocol, Ramp, Steps, UpDownRamp, WaitUntilSettled
+from artmouth.protocol.schema import (MAX_DURATION_S, Hold, Protocol, Ramp, Staircase, Steps, UpDownRamp,
+                                     WaitUntilSettled)
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
 from artmouth.signals import CONTROL_SIGNALS
@@ -186,7 +187,7 @@ def _controller(protocol: Protocol) -> ControllerSettings:
         raise ParameterError("controller.settings", sec.settings, str(exc)) from None
 
 
-_DURATION_FIELDS = ("duration_s", "up_s", "down_s", "step_s", "window_s", "timeout_s")
+_DURATION_FIELDS = ("duration_s", "up_s", "down_s", "step_s", "window_s", "timeout_s", "settle_s", "hold_s", "move_s")
 
 
 def _check_periods(protocol: Protocol, control_rate_hz: float) -> None:
@@ -198,6 +199,30 @@ def _check_periods(protocol: Protocol, control_rate_hz: float) -> None:
             if value is not None and value < period * (1.0 - 1e-9):
                 raise ParameterError(f"trajectory[{k}].{name}", value,
                                      f">= one control period ({period:g} s at {control_rate_hz:g} Hz)")
+
+
+def staircase_holds(seg: Staircase) -> list[tuple[float, float, float]]:
+    """The holds of a staircase segment: ``(start of the measurement, end of the hold, level Pa)``, times
+    (s) from the segment's start. Each hold lasts ``settle_s + hold_s``; moves between levels ``move_s``."""
+    out = []
+    t = 0.0
+    for k, level in enumerate(seg.levels()):
+        if k:
+            t += seg.move_s
+        t_end = t + seg.settle_s + seg.hold_s
+        out.append((t + seg.settle_s, t_end, float(level)))
+        t = t_end
+    return out
+
+
+def staircase_target(seg: Staircase) -> tg.PiecewiseLinear:
+    """The target of a staircase: the first level from t = 0, each level held, ramps of ``move_s`` between."""
+    times: list[float] = []
+    values: list[float] = []
+    for _, t_end, level in staircase_holds(seg):
+        times += [t_end - seg.settle_s - seg.hold_s, t_end]
+        values += [level, level]
+    return tg.PiecewiseLinear(tuple(times), tuple(values))
 
 
 def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[PlannedSegment]:
@@ -228,6 +253,13 @@ def _segments(protocol: Protocol, control_rate_hz: float = 25_000.0) -> list[Pla
                                          f"(ramp rate {rate:g} Pa/s above safety.max_rate_pa_s = {max_rate:g})")
         elif isinstance(seg, Steps):
             target = tg.steps(seg.levels_pa, seg.step_s)
+        elif isinstance(seg, Staircase):
+            rate = seg.step_pa / seg.move_s
+            if rate > max_rate:
+                raise ParameterError(f"{where}.move_s", seg.move_s, f">= {seg.step_pa / max_rate:g} s (a move of "
+                                     f"step_pa = {seg.step_pa:g} Pa at {rate:g} Pa/s is above safety.max_rate_pa_s "
+                                     f"= {max_rate:g})")
+            target = staircase_target(seg)
         else:
             assert isinstance(seg, WaitUntilSettled)
             out.append(PlannedSegment(k, seg.type, None, last, seg))

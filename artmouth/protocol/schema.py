@@ -111,6 +111,52 @@ class Steps(_Strict):
     step_s: Duration
 
 
+MAX_STAIRCASE_LEVELS = 2000  #: most levels one staircase may have (per direction)
+
+
+class Staircase(_Strict):
+    """Holds at evenly spaced levels, low to high (and back): static thresholds, hold by hold.
+
+    Levels ``low_pa, low_pa + step_pa, ..., high_pa`` (``step_pa`` must divide ``high_pa - low_pa``);
+    ``sweep`` "up", "down" or "up_down" (up, then back down without repeating the top level). The first
+    level is reached by a jump from the previous segment's end (as ``steps``), each next one by a ramp of
+    ``move_s``; each level is then held ``settle_s + hold_s``: the analysis of a staircase
+    (:mod:`artmouth.instruments.branches.staircase`) reads the regime over the last ``hold_s`` of each hold.
+    """
+
+    type: Literal["staircase"]
+    low_pa: Pressure
+    high_pa: Pressure
+    step_pa: Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+    settle_s: Duration
+    hold_s: Duration
+    move_s: Duration = 0.05
+    sweep: Literal["up", "down", "up_down"] = "up_down"
+
+    @model_validator(mode="after")
+    def _levels(self) -> Self:
+        if self.high_pa <= self.low_pa:
+            raise ValueError(f"high_pa ({self.high_pa:g}) must be > low_pa ({self.low_pa:g})")
+        span = self.high_pa - self.low_pa
+        n = round(span / self.step_pa)
+        if n < 1 or abs(n * self.step_pa - span) > 1e-6 * span:
+            raise ValueError(f"step_pa ({self.step_pa:g}) must divide high_pa - low_pa ({span:g}) a whole "
+                             f"number of times (>= 1)")
+        if n + 1 > MAX_STAIRCASE_LEVELS:
+            raise ValueError(f"step_pa ({self.step_pa:g}) gives {n + 1} levels, more than {MAX_STAIRCASE_LEVELS}")
+        return self
+
+    def levels(self) -> list[float]:
+        """The levels in the order they are held (Pa)."""
+        n = round((self.high_pa - self.low_pa) / self.step_pa)
+        up = [self.low_pa + k * self.step_pa for k in range(n)] + [self.high_pa]
+        if self.sweep == "up":
+            return up
+        if self.sweep == "down":
+            return up[::-1]
+        return up + up[-2::-1]
+
+
 class WaitUntilSettled(_Strict):
     """Hold the previous target until |error| stays below the tolerance for ``window_s``."""
 
@@ -126,7 +172,7 @@ class WaitUntilSettled(_Strict):
         return self
 
 
-Segment = Annotated[Hold | Ramp | UpDownRamp | Steps | WaitUntilSettled, Field(discriminator="type")]
+Segment = Annotated[Hold | Ramp | UpDownRamp | Steps | Staircase | WaitUntilSettled, Field(discriminator="type")]
 
 
 Volts = Annotated[float, Field(ge=-10.0, le=10.0, allow_inf_nan=False)]
