@@ -38,8 +38,9 @@ def main() -> None:
         n = len(res.branches[0].theta)
         t0 = time.perf_counter()
         _, end = nominal_end("G4_bore", "jetdrive_straight", 1)
-        print(f"quick: jetdrive_straight regime 1, theta 5-9.5: {wall:.2f} s, {n} points, {1e3 * wall / n:.0f} ms/point; "
-              f"its end ({end.kind} at theta {end.theta:.4f}) in {time.perf_counter() - t0:.2f} s")
+        print(f"quick: jetdrive_straight regime 1, theta 5-9.5: {wall:.2f} s, {n} points, "
+              f"{1e3 * wall / n:.0f} ms/point; its end ({end.kind} at theta {end.theta:.4f}) in "
+              f"{time.perf_counter() - t0:.2f} s")
         return
     for geometry in ("jetdrive_straight", "jetdrive_chamfered"):
         walls = []

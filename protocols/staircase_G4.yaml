@@ -1,4 +1,4 @@
-# Static thresholds of the chamfered G4 head by a staircase (issue 31 item 2): the mouth pressure
+# Static thresholds of the chamfered G4 head by a staircase: the mouth pressure
 # is held at evenly spaced levels, each for a settle time and then a measurement, up from 140 Pa
 # (theta 8.39, regime 1) to 232 Pa (theta 10.80) and back down. The regime of each hold is read over
 # its last hold_s (tools/regime_ends.py, artmouth.instruments.branches.staircase); a threshold is
@@ -29,5 +29,5 @@ safety:
   max_rate_pa_s: 100.0
 metadata:
   operator: artmouth
-  notes: static thresholds (issue 31 item 2; docs/regime-ends.md)
+  notes: static thresholds (docs/regime-ends.md)
 seed: 1

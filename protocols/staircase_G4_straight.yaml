@@ -1,6 +1,6 @@
-# Static thresholds of the straight G4 head by a staircase (issue 31 item 2): the mouth pressure
+# Static thresholds of the straight G4 head by a staircase: the mouth pressure
 # is held at evenly spaced levels, each for a settle time and then a measurement, up from 100 Pa
-# (theta 7.11, regime 1) to 170 Pa (theta 9.37) and back down. The regime of each hold is read over
+# (theta 7.11, regime 1) to 170 Pa (theta 9.25) and back down. The regime of each hold is read over
 # its last hold_s (tools/regime_ends.py, artmouth.instruments.branches.staircase); a threshold is
 # bracketed between the last hold in one regime and the first in the other, with the step as its
 # resolution (1 Pa: 0.03-0.04 in theta here). Unlike a ramp, a hold gives a delayed bifurcation time
@@ -29,5 +29,5 @@ safety:
   max_rate_pa_s: 100.0
 metadata:
   operator: artmouth
-  notes: static thresholds (issue 31 item 2; docs/regime-ends.md)
+  notes: static thresholds (docs/regime-ends.md)
 seed: 1

@@ -29,14 +29,27 @@ CASES = ("G4_bore:jetdrive_chamfered", "G4_bore:jetdrive_straight", "Eb_bore:jet
 
 
 def ramp_thresholds(path: str) -> dict:
-    """{"up": theta, "down": theta} of the 1 <-> 2 change of a ramp's analysis JSON (None where absent)."""
+    """The regime changes of a ramp's analysis JSON (the paper's amplitude-crossing definition)."""
     d = json.loads(Path(path).read_text())
-    out: dict = {"up": None, "down": None, "file": Path(path).name}
-    for tr in d.get("transitions", []):
-        pair = {tr.get("from_regime"), tr.get("to_regime")}
-        if pair == {1, 2} and tr.get("theta") is not None and out[tr["direction"]] is None:
-            out[tr["direction"]] = float(tr["theta"])
-    return out
+    return {"file": Path(path).name, "theta_range": d.get("theta_range"),
+            "transitions": [{k: tr.get(k) for k in ("direction", "from_regime", "to_regime", "theta")}
+                            for tr in d.get("transitions", []) if tr.get("theta") is not None]}
+
+
+def ramp_end(ramp: dict | None, regime: int, direction: str, theta: float, window: float = 1.5) -> dict | None:
+    """The ramp's change out of ``regime`` in ``direction`` nearest ``theta`` (within ``window``), or None."""
+    hits = [t for t in (ramp or {}).get("transitions", []) if t["direction"] == direction
+            and t["from_regime"] == regime and abs(t["theta"] - theta) <= window]
+    return min(hits, key=lambda t: abs(t["theta"] - theta)) if hits else None
+
+
+def _static(data: dict, geometry: str, fingering: str, regime: int, direction: str, theta: float):
+    for s in data["staircases"]:
+        if s["geometry"] == geometry and s["fingering"] == fingering:
+            hits = [t for t in s["thresholds"] if t["direction"] == direction and t["from_regime"] == regime]
+            if hits:
+                return min(hits, key=lambda t: abs(t["theta"] - theta))
+    return None
 
 
 def staircase(protocol_path: str, mcap: str) -> dict:
@@ -57,28 +70,55 @@ def staircase(protocol_path: str, mcap: str) -> dict:
     run = load_run(mcap)
     res = run.result
     t_rec0 = float(res.recording.meta.get("t0_s", 0.0))  # frame times are from the analysed start
-    hr = hold_regimes(res.frames.t_s + t_rec0, res.frames.regime, res.jet.theta, holds)
+    t = res.frames.t_s + t_rec0
+    # the paper's regime (amplitude dominance: what the ramps' thresholds use) and the register (the
+    # playing frequency's nearest mode: a period-doubled regime 2 plays at f0/2, register 1)
+    hr = hold_regimes(t, res.frames.by_amplitude().regime, res.jet.theta, holds)
+    reg = hold_regimes(t, res.frames.regime, res.jet.theta, holds)
     return {"protocol": Path(protocol_path).name, "geometry": run.geometry, "fingering": run.fingering,
-            "holds": [h.to_dict() for h in hr], "thresholds": [t.to_dict() for t in static_thresholds(hr)]}
+            "definition": "amplitude_crossing", "holds": [h.to_dict() for h in hr],
+            "thresholds": [t.to_dict() for t in static_thresholds(hr)],
+            "register_holds": [h.to_dict() for h in reg],
+            "register_thresholds": [t.to_dict() for t in static_thresholds(reg)]}
 
 
 def compute(args) -> dict:
+    from artmouth.instruments.branches import ContinuationError
     from artmouth.instruments.branches import diagnose as D
 
+    ramps = {k: ramp_thresholds(v) for k, v in (r.split("=", 1) for r in args.ramp or [])}
+    stairs = [staircase(*s.split("=", 1)) for s in args.staircase or []]
+    for s in stairs:
+        for key in ("thresholds", "register_thresholds"):
+            print(s["protocol"], key, [(t["direction"], t["from_regime"], t["to_regime"], round(t["theta_before"], 3),
+                                        round(t["theta_after"], 3)) for t in s[key]], file=sys.stderr)
+    if args.keep_cases:  # the branches' part of an earlier run, reused as it is
+        old = json.loads(args.keep_cases.read_text())
+        return {**old, "ramps": ramps, "staircases": stairs}
     quantities = list(D.QUANTITIES) if not args.quantities else [q.strip() for q in args.quantities.split(",")]
+    done = json.loads(args.output.read_text()).get("cases", []) if args.resume and args.output.exists() else []
     cases = []
     for case in (args.cases.split(",") if args.cases else CASES):
         fingering, geometry = case.split(":")
         for regime in (1, 2):
+            old = [c for c in done if (c["fingering"], c["geometry"], c["end"]["regime"]) == (fingering, geometry,
+                                                                                             regime)]
+            if old:  # --resume: a case the output already holds
+                cases += old
+                continue
             t0 = time.perf_counter()
             nominal = D.nominal_end(fingering, geometry, regime)
-            rows = [D.sensitivity(fingering, geometry, nominal, q, args.step).to_dict() for q in quantities]
+            rows = []
+            for q in quantities:
+                try:
+                    rows.append(D.sensitivity(fingering, geometry, nominal, q, args.step).to_dict())
+                except ContinuationError as e:  # reported as it is: the row's end was not found
+                    rows.append({"quantity": q, "error": str(e)})
             cases.append({"fingering": fingering, "geometry": geometry, "end": nominal[1].to_dict(),
                           "sensitivities": rows, "wall_s": time.perf_counter() - t0})
+            args.output.write_text(json.dumps({"cases": cases}, indent=1, default=float))  # a checkpoint
             print(f"{fingering} {geometry} regime {regime}: {nominal[1].kind} at theta {nominal[1].theta:.4f} "
                   f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
-    ramps = {k: ramp_thresholds(v) for k, v in (r.split("=", 1) for r in args.ramp or [])}
-    stairs = [staircase(*s.split("=", 1)) for s in args.staircase or []]
     return {"cases": cases, "ramps": ramps, "staircases": stairs,
             "quantities": {q: {"moves": D.QUANTITIES[q].moves, "physical_range": D.QUANTITIES[q].physical_range,
                                "relative": D.QUANTITIES[q].relative} for q in quantities}}
@@ -88,16 +128,6 @@ def _f(v, fmt=".3f") -> str:
     return "–" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
 
 
-def _static(data: dict, geometry: str, fingering: str, direction: str):
-    for s in data["staircases"]:
-        if s["geometry"] == geometry and s["fingering"] == fingering:
-            hits = [t for t in s["thresholds"] if t["direction"] == direction
-                    and {t["from_regime"], t["to_regime"]} == {1, 2}]
-            if hits:
-                return hits[0]
-    return None
-
-
 def render(data: dict, figures: Path | None) -> str:
     """The markdown tables of docs/regime-ends.md (and the figures, into ``figures``)."""
     lines = ["| fingering | head | end | kind | theta (end) | critical multiplier | grows | ramp threshold | "
@@ -105,20 +135,25 @@ def render(data: dict, figures: Path | None) -> str:
     for c in data["cases"]:
         e = c["end"]
         key = f"{c['fingering']}:{c['geometry']}"
-        ramp = data["ramps"].get(key, {}).get(e["direction"])
-        st = _static(data, c["geometry"], c["fingering"], e["direction"])
+        tr = ramp_end(data["ramps"].get(key), e["regime"], e["direction"], e["theta"])
+        ramp = None if tr is None else tr["theta"]
+        st = _static(data, c["geometry"], c["fingering"], e["regime"], e["direction"], e["theta"])
         mult = f"arg {e['multiplier_angle_rad']:+.2f} rad, Re s {e['exponent_re_per_s']:+.2f}/s"
         grows = "–" if e["to_mode"] is None else f"mode {e['to_mode']} ({e['perturbation_hz']:.1f} Hz)"
         stair = "–" if st is None else f"{st['theta_before']:.3f}–{st['theta_after']:.3f}"
         gap_s = "–" if st is None else f"{st['theta'] - e['theta']:+.3f} ± {st['resolution'] / 2:.3f}"
         lines.append(f"| {c['fingering']} | {c['geometry']} | regime {e['regime']} {e['direction']} | {e['kind']} | "
-                     f"{e['theta']:.4f} | {mult} | {grows} | {_f(ramp)} | "
+                     f"{e['theta']:.4f} | {mult} | {grows} | {_ramp_cell(tr)} | "
                      f"{'–' if ramp is None else format(ramp - e['theta'], '+.3f')} | {stair} | {gap_s} |")
     lines += ["", "| fingering | head | end | quantity | step | theta (q -) | theta (q +) | d theta / d ln q | "
               "elasticity | curvature | kinds |", "|" + "---|" * 11]
     for c in data["cases"]:
         e = c["end"]
         for r in c["sensitivities"]:
+            if "error" in r:
+                lines.append(f"| {c['fingering']} | {c['geometry']} | regime {e['regime']} {e['direction']} | "
+                             f"{r['quantity']} | – | not found: {r['error']} |||||| ")
+                continue
             rel = data["quantities"][r["quantity"]]["relative"]
             step = f"±{100 * r['step']:g} %" if rel else f"±{r['step']:g} rad"
             d = f"{r['d_theta']:+.3f}" + ("" if rel else " per rad")
@@ -137,6 +172,10 @@ def render(data: dict, figures: Path | None) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _ramp_cell(tr: dict | None) -> str:
+    return "– (none within 1.5)" if tr is None else f"{tr['theta']:.3f} ({tr['from_regime']}→{tr['to_regime']})"
+
+
 def _canvas(w: float, h: float, n: int = 1):
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -153,8 +192,8 @@ def _figures(data: dict, out: Path) -> None:
     width = 0.8 / max(1, len(data["cases"]))
     for j, c in enumerate(data["cases"]):
         e = c["end"]
-        vals = [r["elasticity"] if r["elasticity"] is not None else r["d_theta"] / e["theta"] * 0.1
-                for r in c["sensitivities"]]
+        vals = [np.nan if "error" in r else r["elasticity"] if r["elasticity"] is not None
+                else r["d_theta"] / e["theta"] * 0.1 for r in c["sensitivities"]]
         ax.bar(np.arange(len(qs)) + (j - len(data["cases"]) / 2 + 0.5) * width, vals, width,
                label=f"{c['fingering'][:2]} {c['geometry'].removeprefix('jetdrive_')} r{e['regime']} {e['direction']}")
     ax.axhline(0, color="k", lw=0.5)
@@ -196,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--staircase", action="append", help="PROTOCOL.yaml=RUN.mcap")
     c.add_argument("--cases", help="comma-separated FINGERING:GEOMETRY (default: all four)")
     c.add_argument("--quantities", help="comma-separated quantities (default: all)")
+    c.add_argument("--resume", action="store_true", help="keep the cases the output JSON already holds")
+    c.add_argument("--keep-cases", type=Path, help="reuse the cases (ends, sensitivities) of this earlier JSON")
     c.add_argument("--step", type=float, default=None, help="relative step (default: the module's)")
     r = sub.add_parser("render")
     r.add_argument("json", type=Path)

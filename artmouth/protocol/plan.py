@@ -20,8 +20,16 @@ from artmouth.errors import ParameterError
 from artmouth.paths import data_dir
 from artmouth.plant.parameters import RigParameters, load_rig_parameters
 from artmouth.protocol.safety_notes import safety_warnings
-from artmouth.protocol.schema import (MAX_DURATION_S, Hold, Protocol, Ramp, Staircase, Steps, UpDownRamp,
-                                     WaitUntilSettled)
+from artmouth.protocol.schema import (
+    MAX_DURATION_S,
+    Hold,
+    Protocol,
+    Ramp,
+    Staircase,
+    Steps,
+    UpDownRamp,
+    WaitUntilSettled,
+)
 from artmouth.regulate import targets as tg
 from artmouth.regulate.settings import ControllerSettings, controller_preset
 from artmouth.signals import CONTROL_SIGNALS

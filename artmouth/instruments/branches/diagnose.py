@@ -46,6 +46,7 @@ END_TOL = 2e-4  #: bisection tolerance of a stability change in theta
 ANGLE_TOL = 0.15  #: |arg mu| (rad) within which a multiplier counts as +1 (or -1 for pi - |arg mu|)
 WALK_STEP = 0.01  #: first arclength step of the walk to the end
 WALK_MAX_STEP = 0.02  #: largest arclength step of the walk (the fold parabola's resolution)
+WALK_POINTS = 120  #: most points of a walk (at most 2.4 in arclength: the end is within 0.06 theta + its shift)
 REL_STEP = 0.02  #: default relative step of a sensitivity (2 %)
 PHASE_STEP_RAD = 0.02  #: default absolute step of the receptivity phase (rad)
 #: where each regime is seeded (theta) per fingering, when the diagram's seed (diagram.SEED_THETA) is not inside
@@ -95,6 +96,7 @@ def _jet_with(model: RecorderModel, growth: float = 1.0, convection: float = 1.0
     g = model.geometry
     bj = g.half_width_over_h * g.h_m
     wob = round(model.jet_length_m / bj, 6)
+    assert model.jet_taps is not None  # a stability jet (PeriodicModel refuses the others)
     s0 = model.jet_taps["s"]
     real = jet_response.J.spatial_sinuous_mode
 
@@ -106,7 +108,7 @@ def _jet_with(model: RecorderModel, growth: float = 1.0, convection: float = 1.0
     try:
         s, w, _ = jet_response.design_taps.__wrapped__(wob, start=float(s0[0]), receptivity=g.receptivity)
     finally:
-        jet_response.J = _JET_STABILITY  # type: ignore[assignment]
+        jet_response.J = _JET_STABILITY
     if len(s) != len(s0) or not np.allclose(s, s0):  # pragma: no cover - same positions by construction
         raise RuntimeError("the refitted jet's taps moved")
     n = len(s)
@@ -228,21 +230,40 @@ def _turn_near(ys: list[np.ndarray], j: int) -> int | None:
     return None
 
 
+SCAN_STRIDE = 4  #: the walk's stability is checked every this many points, then point by point back
+
+
+def _first_unstable(pm: PeriodicModel, ys: list[np.ndarray]):
+    """Yields ``(index, critical exponent, w)`` of the first unstable point of ``ys`` (ys[0] stable), if any:
+    Hill's method every :data:`SCAN_STRIDE` points, then on the points between the last stable one and it."""
+    last = 0
+    for j in range(SCAN_STRIDE, len(ys) + SCAN_STRIDE - 1, SCAN_STRIDE):
+        j = min(j, len(ys) - 1)
+        stable, s, w = _critical(pm, ys[j][:-1], ys[j][-1])
+        if stable:
+            last = j
+            continue
+        for i in range(last + 1, j):
+            st_i, s_i, w_i = _critical(pm, ys[i][:-1], ys[i][-1])
+            if not st_i:
+                yield i, s_i, w_i
+                return
+        yield j, s, w
+        return
+
+
 def find_end(pm: PeriodicModel, y_start: np.ndarray, regime: int, span: float = 3.0, tol: float = END_TOL) -> End:
     """The end of the stable branch through the converged point ``y_start`` (stable), going up for regime 1
     and down for regime 2, within ``span`` in theta. Raises ContinuationError when no end is met."""
     direction = DIRECTION[regime]
     th0 = float(y_start[-1])
     rng = (th0 - span, th0 + span)
-    pts = continue_branch(pm, y_start, direction, rng, step=WALK_STEP, max_step=WALK_MAX_STEP, max_points=400)
+    pts = continue_branch(pm, y_start, direction, rng, step=WALK_STEP, max_step=WALK_MAX_STEP, max_points=WALK_POINTS)
     ys = [np.append(x, t) for x, t in zip(pts.x, pts.theta, strict=True)]
     stable0, _, _ = _critical(pm, ys[0][:-1], ys[0][-1])
     if not stable0:
         raise ContinuationError(f"regime {regime} is not stable at theta = {th0:.4f}, where its end was sought")
-    for j in range(1, len(ys)):
-        stable, s, w = _critical(pm, ys[j][:-1], ys[j][-1])
-        if stable:
-            continue
+    for j, s, w in _first_unstable(pm, ys):
         k = _turn_near(ys, j)
         if k is not None:  # the branch turned back at point k: a fold there
             theta, y_last, folded = _fold_theta(ys, k), ys[k - 1], True
@@ -286,12 +307,17 @@ def nominal_end(fingering: str, geometry: str, regime: int, harmonics: int = 24)
     return pm, find_end(pm, last, regime)
 
 
-def start_before(end: End, pm: PeriodicModel, back: float = 0.08) -> np.ndarray:
-    """A point of the nominal branch ``back`` in theta before ``end`` (on its stable side)."""
-    y = end.y.copy()
-    y[-1] = end.theta - DIRECTION[end.regime] * back
-    y, _ = newton(pm, y, fixed_theta=True)
-    return y
+START_BACK = 0.06  #: the sensitivities' walks start this fraction of theta before the nominal end
+
+
+def start_before(end: End, pm: PeriodicModel, back: float = START_BACK) -> np.ndarray:
+    """A point of the nominal branch ``back`` x theta before ``end`` (on its stable side), so that an end
+    moved by a perturbation (a 2 % step of cp moves it by about 2 %) is still ahead of it."""
+    d = DIRECTION[end.regime]
+    target = end.theta * (1.0 - d * back)
+    rng = (target, math.inf) if d > 0 else (-math.inf, target)
+    pts = continue_branch(pm, end.y, -d, rng, step=0.05, max_points=400)  # back along the branch, past target
+    return np.append(pts.x[-1], pts.theta[-1])
 
 
 @dataclass
