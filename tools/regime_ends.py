@@ -86,6 +86,8 @@ def compute(args) -> dict:
     from artmouth.instruments.branches import ContinuationError
     from artmouth.instruments.branches import diagnose as D
 
+    if args.redo:
+        args.resume = True
     ramps = {k: ramp_thresholds(v) for k, v in (r.split("=", 1) for r in args.ramp or [])}
     stairs = [staircase(*s.split("=", 1)) for s in args.staircase or []]
     for s in stairs:
@@ -101,9 +103,10 @@ def compute(args) -> dict:
     for case in (args.cases.split(",") if args.cases else CASES):
         fingering, geometry = case.split(":")
         for regime in (1, 2):
+            key = f"{fingering}:{geometry}:{regime}"
             old = [c for c in done if (c["fingering"], c["geometry"], c["end"]["regime"]) == (fingering, geometry,
                                                                                              regime)]
-            if old:  # --resume: a case the output already holds
+            if old and key not in (args.redo or []):  # --resume: a case the output already holds
                 cases += old
                 continue
             t0 = time.perf_counter()
@@ -236,6 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     c.add_argument("--cases", help="comma-separated FINGERING:GEOMETRY (default: all four)")
     c.add_argument("--quantities", help="comma-separated quantities (default: all)")
     c.add_argument("--resume", action="store_true", help="keep the cases the output JSON already holds")
+    c.add_argument("--redo", action="append", help="with the other cases resumed, recompute FINGERING:GEOMETRY:REGIME")
     c.add_argument("--keep-cases", type=Path, help="reuse the cases (ends, sensitivities) of this earlier JSON")
     c.add_argument("--step", type=float, default=None, help="relative step (default: the module's)")
     r = sub.add_parser("render")

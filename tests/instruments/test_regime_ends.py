@@ -26,6 +26,23 @@ def test_the_kind_follows_the_critical_multiplier(s, folded, kind):
     assert D.classify_kind(complex(s), W, folded) == kind
 
 
+def _walk(thetas):
+    return [np.array([0.0, t]) for t in thetas]
+
+
+def test_a_turn_near_the_first_unstable_point_is_a_fold():
+    th = [8.0, 8.1, 8.2, 8.25, 8.26, 8.25, 8.2]  # turns back at point 4
+    assert D._turn_near(_walk(th), 4) == 4
+    assert D._turn_near(_walk(th), 5) == 4  # the turn just before the first unstable point
+    assert D._turn_near(_walk(th), 2) == 4  # two points before the turn: still the fold
+    assert D._turn_near(_walk(th), 1) is None  # too far before it
+    assert D._turn_near(_walk([8.0, 8.1, 8.2, 8.3]), 2) is None  # no turn
+    # the parabola through the points around the turn: theta = 8.26 - (s - s4)^2 has its top at 8.26
+    s = np.linspace(-0.2, 0.2, 5)
+    ys = [np.array([si, 8.26 - 3 * (si - 0.013) ** 2]) for si in s]
+    assert D._fold_theta(ys, 2) == pytest.approx(8.26, abs=2e-3)
+
+
 def test_multiplier_angle():
     assert D.multiplier_angle(1j * 0.25 * W, W) == pytest.approx(math.pi / 2)
     assert abs(D.multiplier_angle(0.5j * W, W)) == pytest.approx(math.pi)

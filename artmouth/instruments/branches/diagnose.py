@@ -221,10 +221,15 @@ def _fold_theta(ys: list[np.ndarray], k: int) -> float:
     return float(np.polyval(c, -c[1] / (2 * c[0])))
 
 
+TURN_WINDOW = 2  #: a turn of theta up to this many points after the first unstable one makes the end a fold
+
+
 def _turn_near(ys: list[np.ndarray], j: int) -> int | None:
-    """The point (j - 1 or j) where theta turns back around the first unstable point j, or None."""
+    """The point (j - 1 .. j + TURN_WINDOW) where theta turns back around the first unstable point j, or None:
+    near a fold the critical exponent grows like the square root of the distance to it, so the first
+    point Hill's method calls unstable may come a step or two before the turn."""
     th = [float(y[-1]) for y in ys]
-    for k in (j - 1, j):
+    for k in range(j - 1, j + TURN_WINDOW + 1):
         if 1 <= k < len(th) - 1 and (th[k] - th[k - 1]) * (th[k + 1] - th[k]) < 0:
             return k
     return None
