@@ -25,7 +25,7 @@ LAZY_COMMANDS = {
     "report": "artmouth.commands.report:report",
     "reproduce": "artmouth.commands.report:reproduce",
     "design": "artmouth.commands.design:design",
-    "identify": "artmouth.commands.design:identify",
+    "identify": "artmouth.commands.identify:identify",
     "firmware": "artmouth.commands.firmware:firmware",
     "campaign": "artmouth.commands.campaign:campaign",
     "calibrate": "artmouth.commands.calibrate:calibrate_command",

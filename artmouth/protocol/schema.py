@@ -25,7 +25,7 @@ from typing import Annotated, Any, Literal, Self
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from artmouth.defaults import DEFAULT_FINGERING, DEFAULT_GEOMETRY
-from artmouth.plant.parameters import SUPPLY_BOUND_BAR, SafetyParameters
+from artmouth.plant.sections import SUPPLY_BOUND_BAR, SafetyParameters
 from artmouth.rng import SEED_MAX
 
 PROTOCOL_VERSION = 1
@@ -207,7 +207,7 @@ class SafetySection(_Strict):
 
     ``max_pressure_pa`` bounds the targets and trips the rig's safety layer;
     ``max_rate_pa_s`` bounds the ramps of the trajectory; the other fields set the
-    run-time interlocks (see :class:`artmouth.plant.parameters.SafetyParameters`) and
+    run-time interlocks (see :class:`artmouth.plant.sections.SafetyParameters`) and
     the engine's checks: regulation lost when |error| > max(track_error_pa, 10 % of
     the target) for track_time_s, and a watchdog on a stalled loop.
 

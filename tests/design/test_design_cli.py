@@ -10,7 +10,8 @@ from click.testing import CliRunner
 from design_helpers import experiment_run
 
 from artmouth.cli import ArtmouthGroup
-from artmouth.commands.design import design, identify
+from artmouth.commands.design import design
+from artmouth.commands.identify import identify
 
 cli = ArtmouthGroup(name="artmouth", commands={"design": design, "identify": identify})
 
@@ -116,7 +117,8 @@ def test_experiment_profile_is_yaml():
 
 @pytest.mark.subprocess
 def test_real_process_stderr_one_line():
-    code = ("from artmouth.cli import main; from artmouth.commands.design import design, identify; "
+    code = ("from artmouth.cli import main; from artmouth.commands.design import design; "
+            "from artmouth.commands.identify import identify; "
             "main.add_command(design); main.add_command(identify); main()")
     p = subprocess.run([sys.executable, "-c", code, "design", "step", "--points", "0,3000"],
                        capture_output=True, text=True, timeout=120)

@@ -19,8 +19,10 @@ from click.testing import CliRunner
 from design_helpers import RIG, experiment_run
 
 from artmouth.cli import ArtmouthGroup
-from artmouth.commands import design as design_cmd
-from artmouth.commands.design import FIGURES, design, identify, parse_controller, parse_points
+from artmouth.commands import design_options
+from artmouth.commands.design import FIGURES, design
+from artmouth.commands.design_options import parse_controller, parse_points
+from artmouth.commands.identify import identify
 from artmouth.errors import ParameterError
 from artmouth.experiments import identification as ex
 from artmouth.regulate import linear as lin
@@ -253,7 +255,7 @@ def test_points_and_controller_parsing():
         parse_controller("kp=abc")
     with pytest.raises(ParameterError, match="only with fixed gains"):
         parse_controller("adaptive,kd=1e-4")
-    assert design_cmd._output_context() == (False, ())  # outside a command: no --force, no inputs
+    assert design_options.output_context() == (False, ())  # outside a command: no --force, no inputs
 
 
 @pytest.mark.parametrize("args, needle", [
