@@ -1,6 +1,6 @@
 """Campaign benchmark: scaling of a 16-point campaign from 1 to 2 Dask workers, in one run.
 
-Run: python bench/bench_campaign.py [--repeats N] [--points 16] [--leg-s S]
+Run: python bench/bench_campaign.py [--repeats N] [--points 16] [--leg-s S] [--quick]
 
 The same campaign (16 seeds of the paper's protocol, ``protocols/ramp_G4.yaml``: 1 s to 10 Pa, then a
 60 s + 60 s up/down ramp, recorder sounding, analysis kept; or, with ``--leg-s S``, of a shorter
@@ -13,6 +13,10 @@ serialisation, idle tail), the share of a core each point got (its thread's CPU 
 its wall time: 1.0 on free cores) and each worker's resident memory after its first and last
 point (flat: no data kept between points). The load average before and after is
 printed: on a shared machine the ratio is only as good as the cores are free.
+
+``--quick``: 4 points of the short ramp with 0.5 s legs (``--points 4 --leg-s 0.5``), one repeat: a smoke run
+whose numbers are real but whose ratio is dominated by the cluster start and the compilation in each worker
+(it is printed against the target, which it is not expected to meet).
 """
 
 from __future__ import annotations
@@ -71,7 +75,10 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=16)
     ap.add_argument("--leg-s", type=float, default=None,
                     help="a short up/down ramp with legs of this duration (s) instead of the paper's 60 s legs")
+    ap.add_argument("--quick", action="store_true", help="4 points of a 1.5 s ramp, one repeat (a smoke run)")
     args = ap.parse_args()
+    if args.quick:
+        args.points, args.leg_s, args.repeats = 4, 0.5, 1
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
     results: dict[int, list[dict]] = {1: [], 2: []}
     with tempfile.TemporaryDirectory() as tmp:
