@@ -35,6 +35,10 @@ margins of the paper's gains on an isothermal and an adiabatic cavity instead.
 
     nice -n 5 /work/venv/bin/python bench/bench_robustness.py --first-seed 1000 --plants 20 --json out.json
     /work/venv/bin/python bench/bench_robustness.py --margins
+    /work/venv/bin/python bench/bench_robustness.py --quick
+
+``--quick``: one drawn plant (``--plants 1 --no-declared --no-variant``): every row measured once, a smoke run
+(one plant's pass counts say nothing about the population).
 """
 
 from __future__ import annotations
@@ -367,7 +371,10 @@ def main() -> None:
     ap.add_argument("--no-variant", action="store_true",
                     help="skip the beta rule's all-points variant (margins at every operating point)")
     ap.add_argument("--margins", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="one drawn plant, no declared plant, no all-points variant")
     args = ap.parse_args()
+    if args.quick:
+        args.plants, args.no_declared, args.no_variant = 1, True, True
     if args.margins:
         margins()
         return

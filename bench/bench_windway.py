@@ -1,6 +1,6 @@
 """The two-way windway: loop margins with the instrument attached, and the dithered ramp.
 
-Run: python bench/bench_windway.py [--no-runs]
+Run: python bench/bench_windway.py [--no-runs] [--quick]
 
 1. The linear loop (eq. 22 with the load's windway branch, :class:`artmouth.regulate.linear.Windway`;
    20 us sampling delay as a Pade term) at 10 Pa, 300 Pa and 3 kPa, for the paper's controllers and for the
@@ -12,6 +12,10 @@ Run: python bench/bench_windway.py [--no-runs]
    tracking error below 20 Hz (the regulation proper), the dither band and the acoustic band, the
    transitions, and the exported sound's steady segments (``bench_aliasing``'s measure: the dither's
    sidebands k f0 +- 240 Hz against the 60 dB criterion of item 1).
+
+``--quick``: 1 and 2, then of 3 only ``protocols/ramp_G4_windway.yaml`` with its up and down legs shortened to
+:data:`QUICK_LEG_S` each (a 41 s run instead of 121 s; the tracking error, the transitions and the sound's
+lines of that shorter ramp, which are not those of the paper's).
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ POINTS = (10.0, 300.0, 3000.0)
 DELAY_S = 20e-6
 ROOT = Path(__file__).resolve().parent.parent
 RETUNED = {"kp_v_per_kpa": 1.0, "beta": 0.05}
+QUICK_LEG_S = 20.0  #: --quick: the up and the down leg of the windway ramp (s; the protocol's: 60 s)
 
 
 def rig_for(model, **cavity):
@@ -94,9 +99,36 @@ def sound_lines(path):
     return summary(res, t0)
 
 
+def windway_ramp(tmp: Path, leg_s: float | None = None) -> None:
+    """``protocols/ramp_G4_windway.yaml`` (legs of ``leg_s`` each, else the protocol's): tracking error by band,
+    the sound's lines, the transitions."""
+    from artmouth.io.reader import open_run
+    from artmouth.protocol.loader import load_protocol_text
+    from artmouth.report.loaded_run import analyse_run
+    from artmouth.runner import run_protocol
+
+    data = yaml.safe_load((ROOT / "protocols" / "ramp_G4_windway.yaml").read_text())
+    label = "protocols/ramp_G4_windway.yaml"
+    if leg_s is not None:
+        data["trajectory"][1].update(up_s=leg_s, down_s=leg_s)
+        label += f" (legs of {leg_s:g} s)"
+    path = tmp / "ww.mcap"
+    r2 = run_protocol(load_protocol_text(yaml.safe_dump(data), "ramp_G4_windway"), output=path)
+    run = open_run(path)
+    e = error_bands(run)
+    print(f"   {label}: {r2.status}; tracking error mean {e['mean']:+.2f} Pa, rms below "
+          f"20 Hz {e['rms_below_20hz']:.2f} Pa, rms in all {e['rms']:.2f} Pa (the dither's 240 Hz and the "
+          f"recorder's sound, which the mouth sensor now reads), 200-280 Hz {e['rms_dither_band']:.2f} Pa; "
+          f"sound: {sound_lines(path)}")
+    a = analyse_run(run, path).result
+    print("   " + "; ".join(f"{tr.direction} {tr.from_regime}->{tr.to_regime} theta {tr.theta:.3f}"
+                            f" +- {tr.theta_uncertainty:.3f}" for tr in a.transitions)
+          + f"; non-periodic fraction {a.nonperiodic_fraction:.3f}")
+
+
 def time_domain():
     from artmouth.io.reader import open_run
-    from artmouth.protocol.loader import load_protocol, load_protocol_text
+    from artmouth.protocol.loader import load_protocol_text
     from artmouth.report.loaded_run import analyse_run
     from artmouth.runner import run_protocol
 
@@ -116,17 +148,7 @@ def time_domain():
         e1 = error_bands(open_run(path1))
         print(f"   ramp_G4, one-way, paper's adaptive-dither: {r1.status}; mouth ripple 200-280 Hz "
               f"{e1['rms_dither_band']:.2f} Pa rms; sound: {sound_lines(path1)}")
-        r2 = run_protocol(load_protocol(ROOT / "protocols" / "ramp_G4_windway.yaml"), output=Path(tmp) / "ww.mcap")
-        run = open_run(Path(tmp) / "ww.mcap")
-        e = error_bands(run)
-        print(f"   protocols/ramp_G4_windway.yaml: {r2.status}; tracking error mean {e['mean']:+.2f} Pa, rms below "
-              f"20 Hz {e['rms_below_20hz']:.2f} Pa, rms in all {e['rms']:.2f} Pa (the dither's 240 Hz and the "
-              f"recorder's sound, which the mouth sensor now reads), 200-280 Hz {e['rms_dither_band']:.2f} Pa; "
-              f"sound: {sound_lines(Path(tmp) / 'ww.mcap')}")
-        a = analyse_run(run, Path(tmp) / "ww.mcap").result
-        print("   " + "; ".join(f"{tr.direction} {tr.from_regime}->{tr.to_regime} theta {tr.theta:.3f}"
-                                f" +- {tr.theta_uncertainty:.3f}" for tr in a.transitions)
-              + f"; non-periodic fraction {a.nonperiodic_fraction:.3f}")
+        windway_ramp(Path(tmp))
         # the other two paper ramps, coupled the same way (windway, the retuned dithered PI)
         ww = yaml.safe_load((ROOT / "protocols" / "ramp_G4_windway.yaml").read_text())
         for name in ("ramp_G4_straight", "ramp_Eb"):
@@ -148,10 +170,18 @@ def time_domain():
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--no-runs", action="store_true", help="margins only")
+    ap.add_argument("--quick", action="store_true",
+                    help=f"margins, and only the windway ramp with legs of {QUICK_LEG_S:g} s")
     args = ap.parse_args()
     margins()
-    if not args.no_runs:
-        time_domain()
+    if args.no_runs:
+        return
+    if args.quick:
+        print(f"3. (--quick) the retuned windway ramp only, legs of {QUICK_LEG_S:g} s")
+        with tempfile.TemporaryDirectory() as tmp:
+            windway_ramp(Path(tmp), QUICK_LEG_S)
+        return
+    time_domain()
 
 
 if __name__ == "__main__":
