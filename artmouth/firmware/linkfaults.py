@@ -4,7 +4,9 @@
 host's ``at_frame``-th frame (0-based, every frame counts: HELLO, SETTINGS, ... EXCHANGE):
 
 - ``corrupt``: flips one byte of that host frame (the firmware's CRC check fails: ERROR CRC);
-- ``corrupt_reply``: flips one byte of the next bytes the firmware sends (the host's CRC check fails);
+- ``corrupt_reply``: flips the middle byte of the next frame the firmware sends (the host's CRC or COBS check
+  fails); the frame's bytes are held back until its delimiter has arrived, so the fault lands in that frame
+  however the transport splits it into reads (a loaded UART delivers it a byte or two per read);
 - ``drop_reply``: loses the next frame the firmware sends after that host frame (a board frame lost: the
   host's reply timeout, or a gap in what it receives);
 - ``drop``: does not send that frame (no reply comes: the host's reply timeout);
@@ -73,6 +75,8 @@ class FaultyTransport:
         self.frames = 0
         self.injected_at: float | None = None  #: time.monotonic() of the injection
         self._corrupt_next_read = False
+        self._held = b""  # corrupt_reply: the bytes of the next board frame received so far (held back)
+        self.corrupted_reply: bytes | None = None  #: corrupt_reply: the board frame corrupted (its bytes before)
         self._drop_next_frame = False  # drop_reply: discard bytes up to and including the next delimiter
         self.dropped_reply: bytes | None = None  #: drop_reply: the board frame lost (its bytes)
 
@@ -99,9 +103,8 @@ class FaultyTransport:
 
     def read(self, timeout_s: float) -> bytes:
         data = self.t.read(timeout_s)
-        if self._corrupt_next_read and len(data) > 4:
-            self._corrupt_next_read = False
-            data = _flip(data, len(data) // 2)
+        if self._corrupt_next_read and data:
+            data = self._corrupt_frame(data)
         if self._drop_next_frame and data:
             end = data.find(b"\x00")
             if end < 0:  # the frame goes on in the next read
@@ -111,6 +114,20 @@ class FaultyTransport:
             self._drop_next_frame = False
             data = data[end + 1:]
         return data
+
+    def _corrupt_frame(self, data: bytes) -> bytes:
+        """corrupt_reply: ``data`` with the next board frame's middle byte flipped once the whole frame is there
+        (delimiters before it pass); until its delimiter comes, its bytes are held back (``b""`` returned)."""
+        held = self._held + data
+        start = len(held) - len(held.lstrip(b"\x00"))
+        end = held.find(b"\x00", start) if start < len(held) else -1
+        if end < 0:  # the frame goes on in the next read
+            self._held = held
+            return b""
+        self._held, self._corrupt_next_read = b"", False
+        frame = held[start:end]
+        self.corrupted_reply = frame
+        return held[:start] + _flip(frame, len(frame) // 2) + held[end:]
 
     def close(self) -> None:
         self.t.close()
