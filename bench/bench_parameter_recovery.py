@@ -20,6 +20,9 @@ Where a drawn truth run shows no 1 <-> 2 threshold the row says so and the truth
 
 Usage: ``nice -n 5 python bench/bench_parameter_recovery.py [--truths 10] [--out docs/parameter-recovery.md]``
 (about 1.5 min per truth on a loaded core); ``--json FILE`` keeps every row, and an existing FILE is resumed.
+
+``--quick``: one drawn truth of ``chamfer_m`` only, no scatter runs; the page is printed, and written only to an
+``--out`` given (a smoke run: one z says nothing about the goals, which need ``--truths`` of them).
 """
 
 from __future__ import annotations
@@ -144,7 +147,8 @@ def _fmt(v: float | None, name: str) -> str:
     return f"{v * 1e3:.4f}" if name == "chamfer_m" else f"{v:.4f}"
 
 
-def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) -> str:
+def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float,
+             parameters: tuple[str, ...] = PARAMETERS) -> str:
     """The recovery table, its z statistics and the SE check, as a markdown page."""
     lines = ["# Parameter recovery of `artmouth calibrate`", "",
              "Made by `nice -n 5 python bench/bench_parameter_recovery.py`: for each fitted "
@@ -153,7 +157,7 @@ def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) ->
              "value, on the run's own thresholds. z = (fit - truth) / SE. chamfer_m is in mm. The SE is the "
              "calibration's statistical one: the thresholds' scatter over noise seeds at the fit through "
              "the Jacobian (`artmouth/experiments/recorder_calibration.py`).", ""]
-    for name in PARAMETERS:
+    for name in parameters:
         mine = [r for r in rows if r["parameter"] == name]
         lo, hi = DRAW[name]
         lines += [f"## {name} (truths drawn in {_fmt(lo, name)}-{_fmt(hi, name)})", "",
@@ -174,9 +178,10 @@ def markdown(rows: list[dict], scatter_rows: list[dict], args, wall_s: float) ->
             lines += ["", "no truth gave a fit", ""]
     sc = se_against_scatter(scatter_rows)
     name, truth = SCATTER_TRUTH
-    lines += [f"## SE against the fits' scatter ({name} = {_fmt(truth, name)}, 5 truth runs of different seeds)", "",
-              "| seed | fit | SE |", "|---|---|---|"]
-    lines += [f"| {r['seed']} | {_fmt(r.get('fit'), name)} | {_fmt(r.get('se'), name)} |" for r in scatter_rows]
+    if scatter_rows:
+        lines += [f"## SE against the fits' scatter ({name} = {_fmt(truth, name)}, {len(scatter_rows)} truth runs of "
+                  "different seeds)", "", "| seed | fit | SE |", "|---|---|---|"]
+        lines += [f"| {r['seed']} | {_fmt(r.get('fit'), name)} | {_fmt(r.get('se'), name)} |" for r in scatter_rows]
     if sc["n"] >= 2:
         lines += ["", f"fits' standard deviation {_fmt(sc['fit_sd'], name)}, median stated SE "
                   f"{_fmt(sc['stated_se_median'], name)}: ratio {sc['ratio']:.2f} (goal within x1.5: "
@@ -223,14 +228,22 @@ def main(argv=None) -> int:
     ap.add_argument("--leg-s", type=float, default=15.0, help="up and down legs of the truth ramp (s)")
     ap.add_argument("--max-evaluations", type=int, default=20)
     ap.add_argument("--scatter-runs", type=int, default=5)
-    ap.add_argument("--out", type=Path, default=Path("docs/parameter-recovery.md"))
+    ap.add_argument("--out", type=Path, default=None, help="the page (default docs/parameter-recovery.md; with "
+                    "--quick: not written unless given)")
     ap.add_argument("--json", type=Path, default=None, help="rows file (resumed when it exists)")
     ap.add_argument("--shipped-fit", type=Path, action="append", default=[],
                     help="`artmouth calibrate --json` output on the shipped ramp_G4 run: shown with its truth")
+    ap.add_argument("--quick", action="store_true", help="one truth of chamfer_m, no scatter runs (a smoke run)")
     args = ap.parse_args(argv)
+    parameters = PARAMETERS
+    if args.quick:
+        parameters, args.truths, args.scatter_runs = ("chamfer_m",), 1, 0
+    elif args.out is None:
+        args.out = Path("docs/parameter-recovery.md")
     rng = np.random.default_rng(29)
     plan = [(name, float(rng.uniform(*DRAW[name])), TRUTH_SEED + i) for name in PARAMETERS
             for i in range(args.truths)]
+    plan = [p for p in plan if p[0] in parameters]
     plan += [("scatter", SCATTER_TRUTH[1], TRUTH_SEED + 100 + k) for k in range(args.scatter_runs)]
     done: list[dict] = []
     if args.json is not None and args.json.exists():
@@ -248,12 +261,14 @@ def main(argv=None) -> int:
                 with args.json.open("a") as f:
                     f.write(json.dumps(row) + "\n")
     rows = [r for r in done if r.get("kind") != "scatter"]
-    page = markdown(rows, [r for r in done if r.get("kind") == "scatter"], args, time.perf_counter() - t0)
+    page = markdown(rows, [r for r in done if r.get("kind") == "scatter"], args, time.perf_counter() - t0,
+                    parameters)
     for f in args.shipped_fit:
         page += shipped_section(json.loads(f.read_text()))
     print(page)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(page)
+    if args.out is not None:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(page)
     return 0
 
 
