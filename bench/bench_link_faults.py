@@ -2,6 +2,11 @@
 
     python bench/bench_link_faults.py [--quick] [--seconds S] [--transport semihosting|uart] [--json FILE]
 
+``--quick`` (the slow tier runs it): 4 drawn run frames instead of 20, over semihosting unless ``--transport``
+is given (~10^4 periods/s: a few minutes in all, where UART0's ~10^3 periods/s take most of an hour on a loaded
+machine), so without ``stall`` and ``reset`` and without the board's own output (``n/a``; the host plant's
+valve closed is still required). The full sweep runs over UART.
+
 One PIL run of ``tests/firmware/protocols/link_hold.yaml`` cut to ``--seconds``
 (default 0.4 s: its ramp and the start of its hold, two segments) without a fault first: its census,
 the type of every frame the host sends, splits them into phases:
@@ -307,10 +312,10 @@ def serial_sweep(n_random: int) -> list[Row]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=0.4)
-    ap.add_argument("--transport", choices=("semihosting", "uart"), default="uart",
-                    help="uart (default): the board's DAC register is read through QEMU's monitor; semihosting: "
-                         "faster, the board's own output not observable")
-    ap.add_argument("--quick", action="store_true", help="4 drawn run frames instead of 20")
+    ap.add_argument("--transport", choices=("semihosting", "uart"), default=None,
+                    help="uart (default): the board's DAC register is read through QEMU's monitor; semihosting "
+                         "(--quick's default): faster, the board's own output not observable")
+    ap.add_argument("--quick", action="store_true", help="4 drawn run frames instead of 20, over semihosting")
     ap.add_argument("--target", choices=("emulated", "serial"), default="emulated",
                     help="emulated (default): the PIL firmware in QEMU; serial: a virtual board over a pseudo-terminal")
     ap.add_argument("--kinds", default=",".join(KINDS))
@@ -322,7 +327,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: --kinds {','.join(unknown)}: allowed {', '.join(KINDS)}", file=sys.stderr)
         return 2
     n = 4 if a.quick else 20
-    rows = serial_sweep(n) if a.target == "serial" else sweep(a.seconds, a.transport, n, kinds)
+    transport = a.transport or ("semihosting" if a.quick else "uart")
+    rows = serial_sweep(n) if a.target == "serial" else sweep(a.seconds, transport, n, kinds)
     table: dict[tuple[str, str], list[Row]] = {}
     for r in rows:
         table.setdefault((r.kind, r.phase), []).append(r)
