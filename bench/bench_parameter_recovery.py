@@ -235,7 +235,7 @@ def main(argv=None) -> int:
                     help="`artmouth calibrate --json` output on the shipped ramp_G4 run: shown with its truth")
     ap.add_argument("--quick", action="store_true", help="one truth of chamfer_m, no scatter runs (a smoke run)")
     args = ap.parse_args(argv)
-    parameters = PARAMETERS
+    parameters: tuple[str, ...] = PARAMETERS
     if args.quick:
         parameters, args.truths, args.scatter_runs = ("chamfer_m",), 1, 0
     elif args.out is None:

@@ -28,8 +28,6 @@ WITHOUT_QUICK = {
 NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
 #: benches with a --quick mode that the slow tier does not run yet, and why (work left)
 NOT_RUN = {
-    "bench_link_faults": "its quick sweep printed a FAIL row (corrupt_reply in the clean-up, run 'complete') on a "
-                         "loaded machine, not yet examined; tests/firmware/test_link_fault_sweep.py covers the sweep",
     "bench_speed_paired": "needs git worktrees of 9023648 and e3e33e5 (a clean checkout may be shallow) and "
                           "recompiles each build (~60 s)",
 }

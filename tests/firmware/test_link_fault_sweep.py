@@ -26,7 +26,8 @@ class OneByteReads:
     """A transport that hands the board's bytes out one per read (as a loaded UART can), writes recorded."""
 
     def __init__(self, board: bytes):
-        self.board, self.written = bytearray(board), []
+        self.board = bytearray(board)
+        self.written: list[bytes] = []
 
     def write(self, data: bytes) -> None:
         self.written.append(data)
