@@ -19,18 +19,13 @@ BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 
 #: benches still without a ``--quick`` mode (work left: give each one, then delete it here)
 WITHOUT_QUICK = {
-    "bench_aliasing", "bench_campaign",
-    "bench_engine", "bench_firmware", "bench_mode_leakage", "bench_parameter_recovery",
-    "bench_real_recordings", "bench_report", "bench_robustness",
-    "bench_serial", "bench_windway",
+    "bench_aliasing", "bench_engine", "bench_firmware", "bench_mode_leakage",
+    "bench_real_recordings", "bench_report", "bench_serial",
 }
 #: benches whose quick mode needs more than the machine always has (QEMU; git, for the older builds it looks up)
 NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
 #: benches with a --quick mode that the slow tier does not run yet, and why (work left)
-NOT_RUN = {
-    "bench_link_faults": "its quick sweep printed a FAIL row (corrupt_reply in the clean-up, run 'complete') on a "
-                         "loaded machine, not yet examined; tests/firmware/test_link_fault_sweep.py covers the sweep",
-}
+NOT_RUN: dict[str, str] = {}
 
 
 def _has_quick(path: Path) -> bool:

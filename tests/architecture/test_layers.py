@@ -169,9 +169,7 @@ MAX_MODULE_LINES = 600
 #: module may shrink but not grow, and leaves the list once it is at or under the limit.
 NOT_YET_SPLIT = {
     "kernels/loop.py": 603,  # not yet split: the control period is to become compiled stages (item 3)
-    "commands/design.py": 620,  # not yet split
     "io/reader.py": 635,  # not yet split
-    "plant/parameters.py": 638,  # not yet split
     "acoustics/stream.py": 811,  # not yet split
 }
 
