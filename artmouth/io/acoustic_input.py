@@ -181,10 +181,25 @@ def stream_run(run: RecordedRun, settings=None, *, source: str = "<mcap run>", w
     (:func:`_windows`): the same result as ``analyze(recording_from_run(run))`` in bounded memory.
     ``overrides`` (f1_hz, W_m, rho_kg_m3, fingering, mode_frequencies_hz) take precedence over the
     metadata; without W no theta. Two passes: the first finds each topic's start and sample rate, the second feeds the
-    analyser."""
+    analyser; a run file whose streams are contiguous takes one (:func:`artmouth.io.run_stream.stream_file`)."""
     from artmouth.acoustics.stream import StreamAnalyzer
 
     inst = run_instrument(run, **overrides)
+
+    def analyzer(fs: float, fs_pm: float, t0: float):
+        if inst.f1_hz is None:
+            raise ArtmouthError("missing f1 (Hz): it is required")
+        return StreamAnalyzer(fs, fs_pm, inst.f1_hz, inst.W_m, inst.rho_kg_m3, inst.mode_frequencies_hz, settings,
+                              live=False, source=source, meta=_meta(run, inst, t0))
+
+    from artmouth.io.reader import Run
+
+    if isinstance(run, Run):  # a run file: one pass when its streams are contiguous (the same result)
+        from artmouth.io.run_stream import stream_file
+
+        result = stream_file(run, analyzer, source)
+        if result is not None:
+            return result
     steps: dict[str, _MedianStep] = {}
     first: dict[str, float] = {}
     for topic, sig in ((ACOUSTIC_TOPIC, ["p_acoustic_pa"]), (CONTROL_TOPIC, ["pm_measured_pa"])):
@@ -198,10 +213,7 @@ def stream_run(run: RecordedRun, settings=None, *, source: str = "<mcap run>", w
     fs = steps[ACOUSTIC_TOPIC].rate("acoustic data", source)
     fs_pm = steps[CONTROL_TOPIC].rate("control data", source)
     t0 = max(first[ACOUSTIC_TOPIC], first.get(CONTROL_TOPIC, first[ACOUSTIC_TOPIC]))
-    if inst.f1_hz is None:
-        raise ArtmouthError("missing f1 (Hz): it is required")
-    sa = StreamAnalyzer(fs, fs_pm, inst.f1_hz, inst.W_m, inst.rho_kg_m3, inst.mode_frequencies_hz, settings,
-                        live=False, source=source, meta=_meta(run, inst, t0))
+    sa = analyzer(fs, fs_pm, t0)
     cut = t0 - 1e-12
     ac = _windows(run, ACOUSTIC_TOPIC, ["p_acoustic_pa"], window_s)
     ct = _windows(run, CONTROL_TOPIC, ["pm_measured_pa", "target_pa"], window_s)

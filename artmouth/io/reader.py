@@ -18,21 +18,15 @@ into a normal file.
 
 from __future__ import annotations
 
-import io
 import json
 import os
-import struct
-import zlib
 from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
-import zstandard
-from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
-from mcap.records import Chunk
 
 from artmouth.errors import InputFileError, ParameterError
 
@@ -42,13 +36,21 @@ if TYPE_CHECKING:  # pandas is imported where a DataFrame is built (~0.5 s of CP
     import pandas as pd
 
 from ._common import RECORDING_RECORD, RUN_END_RECORD, RUN_RECORD, block_times, decode_record, one_line, window_mask
+from .block_records import BlockReader, message_payloads
+from .mcap_file import (
+    MAGIC,  # noqa: F401 (re-exported: the file's magic bytes)
+    check_mcap,
+    chunk_data,
+    chunk_problem,
+    cross_check,
+    read_chunk,
+    read_message_index,
+    scan_chunk,
+    summary_crc_problem,
+)
 from .recorded import RecordedRun
 
-MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 CHUNK_CACHE = 16  #: decompressed chunks a Run keeps (each ~1 MiB; a 5 s window of a 50 kHz run is ~10)
-_OP_MESSAGE = 0x05
-_MSG_REC = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
-_REC_HEAD = struct.Struct("<BQ")
 
 
 @dataclass(frozen=True)
@@ -76,39 +78,6 @@ def open_run(path: str | os.PathLike) -> Run:
     return Run(path)
 
 
-def check_mcap(path: Path) -> int:
-    """Check that ``path`` exists and is a complete MCAP file; return its size."""
-    name = str(path)
-    if not path.exists():
-        partial = path.with_name(path.name + ".partial")
-        if partial.exists():
-            raise InputFileError(f"{name}: no such file, but {str(partial)!r} exists (a run still writing, or a "
-                                 f"killed one: `artmouth recover {partial} {name}` restores it)")
-        raise InputFileError(f"{name}: no such file")
-    if path.is_dir():
-        raise InputFileError(f"{name}: is a directory, not an MCAP file")
-    try:
-        size = path.stat().st_size
-        with open(path, "rb") as f:
-            head = f.read(8)
-            if size >= 16:
-                f.seek(-8, io.SEEK_END)
-            tail = f.read(8)
-    except OSError as e:
-        raise InputFileError(f"{name}: cannot read: {e.strerror or one_line(e)}") from None
-    if size == 0:
-        raise InputFileError(f"{name}: empty file (0 bytes), not an MCAP file")
-    if head != MAGIC:
-        raise InputFileError(f"{name}: not an MCAP file (bad magic bytes)")
-    if size < 16 or tail != MAGIC:
-        fixed = name[: -len(".partial")] if name.endswith(".partial") else "FIXED.mcap"
-        raise InputFileError(
-            f"{name}: truncated or unfinished MCAP file (no footer); "
-            f"`artmouth recover {name} {fixed}` restores its complete chunks"
-        )
-    return size
-
-
 class Run(RecordedRun):
     """A run file opened for reading (see :func:`open_run`), a :class:`~artmouth.io.recorded.RecordedRun`.
 
@@ -124,7 +93,7 @@ class Run(RecordedRun):
         crc_problem = None
         try:
             with open(self.path, "rb") as f:
-                crc_problem = _summary_crc_problem(f, self.size_bytes)
+                crc_problem = summary_crc_problem(f, self.size_bytes)
                 f.seek(0)
                 reader = SeekingReader(f)
                 summary = reader.get_summary()
@@ -133,7 +102,7 @@ class Run(RecordedRun):
                 records = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
                 self._attachment_names = [a.name for a in summary.attachment_indexes]
                 self.integrity: tuple[str, ...] = tuple(
-                    ([crc_problem] if crc_problem else []) + _cross_check(f, summary, self.size_bytes))
+                    ([crc_problem] if crc_problem else []) + cross_check(f, summary, self.size_bytes))
         except InputFileError:
             raise
         except Exception as e:  # noqa: BLE001 - any parse failure means a corrupt file
@@ -153,6 +122,7 @@ class Run(RecordedRun):
         # the last few decompressed chunks: successive windows and the two topics read side by side
         # share their chunks (bounded: CHUNK_CACHE chunks of ~1 MiB)
         self._chunk_cache: OrderedDict[int, bytes] = OrderedDict()
+        self._block_readers: dict[tuple, BlockReader] = {}
         self.metadata: dict = decode_record(records.get(RUN_RECORD, {}))
         self.recording: dict = decode_record(records.get(RECORDING_RECORD, {}))
         rec_end = records.get(RUN_END_RECORD)
@@ -196,12 +166,12 @@ class Run(RecordedRun):
         with open(self.path, "rb") as f:
             for ci in sorted(self._summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
                 try:
-                    _chunk_data(f, ci.chunk_start_offset)
+                    chunk_data(f, ci.chunk_start_offset)
                 except Exception as e:  # noqa: BLE001 - any failure means a damaged chunk
                     bad.append({"offset": ci.chunk_start_offset,
                                 "start_s": (ci.message_start_time - self.start_ns) / 1e9,
                                 "end_s": (ci.message_end_time - self.start_ns) / 1e9,
-                                "error": _chunk_problem(e)})
+                                "error": chunk_problem(e)})
         return bad
 
     @property
@@ -281,9 +251,9 @@ class Run(RecordedRun):
                     continue
                 data = self._chunk(f, ci.chunk_start_offset, name)
                 if ci.message_index_offsets:
-                    logs, offs = _read_message_index(f, ci.message_index_offsets[cid], cid, name)
+                    logs, offs = read_message_index(f, ci.message_index_offsets[cid], cid, name)
                 else:
-                    logs, offs = _scan_chunk(data, cid)
+                    logs, offs = scan_chunk(data, cid)
                 if len(offs) and int(offs.max()) + 31 > len(data):
                     raise InputFileError(f"{name}: corrupt message index of chunk at offset {ci.chunk_start_offset}")
                 keep = np.ones(len(logs), bool)
@@ -299,7 +269,7 @@ class Run(RecordedRun):
         cache = self._chunk_cache
         data = cache.get(offset)
         if data is None:
-            data = _read_chunk(f, offset, name)
+            data = read_chunk(f, offset, name)
             cache[offset] = data
             if len(cache) > CHUNK_CACHE:
                 cache.popitem(last=False)
@@ -310,37 +280,101 @@ class Run(RecordedRun):
     def _messages(self, topic: str, lo: int | None, hi: int | None) -> list[tuple[int, int, memoryview]]:
         """``(log_time, sequence, data)`` of ``topic`` with ``lo <= log_time < hi``, sorted."""
         out = []
-        unpack = _MSG_REC.unpack_from
+        where = f"{self.path}: {topic}"
         for data, offs, _ in self._chunk_hits(topic, lo, hi):
             mv = memoryview(data)
-            for o in offs.tolist():
-                op, length, _, seq, log, _ = unpack(data, o)
-                if op != _OP_MESSAGE or o + 9 + length > len(data) or length < 22:
-                    raise InputFileError(f"{self.path}: corrupt message record in {topic}")
-                out.append((log, seq, mv[o + 31 : o + 9 + length]))
+            out.extend((log, seq, mv[p0:p1]) for log, seq, p0, p1 in message_payloads(data, offs, where))
         out.sort(key=lambda m: (m[0], m[1]))
         return out
+
+    def block_reader(self, topic: str, signals) -> BlockReader | None:
+        """The bulk decoder of ``topic``'s blocks for ``signals`` (the topic's first signal added, in the
+        schema's order: it gives a block's length); None when the topic has no protobuf schema."""
+        spec = self._specs.get(topic)
+        if spec is None:
+            return None
+        codec = S.BlockCodec(spec)
+        want = set(signals) | set(codec.signals[:1])
+        names = tuple(k for k in codec.signals if k in want)
+        key = (topic, names)
+        if key not in self._block_readers:
+            self._block_readers[key] = BlockReader(codec, names)
+        return self._block_readers[key]
 
     def _decoded(self, topic: str, start_s, end_s, signals):
         """``(window, names, [(first_index, rate, arrays), ...])`` of the blocks that may
         overlap the window (not clipped yet)."""
-        spec = self._specs.get(topic)
         names = _check_signals(signals, self.signals(topic), topic)
         margin = float((self.run_end or {}).get("max_block_s", 0.0)) or None
         start_s, end_s, lo, hi = self._window_ns(start_s, end_s, margin or 0.0)
         if margin is None:
             lo = None  # block length unknown: a block starting long before may reach into the window
         blocks = []
-        if spec is not None:
-            codec = S.BlockCodec(spec)
-            for _, _, data in self._messages(topic, lo, hi):
-                try:
-                    first, rate, arrays = codec.decode(data)
-                except S.WireError as e:
-                    raise InputFileError(f"{self.path}: corrupt {topic} message ({e})") from None
-                if rate > 0 and codec.signals and len(arrays[codec.signals[0]]):
-                    blocks.append((first, rate, arrays))
+        reader = self.block_reader(topic, names)
+        if reader is not None:
+            where = f"{self.path}: {topic}"
+            msgs = []
+            for data, offs, _ in self._chunk_hits(topic, lo, hi):
+                msgs.extend((log, seq, data, p0, p1) for log, seq, p0, p1 in message_payloads(data, offs, where))
+            msgs.sort(key=lambda m: (m[0], m[1]))
+            for _, _, data, p0, p1 in msgs:
+                block = self._block(reader, topic, data, p0, p1)
+                if block is not None:
+                    blocks.append(block)
         return (start_s, end_s), names, blocks
+
+    def _block(self, reader: BlockReader, topic: str, data: bytes, p0: int, p1: int):
+        """One block ``(first, rate, arrays)`` decoded; None for an empty one (or one without a rate)."""
+        try:
+            first, rate, arrays = reader.decode(data, p0, p1)
+        except S.WireError as e:
+            raise InputFileError(f"{self.path}: corrupt {topic} message ({e})") from None
+        if rate > 0 and reader.names and len(arrays[reader.names[0]]):
+            return first, rate, arrays
+        return None
+
+    def iter_file_blocks(self, signals: dict[str, tuple[str, ...]]):
+        """Every block of the topics in ``signals`` (topic -> the signals wanted), chunk by chunk in file
+        order, each chunk decompressed once (the next ones in a thread meanwhile): ``(topic, first_index,
+        rate_hz, {signal: array})``, a chunk's blocks of one topic in log-time order, empty blocks left out.
+        Blocks are not clipped or reordered across chunks: a reader of a whole run checks their indexes."""
+        from .block_records import iter_chunks
+
+        readers = {t: r for t in signals if (r := self.block_reader(t, signals[t])) is not None}
+        ids = {self._topics[t].id: t for t in readers if t in self._topics}
+        name = str(self.path)
+        for data, found in iter_chunks(self.path, name, self._chunks, set(ids)):
+            for cid, (_, offs) in sorted(found.items()):
+                topic = ids[cid]
+                for _, _, p0, p1 in message_payloads(data, offs, f"{name}: {topic}"):
+                    block = self._block(readers[topic], topic, data, p0, p1)
+                    if block is not None:
+                        yield (topic, *block)
+
+    def block_ends(self, topic: str):
+        """``(first block, last block)`` of ``topic`` as ``(first_index, rate_hz, samples)``, from its first
+        and last chunks (in file order; None when the topic has no block there)."""
+        ch = self._topics.get(topic)
+        reader = self.block_reader(topic, ())
+        if ch is None or reader is None:
+            return None
+        holding = [ci for ci in self._chunks if ch.id in ci.message_index_offsets]
+        if not holding:
+            return None
+        ends = []
+        name = str(self.path)
+        with open(self.path, "rb") as f:
+            for ci, pick in ((holding[0], 0), (holding[-1], -1)):
+                data = self._chunk(f, ci.chunk_start_offset, name)
+                logs, offs = read_message_index(f, ci.message_index_offsets[ch.id], ch.id, name)
+                if not len(offs) or int(offs.max()) + 31 > len(data):
+                    return None
+                _, _, p0, p1 = list(message_payloads(data, offs, f"{name}: {topic}"))[pick]
+                block = self._block(reader, topic, data, p0, p1)
+                if block is None:
+                    return None
+                ends.append((block[0], block[1], len(block[2][reader.names[0]])))
+        return ends[0], ends[1]
 
     def iter_blocks(self, topic: str = S.CONTROL_TOPIC, start_s=None, end_s=None, signals=None):
         """Yield ``(t_s, {signal: array}, rate_hz)`` per block, clipped to the window.
@@ -469,144 +503,6 @@ class Run(RecordedRun):
 
     def __repr__(self) -> str:
         return f"Run({str(self.path)!r}, status={self.status!r}, duration_s={self.duration_s:.3f})"
-
-
-_FOOTER = struct.Struct("<BQQQI")  # opcode, length, summary_start, summary_offset_start, summary_crc
-
-
-def _summary_crc_problem(f, size: int) -> str | None:
-    """Check the footer's CRC of the summary section; a message, or None when it matches (or is 0)."""
-    f.seek(size - 8 - _FOOTER.size)
-    op, length, start, _, crc = _FOOTER.unpack(f.read(_FOOTER.size))
-    if op != 0x02 or length != 20:
-        return "bad footer record"
-    end = size - 8 - 4  # up to and including the footer's summary_offset_start
-    if crc == 0 or start == 0:
-        return None
-    if not 8 <= start <= end:
-        return "footer points outside the file"
-    f.seek(start)
-    got, todo = 0, end - start
-    while todo > 0:
-        data = f.read(min(todo, 1 << 20))
-        if not data:
-            break
-        got = zlib.crc32(data, got)
-        todo -= len(data)
-    return None if got == crc else "summary CRC mismatch"
-
-
-def _cross_check(f, summary, size: int) -> list[str]:
-    """Chunk index and statistics against the records actually in the file (no decompression)."""
-    problems = []
-    data_chunks, pos = [], 8
-    while pos + 9 <= size:  # walk the data section's record headers
-        f.seek(pos)
-        op, length = _REC_HEAD.unpack(f.read(9))
-        if op == 0x0F or op == 0x02:  # DataEnd (or a footer: no summary)
-            break
-        if pos + 9 + length > size:
-            problems.append(f"record at offset {pos} runs past the end of the file")
-            break
-        if op == 0x06:
-            data_chunks.append(pos)
-        pos += 9 + length
-    indexed = sorted(ci.chunk_start_offset for ci in summary.chunk_indexes)
-    if indexed != data_chunks:
-        missing = len(set(data_chunks) - set(indexed))
-        extra = len(set(indexed) - set(data_chunks))
-        problems.append(f"chunk index lists {len(indexed)} chunks, the data holds {len(data_chunks)}"
-                        + (f" ({missing} not indexed)" if missing else "")
-                        + (f" ({extra} indexed chunks not found)" if extra else ""))
-    stats = summary.statistics
-    if stats is None:
-        return problems
-    if stats.chunk_count != len(indexed):
-        problems.append(f"statistics count {stats.chunk_count} chunks, the chunk index {len(indexed)}")
-    if stats.message_count != sum(stats.channel_message_counts.values()):
-        problems.append("statistics message counts do not add up")
-    counts: dict[int, int] = {}
-    for ci in summary.chunk_indexes:
-        for cid, off in ci.message_index_offsets.items():
-            if not 0 < off < size - 15:
-                problems.append(f"message index offset {off} outside the file")
-                return problems
-            f.seek(off)
-            iop, _, c, n = struct.unpack("<BQHI", f.read(15))
-            if iop != 0x07 or c != cid:
-                problems.append(f"no message index at offset {off}")
-                return problems
-            counts[cid] = counts.get(cid, 0) + n // 16
-    if counts and any(counts.get(c, 0) != n for c, n in stats.channel_message_counts.items()):
-        problems.append(f"statistics count {stats.message_count} messages, the message indexes "
-                        f"{sum(counts.values())}")
-    return problems
-
-
-def _chunk_data(f, offset: int) -> bytes:
-    """The records of the chunk at ``offset``, decompressed and checked (size, CRC); raises on damage."""
-    f.seek(offset)
-    op, length = _REC_HEAD.unpack(f.read(9))
-    if op != 0x06:
-        raise ValueError(f"expected a chunk record, found opcode {op:#x}")
-    chunk = Chunk.read(ReadDataStream(io.BytesIO(f.read(length))))
-    if chunk.compression == "zstd":
-        data = zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-    elif chunk.compression == "":
-        data = chunk.data
-    elif chunk.compression == "lz4":
-        import lz4.frame
-
-        data = lz4.frame.decompress(chunk.data)
-    else:
-        raise ValueError(f"unsupported compression {chunk.compression!r}")
-    if len(data) != chunk.uncompressed_size:
-        raise ValueError("uncompressed size mismatch")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-        raise ValueError("CRC mismatch")
-    return data
-
-
-def _chunk_problem(e: Exception) -> str:
-    return f"{type(e).__name__}: {one_line(e)}"
-
-
-def _read_chunk(f, offset: int, name: str) -> bytes:
-    try:
-        return _chunk_data(f, offset)
-    except Exception as e:  # noqa: BLE001 - any failure means a damaged chunk
-        raise InputFileError(f"{name}: corrupt chunk at offset {offset} ({_chunk_problem(e)}); "
-                             f"`artmouth recover {name} FIXED.mcap` keeps the rest and marks the gap") from None
-
-
-def _read_message_index(f, offset: int, cid: int, name: str):
-    f.seek(offset)
-    head = f.read(15)
-    if len(head) != 15:
-        raise InputFileError(f"{name}: corrupt message index at offset {offset}")
-    op, length, c, n = struct.unpack("<BQHI", head)
-    if op != 0x07 or c != cid or n % 16 or n + 6 != length:
-        raise InputFileError(f"{name}: corrupt message index at offset {offset}")
-    pairs = np.frombuffer(f.read(n), "<u8")
-    if len(pairs) * 8 != n:
-        raise InputFileError(f"{name}: corrupt message index at offset {offset}")
-    pairs = pairs.reshape(-1, 2)
-    order = np.argsort(pairs[:, 0], kind="stable")
-    return pairs[order, 0], pairs[order, 1]
-
-
-def _scan_chunk(data: bytes, cid: int):
-    logs, offs = [], []
-    pos, n = 0, len(data)
-    while pos + 9 <= n:
-        op, length = _REC_HEAD.unpack_from(data, pos)
-        if op == _OP_MESSAGE and pos + 31 <= n:
-            _, _, c, _, log, _ = _MSG_REC.unpack_from(data, pos)
-            if c == cid:
-                logs.append(log)
-                offs.append(pos)
-        pos += 9 + length
-    return np.asarray(logs, np.uint64), np.asarray(offs, np.uint64)
 
 
 def _check_window(start_s, end_s):
