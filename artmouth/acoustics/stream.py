@@ -30,254 +30,30 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, cast
 
 import numpy as np
-import scipy.fft
-from numpy.lib.stride_tricks import sliding_window_view
 
-from artmouth.errors import ArtmouthError, InputFileError, ParameterError
+from artmouth.errors import ArtmouthError, ParameterError
 
 from .analysis_settings import AnalysisSettings
+from .disk_rows import DiskJetFrames, DiskRows, _Decimated, _RowFile
 from .jet import jet_from_pressure
+from .online import OnlineFrameMeans, OnlineSTFT
 from .recording import RHO_DEFAULT, PressureChannel, _positive, modulation_frequencies
 from .regimes import FrameFeatures, classify_features, frame_features, nearest_mode
 from .spectrogram import Spectrogram
 from .stft import (
-    _CHUNK_SAMPLES,
     ModeAmplitudes,
     band_peaks,
-    interior_slices,
     make_stft,
     peak_bands,
     window_enbw_hz,
 )
+from .wav_stream import analyze_file, iter_wav_blocks
 
 _FEATURE_FIELDS = ("floor_pa", "amp", "freq", "power", "candidate", "line_row", "line_hz", "line_amp",
                    "comb_hz", "odd_rel_db", "doubled", "top_amp")
-
-
-class OnlineSTFT:
-    """Interior frames of a :class:`scipy.signal.ShortTimeFFT` computed as samples
-    arrive: :meth:`feed` returns ``(t_s, A[frame, bin])`` for the frames completed by
-    the new samples, equal to :func:`.stft.amplitude_frames` on the whole signal. Holds
-    at most one window plus one block of samples."""
-
-    def __init__(self, sft, bins=None, dtype=np.float64):
-        self.sft, self.dtype = sft, dtype
-        self.n, self.hop, self.mfft = sft.m_num, sft.hop, sft.mfft
-        self.win = (np.asarray(sft.win).real * (2.0 / np.sum(sft.win.real))).astype(dtype)
-        self.p0 = sft.lower_border_end[1]
-        self.start0 = self.p0 * self.hop - sft.m_num_mid
-        self.sel = slice(None) if bins is None else bins
-        self.n_cols = sft.f_pts if bins is None else len(np.arange(sft.f_pts)[self.sel])
-        # FFT chunk: the rows are transformed independently, so any chunk gives the same
-        # values; a small one bounds the temporaries (the whole-array path uses 4 M samples)
-        self.step = max(1, min(_CHUNK_SAMPLES, 1 << 18) // max(self.mfft, self.n))
-        self.buf = np.zeros(0, dtype)
-        self.buf_start = 0  # absolute index of buf[0]
-        self.frames = 0  # frames returned so far
-        self.samples = 0  # samples received
-
-    def feed(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        x = np.asarray(x, dtype=self.dtype)
-        self.buf = np.concatenate((self.buf, x)) if len(self.buf) else x
-        self.samples += len(x)
-        first = self.start0 + self.frames * self.hop
-        avail = 0
-        if self.samples - first >= self.n:
-            avail = (self.samples - first - self.n) // self.hop + 1
-        out = np.empty((avail, self.n_cols), dtype=self.dtype)
-        if avail:
-            off = first - self.buf_start
-            frames = sliding_window_view(self.buf[off:], self.n)[::self.hop][:avail]
-            for i in range(0, avail, self.step):
-                z = scipy.fft.rfft(frames[i:i + self.step] * self.win, n=self.mfft, axis=1)
-                out[i:i + self.step] = np.abs(z[:, self.sel])
-        t = np.arange(self.p0 + self.frames, self.p0 + self.frames + avail) * self.sft.delta_t
-        self.frames += avail
-        nxt = self.start0 + self.frames * self.hop
-        if nxt > self.buf_start:
-            cut = min(nxt - self.buf_start, len(self.buf))
-            self.buf = self.buf[cut:].copy()
-            self.buf_start += cut
-        return t, out
-
-    def expected_frames(self) -> int:
-        """Frame count of the whole signal received so far (raises when not even one
-        window fits, as the whole-array path does)."""
-        p0, p1 = interior_slices(self.sft, self.samples)
-        return p1 - p0
-
-
-class OnlineFrameMeans:
-    """:func:`.jet.frame_means` of a signal arriving in blocks, on the frames centred
-    at ``(p0 + k) * delta_t`` (k = 0, 1, ...): the same running sum (``np.cumsum`` is
-    sequential), so the same values. Keeps the running sum over one frame width."""
-
-    def __init__(self, rate_hz: float, width_s: float, p0: int, delta_t: float):
-        self.rate, self.half = rate_hz, 0.5 * width_s * rate_hz
-        self.p0, self.delta_t = p0, delta_t
-        self.c = np.zeros(1)  # running sum c[c_start:]; c[0] = 0
-        self.c_start = 0
-        self.n = 0  # samples received
-        self.k = 0  # frames resolved
-        self._grow = 4096
-
-    def _bounds(self, k0: int, k1: int):
-        centre = (np.arange(self.p0 + k0, self.p0 + k1) * self.delta_t) * self.rate
-        i0 = np.floor(centre - self.half).astype(np.int64)
-        i1 = np.floor(centre + self.half).astype(np.int64)
-        return i0, i1
-
-    def feed(self, x: np.ndarray) -> np.ndarray:
-        """Add samples; returns the means of the frames they complete."""
-        x = np.asarray(x, dtype=np.float64)
-        if len(x):
-            c = np.cumsum(np.concatenate((self.c[-1:], x)))
-            self.c = np.concatenate((self.c, c[1:]))
-            self.n += len(x)
-        # frames whose window ends within the samples received
-        k1 = self.k
-        while True:
-            i0, i1 = self._bounds(k1, k1 + self._grow)
-            i0 = np.maximum(i0, 0)
-            ok = np.maximum(i1, i0 + 1) <= self.n
-            m = int(np.argmin(ok)) if not ok.all() else len(ok)
-            k1 += m
-            if m < len(ok):
-                break
-        out = self._means(self.k, k1, self.n)
-        self.k = k1
-        # keep the running sum from the next frame's start
-        j0 = max(0, int(self._bounds(self.k, self.k + 1)[0][0]))
-        j0 = min(j0, self.n)
-        if j0 > self.c_start:
-            self.c = self.c[j0 - self.c_start:].copy()
-            self.c_start = j0
-        return out
-
-    def _means(self, k0: int, k1: int, n: int) -> np.ndarray:
-        if k1 <= k0:
-            return np.zeros(0)
-        i0, i1 = self._bounds(k0, k1)
-        i0 = np.clip(i0, 0, n - 1)
-        i1 = np.clip(i1, i0 + 1, n)
-        c = self.c
-        return (c[i1 - self.c_start] - c[i0 - self.c_start]) / (i1 - i0)
-
-    def finish(self, n_frames: int) -> np.ndarray:
-        """Means of the frames ``[resolved, n_frames)`` clipped to the signal's end."""
-        if self.n < 1:
-            raise ArtmouthError("mouth pressure has 0 samples; need at least 2")
-        out = self._means(self.k, n_frames, self.n)
-        self.k = max(self.k, n_frames)
-        return out
-
-
-class _RowFile:
-    """Rows of float64 appended to an anonymous temporary file (page cache, not the
-    process's memory), read back by row range."""
-
-    def __init__(self, n_cols: int):
-        import tempfile
-
-        self.f = tempfile.TemporaryFile(prefix="artmouth-stream-")
-        self.n_cols, self.rows = n_cols, 0
-
-    def append(self, a: np.ndarray) -> None:
-        a = np.ascontiguousarray(a, dtype=np.float64).reshape(-1, self.n_cols)
-        self.f.seek(0, 2)
-        self.f.write(a.tobytes())
-        self.rows += len(a)
-
-    def read(self, r0: int, r1: int) -> np.ndarray:
-        r0, r1 = max(0, r0), min(self.rows, r1)
-        if r1 <= r0:
-            return np.zeros((0, self.n_cols))
-        self.f.flush()
-        self.f.seek(r0 * self.n_cols * 8)
-        return np.fromfile(self.f, np.float64, (r1 - r0) * self.n_cols).reshape(-1, self.n_cols)
-
-
-class DiskRows:
-    """A read-only 2-D float64 array kept in a temporary file: ``a[i0:i1, k]`` and
-    ``a[i0:i1]`` read only those rows; ``np.asarray(a)`` reads them all (the figures)."""
-
-    def __init__(self, rows: _RowFile, n_rows: int, col: int | None = None):
-        self._rows, self._n, self._col = rows, n_rows, col
-        self.dtype = np.dtype(np.float64)
-
-    @property
-    def shape(self):
-        return (self._n,) if self._col is not None else (self._n, self._rows.n_cols)
-
-    def __len__(self):
-        return self._n
-
-    def _read(self, r0, r1):
-        a = self._rows.read(r0, min(r1, self._n))
-        return a[:, self._col] if self._col is not None else a
-
-    def __getitem__(self, key):
-        rows, rest = (key[0], key[1:]) if isinstance(key, tuple) else (key, ())
-        if isinstance(rows, slice):
-            r0, r1, step = rows.indices(self._n)
-            a = self._read(r0, r1)[::step] if step > 0 else np.asarray(self)[rows]
-        else:
-            a = np.asarray(self)[rows]
-        return a[(slice(None),) + rest] if rest else a
-
-    def __array__(self, dtype=None, copy=None):
-        a = self._read(0, self._n)
-        return a if dtype is None else a.astype(dtype)
-
-
-class DiskJetFrames:
-    """:class:`.jet.JetFrames` whose Pm lives in a temporary file (the one-period grid
-    of a long recording): arrays computed when read."""
-
-    def __init__(self, t_s: np.ndarray, pm: DiskRows | None, f1_hz: float, W_m: float | None, rho: float):
-        self.t_s, self._pm, self._c = t_s, pm, (f1_hz, W_m, rho)
-
-    @property
-    def pm_pa(self) -> np.ndarray:
-        return np.full(len(self.t_s), np.nan) if self._pm is None else np.asarray(self._pm)
-
-    @property
-    def uj_m_s(self) -> np.ndarray:
-        return np.sqrt(2.0 * np.maximum(self.pm_pa, 0.0) / self._c[2])
-
-    @property
-    def theta(self) -> np.ndarray:
-        f1, W, _ = self._c
-        return self.uj_m_s / (f1 * W) if W is not None else np.full(len(self.t_s), np.nan)
-
-
-class _Decimated:
-    """Every ``step``-th item of a stream, at most ``2 * limit`` kept (the step doubles)."""
-
-    parts: list[np.ndarray]
-
-    def __init__(self, limit: int):
-        self.limit, self.step, self.count, self.parts, self.kept = limit, 1, 0, [], 0
-
-    def add(self, rows: np.ndarray) -> None:
-        n = len(rows)
-        first = (-self.count) % self.step
-        if first < n:
-            part = np.array(rows[first::self.step])
-            self.parts.append(part)
-            self.kept += len(part)
-        self.count += n
-        if self.kept > 2 * self.limit:
-            a = np.concatenate(self.parts)[::2].copy()
-            self.parts, self.kept = [a], len(a)
-            self.step *= 2
-
-    def array(self, empty_shape=(0,), dtype=np.float64) -> np.ndarray:
-        return np.concatenate(self.parts) if self.parts else np.zeros(empty_shape, dtype)
 
 
 @dataclass(frozen=True)
@@ -703,108 +479,6 @@ class StreamAnalyzer:
                               self.target_keep.array() if self.has_target else None,
                               self.source, self.meta, self.fs_pm / step if self.has_pm else 0.0)
         return finish(rec, s, self.modes, amps, amp_jet, spec, frames, jet)
-
-
-# ---------------------------------------------------------------------- file readers
-def iter_wav_blocks(path: str | Path, block_frames: int = 1 << 18):
-    """``(rate_hz, samples[n, channels])`` blocks of a WAV file, normalised as
-    :func:`.readers.read_wav` does (integer full scale to [-1, 1), floats as they
-    are). 24-bit files, which cannot be mapped, are read whole; a file shorter than its
-    header says is refused (:func:`.readers.check_wav_length`)."""
-    from scipy.io import wavfile
-
-    from .readers import check_wav_length, read_wav
-
-    p = Path(path)
-    check_wav_length(p)  # a file cut short is refused, not analysed as if whole
-    try:
-        rate, mm = wavfile.read(p, mmap=True)
-    except ValueError:
-        rate, data = read_wav(p)  # 24-bit: not mappable
-        for i in range(0, len(data), block_frames):
-            yield rate, data[i:i + block_frames]
-        return
-    except FileNotFoundError:
-        raise InputFileError(f"recording not found: {p}") from None
-    except (EOFError, OSError) as e:
-        raise InputFileError(f"unsupported or malformed WAV file {p.name}: {e}") from None
-    dtype, shape, offset = mm.dtype, mm.shape, mm.offset
-    del mm  # never touched: the samples are read block by block below
-    n = shape[0]
-    ch = 1 if len(shape) == 1 else shape[1]
-    with open(p, "rb") as f:
-        for i in range(0, n, block_frames):
-            m = min(block_frames, n - i)
-            f.seek(offset + i * ch * dtype.itemsize)
-            data = np.fromfile(f, dtype=dtype, count=m * ch).reshape(m, ch)
-            if dtype == np.uint8:
-                x = (data.astype(np.float64) - 128.0) / 128.0
-            elif np.issubdtype(dtype, np.signedinteger):
-                x = data.astype(np.float64) / float(2 ** (8 * dtype.itemsize - 1))
-            elif np.issubdtype(dtype, np.floating):
-                x = data.astype(np.float64)
-            else:
-                raise InputFileError(f"unsupported WAV sample type {dtype} in {p.name}")
-            yield float(rate), x
-
-
-def analyze_file(path: str | Path, settings: AnalysisSettings | None = None, *,
-                 acoustic_channel: int = 0, mouth_channel: int | None = 1, acoustic_scale: float = 1.0,
-                 mouth_scale: float = 1.0, f1_hz: float | None = None, W_m: float | None = None,
-                 rho_kg_m3: float | None = None, fingering: str | None = None,
-                 mode_frequencies_hz: tuple[float, ...] | None = None):
-    """:func:`.readers.load_recording` + :func:`.analysis.analyze`, streamed: a WAV
-    or MCAP file is read block by block (a CSV is read whole); same result. ``mouth_channel=None``:
-    acoustic-only (no Pm, no theta); ``W_m=None``: Pm without theta."""
-    from .readers import _scale, load_recording, note_frequency
-
-    p = Path(path)
-    suffix = p.suffix.lower()
-    if suffix == ".mcap":
-        raise InputFileError(f"{p}: an MCAP run is analysed by artmouth.io.acoustic_input.analyse_mcap "
-                             "(artmouth analyze does)")
-    if suffix != ".wav":
-        from .analysis import analyze
-
-        rec = load_recording(p, acoustic_channel=acoustic_channel, mouth_channel=mouth_channel,
-                             acoustic_scale=acoustic_scale, mouth_scale=mouth_scale, f1_hz=f1_hz,
-                             W_m=W_m, rho_kg_m3=rho_kg_m3, fingering=fingering,
-                             mode_frequencies_hz=mode_frequencies_hz)
-        return analyze(rec, settings)
-    blocks = iter_wav_blocks(p)
-    try:
-        rate, first = next(blocks)
-    except StopIteration:
-        raise InputFileError(f"WAV file {p.name} holds no samples") from None
-    nch = first.shape[1]
-    for index, option in ((acoustic_channel, "acoustic-channel"), (mouth_channel, "mouth-channel")):
-        if index is None and option == "mouth-channel":
-            continue
-        if not isinstance(index, (int, np.integer)) or not 0 <= index < nch:
-            raise ParameterError(option, index, f"0..{nch - 1} ({p.name} has {nch} channel"
-                                 f"{'s' if nch != 1 else ''})")
-    if acoustic_channel == mouth_channel:
-        raise ParameterError("mouth-channel", mouth_channel, "a channel other than the "
-                             f"acoustic channel {acoustic_channel}")
-    ka, km = _scale(acoustic_scale, "acoustic-scale"), _scale(mouth_scale, "mouth-scale")
-    if f1_hz is None and fingering is not None:
-        f1_hz = note_frequency(fingering)
-    if f1_hz is None:
-        raise ArtmouthError(f"missing f1 for {p.name}: give the first pipe-mode frequency "
-                            "in Hz (--f1) or a fingering (--fingering)")
-    names = [f"channel {i}" for i in range(nch)]
-    sa = StreamAnalyzer(rate, None if mouth_channel is None else rate, f1_hz, W_m, rho_kg_m3,
-                        mode_frequencies_hz, settings, live=False, source=str(p),
-                        meta={"acoustic_channel": names[acoustic_channel],
-                              **({"mouth_channel": names[mouth_channel]} if mouth_channel is not None else {}),
-                              **({"fingering": fingering} if fingering else {})})
-    block = first
-    while block is not None:
-        sa.feed_acoustic(block[:, acoustic_channel] * ka)
-        if mouth_channel is not None:
-            sa.feed_mouth(block[:, mouth_channel] * km)
-        block = next(blocks, (None, None))[1]
-    return sa.finish()
 
 
 __all__ = ["LiveFrame", "LiveTransition", "OnlineFrameMeans", "OnlineSTFT", "StreamAnalyzer",

@@ -159,7 +159,7 @@ def _load(path, name: str, offset: int, indexes: dict[int, int]):
     with open(path, "rb") as f:
         data = read_chunk(f, offset, name)
         found = {cid: read_message_index(f, off, cid, name) for cid, off in indexes.items()}
-    for logs, offs in found.values():
+    for _, offs in found.values():
         if len(offs) and int(offs.max()) + 31 > len(data):
             raise InputFileError(f"{name}: corrupt message index of chunk at offset {offset}")
     return data, found

@@ -25,6 +25,7 @@ if TYPE_CHECKING:
     from artmouth.io.reader import Run
 
 ACOUSTIC_TOPIC, CONTROL_TOPIC = "/acoustic", "/control"
+MOUTH_BATCH = 1 << 17  #: mouth-pressure samples handed to the analyser at once
 
 
 def _timing(run: Run, topic: str, what: str, source: str):
@@ -63,6 +64,16 @@ def stream_file(run: Run, make_analyzer: Callable, source: str):
     want = {ACOUSTIC_TOPIC: ("p_acoustic_pa",), CONTROL_TOPIC: mouth}
     nxt = {ACOUSTIC_TOPIC: ac[0], CONTROL_TOPIC: ct[0]}
     rates = {ACOUSTIC_TOPIC: ac[1], CONTROL_TOPIC: ct[1]}
+    pm_parts: list[np.ndarray] = []
+    target_parts: list[np.ndarray] = []
+    has_target = "target_pa" in mouth
+
+    def feed_mouth() -> None:  # in batches: the running sums do not depend on where a batch ends
+        sa.feed_mouth(np.concatenate(pm_parts), np.concatenate(target_parts) if has_target else None)
+        pm_parts.clear()
+        target_parts.clear()
+
+    held = 0
     for topic, first, rate, arrays in run.iter_file_blocks(want):
         n = len(next(iter(arrays.values())))
         if first != nxt[topic] or rate != rates[topic] or any(len(a) != n for a in arrays.values()):
@@ -76,9 +87,15 @@ def stream_file(run: Run, make_analyzer: Callable, source: str):
         if topic == ACOUSTIC_TOPIC:
             sa.feed_acoustic(arrays["p_acoustic_pa"][i:].astype(np.float64))
         else:
-            target = arrays.get("target_pa")
-            sa.feed_mouth(arrays["pm_measured_pa"][i:].astype(np.float64),
-                          None if target is None else target[i:].astype(np.float64))
+            pm_parts.append(arrays["pm_measured_pa"][i:].astype(np.float64))
+            if has_target:
+                target_parts.append(arrays["target_pa"][i:].astype(np.float64))
+            held += n - i
+            if held >= MOUTH_BATCH:
+                feed_mouth()
+                held = 0
     if nxt[ACOUSTIC_TOPIC] != ac[2] or nxt[CONTROL_TOPIC] != ct[2]:
         return None
+    if pm_parts:
+        feed_mouth()
     return sa.finish()
