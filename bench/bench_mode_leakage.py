@@ -8,6 +8,10 @@ regime-2 stretch, integrated over the ENBW-wide band centred on f1. Levels are o
 amplitude A has rms A / sqrt(2)), dB re 20 uPa.
 
     python bench/bench_mode_leakage.py RUN.mcap [--figure out.png] [--json out.json]
+    python bench/bench_mode_leakage.py --quick   # records protocols/ramp_G4.yaml first (121 s simulated)
+
+With ``--quick`` (and no RUN) the run is recorded into a temporary directory; the table is printed and the
+verdicts are not judged (exit 0).
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -42,13 +47,27 @@ def band_power(x: np.ndarray, fs: float, f_lo: float, f_hi: float) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("run", type=Path)
+    ap.add_argument("run", type=Path, nargs="?", help="the run (.mcap); with --quick: recorded here")
+    ap.add_argument("--quick", action="store_true", help="record ramp_G4.yaml first; print, do not judge")
     ap.add_argument("--figure", type=Path)
     ap.add_argument("--json", type=Path)
     ap.add_argument("--min-stretch-s", type=float, default=1.0)
     ap.add_argument("--window", default=None, help="amplitude window (default: the analysis default)")
     ap.add_argument("--window-periods", type=float, default=None)
     a = ap.parse_args(argv)
+    if a.run is None and not a.quick:
+        ap.error("RUN is required (or --quick)")
+    with tempfile.TemporaryDirectory(prefix="artmouth-bench-leakage-") as tmp:
+        if a.run is None:
+            from artmouth.protocol.loader import load_protocol
+            from artmouth.runner import run_protocol
+
+            a.run = run_protocol(load_protocol("ramp_G4"), output=Path(tmp) / "ramp_G4.mcap").output
+        code = _bench(a)
+    return 0 if a.quick else code
+
+
+def _bench(a) -> int:
     run = open_mcap(a.run)
     try:
         rec = recording_from_run(run, source=str(a.run))

@@ -14,7 +14,10 @@ playing minutes, spurious per minute, found %, and the goal verdict (>= 95 % fou
 Modes: ``pressure`` feeds the logged breath pressure as the mouth pressure;
 ``acoustic`` uses the acoustic-only analysis (a Recording without a mouth channel).
 
-    python bench/bench_real_recordings.py [--mode both] [--audio-dir DIR] [--json FILE]
+    python bench/bench_real_recordings.py [--mode both] [--audio-dir DIR] [--json FILE] [--quick]
+
+``--quick``: one recording (the first whose audio is here), the pressure mode only; without the audio
+(it is not in the repository: tools/siamese_flute_excerpts.py makes it) it says so and exits 0.
 """
 
 from __future__ import annotations
@@ -191,8 +194,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", action="append", help="run only this recording id (repeatable)")
     ap.add_argument("--definition", choices=("playing_frequency", "amplitude_crossing"),
                     default="playing_frequency", help="which of artmouth's register changes to match")
+    ap.add_argument("--quick", action="store_true",
+                    help="one recording, pressure mode (no audio here: says so and exits 0)")
     args = ap.parse_args(argv)
     ids = sorted(p.parent.name for p in RECORDINGS.glob("*/reading.json"))
+    if args.quick:
+        have = [i for i in ids if find_audio(i, "audio.wav", args.audio_dir) is not None]
+        if not have:
+            print(f"--quick: no recording's audio in {', '.join(str(d) for d in audio_dirs(args.audio_dir))} "
+                  "(make them with tools/siamese_flute_excerpts.py): nothing measured")
+            return 0
+        ids, args.mode = have[:1], "pressure"
     if args.only:
         unknown = sorted(set(args.only) - set(ids))
         if unknown:
