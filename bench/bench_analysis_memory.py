@@ -10,8 +10,14 @@ thresholds were found in every cycle. The files are deleted afterwards.
 Target: peak RSS <= 400 MB for both lengths.
 
     /work/venv/bin/python bench/bench_analysis_memory.py [--minutes 10,60] [--dir /tmp] [--quick]
+    /work/venv/bin/python bench/bench_analysis_memory.py --mcap RUN.mcap [--mcap LONG.mcap ...]
 
 ``--quick``: one 2-minute recording (one cycle; a smoke run, not the bench's lengths).
+
+``--mcap FILE`` (repeatable): run files (``artmouth protocol run``) instead of the WAV recordings: each is
+analysed as ``artmouth analyze FILE --json OUT`` in a child (wall s, CPU s = the child's user + system
+time, peak RSS), and with two or more the peak's growth per recorded minute (least squares over the
+files) is printed. Target for a one-hour run: <= 20 s wall, <= 400 MB peak, no growth with the length.
 """
 
 from __future__ import annotations
@@ -61,17 +67,49 @@ def write_recording(path: Path, minutes: float, seed: int = 0, block_s: float = 
 
 _WRAPPER = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
             "r = subprocess.run(sys.argv[1:], capture_output=True, text=True); "
-            "dt = time.perf_counter() - t; "
-            "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, dt, r.returncode); "
+            "dt = time.perf_counter() - t; u = resource.getrusage(resource.RUSAGE_CHILDREN); "
+            "print(u.ru_maxrss, dt, r.returncode, u.ru_utime + u.ru_stime); "
             "sys.stderr.write(r.stderr[-2000:])")
+TARGET_HOUR_WALL_S = 20.0
+
+
+def _child(cmd: list[str]) -> tuple[float, float, int, str, float]:
+    """``(peak RSS MB, wall s, exit code, stderr, CPU s)`` of ``cmd`` run in a fresh wrapper process."""
+    p = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], capture_output=True, text=True)
+    kb, dt, rc, cpu = p.stdout.split()
+    return int(kb) / 1024.0, float(dt), int(rc), p.stderr, float(cpu)
 
 
 def measure(path: Path, out: Path) -> tuple[float, float, int, str]:
     cmd = [sys.executable, "-m", "artmouth.cli", "analyze", str(path), "--f1", str(F1), "--W", str(W),
            "--acoustic-scale", str(FULL_SCALE), "--mouth-scale", str(FULL_SCALE), "--json", str(out), "--force"]
-    p = subprocess.run([sys.executable, "-c", _WRAPPER, *cmd], capture_output=True, text=True)
-    kb, dt, rc = p.stdout.split()
-    return int(kb) / 1024.0, float(dt), int(rc), p.stderr
+    return _child(cmd)[:4]
+
+
+def bench_mcap(paths: list[Path], d: Path) -> int:
+    """``artmouth analyze RUN.mcap`` of each run file: wall, CPU, peak; the peak's growth per minute."""
+    print(f"{'run file':>24} {'minutes':>8} {'file MB':>8} {'wall s':>7} {'CPU s':>7} {'peak MB':>8}")
+    rows = []
+    for path in paths:
+        out = d / "out.json"
+        mb, dt, rc, err, cpu = _child([sys.executable, "-m", "artmouth.cli", "analyze", str(path), "--json",
+                                       str(out), "--force"])
+        if rc != 0:
+            print(f"analyze {path} failed (exit {rc}): {err}")
+            return 1
+        minutes = json.loads(out.read_text())["recording"]["duration_s"] / 60.0
+        rows.append((minutes, dt, cpu, mb))
+        print(f"{path.name:>24} {minutes:>8.1f} {path.stat().st_size / 1e6:>8.0f} {dt:>7.1f} {cpu:>7.1f} {mb:>8.0f}")
+    if len(rows) >= 2:
+        m = np.array([r[0] for r in rows])
+        slope = np.polyfit(m, [r[3] for r in rows], 1)[0] if np.ptp(m) > 0 else float("nan")
+        print(f"peak growth: {slope:+.2f} MB per recorded minute (least squares over the files)")
+    hour = [r for r in rows if r[0] >= 59.0]
+    for _, dt, cpu, mb in hour:
+        ok = dt <= TARGET_HOUR_WALL_S and mb <= TARGET_MB
+        print(f"one hour: {dt:.1f} s wall (target <= {TARGET_HOUR_WALL_S:g}), {cpu:.1f} s CPU, {mb:.0f} MB peak "
+              f"(target <= {TARGET_MB:g}): {'PASS' if ok else 'FAIL'}")
+    return 0
 
 
 def main() -> int:
@@ -79,7 +117,11 @@ def main() -> int:
     ap.add_argument("--minutes", default="10,60")
     ap.add_argument("--dir", default=None, help="where to write the recordings (default: a temp dir)")
     ap.add_argument("--quick", action="store_true", help="one 2-minute recording (a smoke run)")
+    ap.add_argument("--mcap", action="append", type=Path, help="a run file to analyse instead (repeatable)")
     a = ap.parse_args()
+    if a.mcap:
+        with tempfile.TemporaryDirectory(dir=a.dir, prefix="bench-analysis-memory-") as d:
+            return bench_mcap(a.mcap, Path(d))
     if a.quick:
         a.minutes = "2"
     ok = True

@@ -171,10 +171,8 @@ NOT_YET_SPLIT = {
     "kernels/loop.py": 603,  # not yet split: the control period is to become compiled stages (item 3)
     "io/writer.py": 612,  # not yet split
     "commands/design.py": 620,  # not yet split
-    "io/reader.py": 635,  # not yet split
     "plant/parameters.py": 638,  # not yet split
     "kernels/recorder.py": 676,  # not yet split: one compiled sample step, the params/state layout with it
-    "acoustics/stream.py": 811,  # not yet split
 }
 
 
