@@ -203,11 +203,18 @@ def with_noise_floor(amps: ModeAmplitudes, frames: FrameClasses, spec: Spectrogr
     frames' floor (the nearest detection frame), and the settings' ``floor_margin_db``."""
     if len(frames.t_s) == 0:
         return amps
-    i = np.clip(np.searchsorted(frames.t_s, amps.t_s), 0, len(frames.t_s) - 1)
-    j = np.clip(i - 1, 0, len(frames.t_s) - 1)
-    near = np.where(np.abs(frames.t_s[j] - amps.t_s) < np.abs(frames.t_s[i] - amps.t_s), j, i)
-    floor = noise_amplitude(frames.floor_pa[near], spec.enbw_bins * spec.df_hz, amps.enbw_hz)
+    ft, t = frames.t_s, amps.t_s
+    floor = np.empty(len(t))
+    for a in range(0, len(t), _FLOOR_CHUNK):  # element by element: chunks bound the temporaries, not the values
+        tt = t[a:a + _FLOOR_CHUNK]
+        i = np.clip(np.searchsorted(ft, tt), 0, len(ft) - 1)
+        j = np.clip(i - 1, 0, len(ft) - 1)
+        near = np.where(np.abs(ft[j] - tt) < np.abs(ft[i] - tt), j, i)
+        floor[a:a + len(tt)] = noise_amplitude(frames.floor_pa[near], spec.enbw_bins * spec.df_hz, amps.enbw_hz)
     return replace(amps, floor_pa=floor, floor_margin_db=s.floor_margin_db)
+
+
+_FLOOR_CHUNK = 1 << 16  #: one-period frames given their noise floor at once
 
 
 def finish(rec, s: AnalysisSettings, modes: np.ndarray, amps: ModeAmplitudes,

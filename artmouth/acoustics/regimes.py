@@ -391,10 +391,14 @@ def classify_features(t_s: np.ndarray, feats: FrameFeatures, df: float, hop_s: f
     # lines off the frame's comb (tonal frames only): modulation sidebands, else combination tones
     keep = any_tonal[feats.line_row]
     rr, fl, wl = feats.line_row[keep], feats.line_hz[keep], feats.line_amp[keep]
+    del keep
     if len(rr):
-        c = np.where(np.isfinite(comb[rr]), comb[rr], f0[rr])
-        h = np.rint(fl / c)
-        off = (h < 1) | (np.abs(fl - h * c) > comb_tolerance(df, h, c))
+        off = np.empty(len(rr), bool)
+        for a0 in range(0, len(rr), 1 << 18):  # line by line: chunks bound the temporaries, not the values
+            r_, f_ = rr[a0:a0 + (1 << 18)], fl[a0:a0 + (1 << 18)]
+            c = np.where(np.isfinite(comb[r_]), comb[r_], f0[r_])
+            h = np.rint(f_ / c)
+            off[a0:a0 + len(r_)] = (h < 1) | (np.abs(f_ - h * c) > comb_tolerance(df, h, c))
         if off.any():
             m = np.arange(-_LATTICE, _LATTICE + 1)
             for r in np.unique(rr[off]):

@@ -470,6 +470,7 @@ class StreamAnalyzer:
                            sd.m_num / self.fs, sd.hop / self.fs, sd.delta_f, self.enbw)
         frames = classify_features(t_det, feats, sd.delta_f, spec.hop_s, self.modes, s,
                                    modulation_frequencies(self.meta, s))
+        del feats  # the classes keep what the later stages read (amp, floor); the lines are freed here
         jet = jet_from_pressure(t_det, det_pm, self.f1, self.W, self.rho)
         amp_jet = DiskJetFrames(t_amp, amp_pm, self.f1, self.W, self.rho)
         step = self.pm_keep.step
