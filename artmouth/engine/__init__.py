@@ -21,7 +21,7 @@ __all__ = ["EXIT_ABORTED", "EngineResult", "SegmentResult", "Start", "Stop", "Su
            "Collector", "HalfStats", "McapLog", "Progress", "Warnings"]
 
 
-def __getattr__(name: str):
+def __getattr__(name: str) -> object:
     module = _WHERE.get(name)
     if module is None:  # a sub-module (``artmouth.engine.core``) reached as an attribute
         try:

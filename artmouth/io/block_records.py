@@ -113,7 +113,7 @@ class BlockReader:
                 rate = _RATE.unpack_from(data, p0 + lay.rate)[0] if lay.rate is not None else 0.0
                 arrays = {}
                 for name in self.names:
-                    dtype = self.codec.spec.field(name).dtype
+                    dtype = cast(np.dtype, self.codec.spec.field(name).dtype)  # an array field: float/double
                     parts = [np.frombuffer(data, dtype, n // dtype.itemsize, p0 + off)
                              for off, n in lay.pieces.get(name, ())]
                     arrays[name] = parts[0] if len(parts) == 1 else \

@@ -279,7 +279,7 @@ class Run(RecordedRun):
 
     def _messages(self, topic: str, lo: int | None, hi: int | None) -> list[tuple[int, int, memoryview]]:
         """``(log_time, sequence, data)`` of ``topic`` with ``lo <= log_time < hi``, sorted."""
-        out = []
+        out: list[tuple[int, int, memoryview]] = []
         where = f"{self.path}: {topic}"
         for data, offs, _ in self._chunk_hits(topic, lo, hi):
             mv = memoryview(data)
@@ -313,7 +313,7 @@ class Run(RecordedRun):
         reader = self.block_reader(topic, names)
         if reader is not None:
             where = f"{self.path}: {topic}"
-            msgs = []
+            msgs: list[tuple[int, int, bytes, int, int]] = []
             for data, offs, _ in self._chunk_hits(topic, lo, hi):
                 msgs.extend((log, seq, data, p0, p1) for log, seq, p0, p1 in message_payloads(data, offs, where))
             msgs.sort(key=lambda m: (m[0], m[1]))
