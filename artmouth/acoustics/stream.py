@@ -23,7 +23,9 @@ around a change. With ``keep_result=False`` nothing grows
 with the length of the stream (the live use during a run).
 
 Pure computation: arrays in, values out (no file, engine or I/O import here; the
-file readers are :func:`iter_wav_blocks` and :func:`artmouth.io.acoustic_input.analyse_mcap`).
+file readers are :func:`.wav_stream.iter_wav_blocks` and :func:`artmouth.io.acoustic_input.analyse_mcap`).
+The online transforms are in :mod:`.online`, the per-frame rows kept on disk in :mod:`.disk_rows`;
+:func:`analyze_file` and :func:`iter_wav_blocks` are re-exported from :mod:`.wav_stream`.
 """
 
 from __future__ import annotations

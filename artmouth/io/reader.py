@@ -4,8 +4,12 @@ The reader takes the MCAP summary (channels, schemas, chunk indexes, statistics)
 from the Python ``mcap`` package, then reads and decompresses only the chunks
 that hold the wanted topic and time window and parses their message records
 directly (the generic ``iter_messages`` builds a heap entry per message, which
-is slow for 120 000 telemetry messages).  Message layouts are taken from the
-protobuf schemas stored in the file, never assumed.
+is slow for 120 000 telemetry messages): block messages by their layout
+(:mod:`artmouth.io.block_records`), the file's records, chunks and indexes by
+:mod:`artmouth.io.mcap_file`.  :meth:`Run.iter_file_blocks` reads a whole run's
+blocks with each chunk decompressed once (the one-pass analysis,
+:mod:`artmouth.io.run_stream`).  Message layouts are taken from the protobuf
+schemas stored in the file, never assumed.
 
 Times: ``t_s`` is time since the run start, ``index / rate`` for samples.
 Windows are half-open, ``start_s <= t_s < end_s``.  Sample values come back in
