@@ -44,6 +44,7 @@ def test_a_24_bit_file_is_read_whole_then_cut(tmp_path):
     np.testing.assert_array_equal(np.concatenate([b for _, b in blocks]), read_wav(p)[1])
 
 
+@pytest.mark.filterwarnings("ignore::scipy.io.wavfile.WavFileWarning")  # the junk header, on purpose
 def test_bad_files_and_arguments_are_refused(tmp_path):
     with pytest.raises(InputFileError, match="not found"):
         list(iter_wav_blocks(tmp_path / "none.wav"))
