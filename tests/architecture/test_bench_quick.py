@@ -19,8 +19,7 @@ BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 
 #: benches still without a ``--quick`` mode (work left: give each one, then delete it here)
 WITHOUT_QUICK = {
-    "bench_aliasing", "bench_engine", "bench_firmware", "bench_mode_leakage",
-    "bench_real_recordings", "bench_report", "bench_serial",
+    "bench_aliasing", "bench_engine", "bench_firmware", "bench_serial",
 }
 #: benches whose quick mode needs more than the machine always has (QEMU; git, for the older builds it looks up)
 NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
