@@ -25,6 +25,10 @@ in dB below the fundamental, and tells aliases from other non-harmonic lines:
   through the jet's non-linearity (quasi-periodic regimes, the Eb fingering's
   inharmonic modes); a line at a pipe resonance itself (k = 0) is a pipe line
   before any alias test;
+* a **sideband** when it lies within the harmonic tolerance of ``k f0 +- m f_m``
+  (m = 1..SIDEBAND_ORDERS) for a known modulation frequency f_m of the run (its
+  dither, ``modulation_hz``): the mouth pressure's ripple modulates the jet, a
+  physical line, not a defect of the synthesis;
 * any other non-harmonic line is "other".
 
 A segment is **periodic** when no pipe-mode combination reaches PERIODIC_DB
@@ -32,9 +36,15 @@ re the fundamental; otherwise it is quasi-periodic, which the frame detector
 of :mod:`artmouth.acoustics` counts, and the alias test is unreliable there
 (pipe and alias lines are both combs of spacing f0; only their offsets differ).
 
-Criterion (steady regimes): on periodic steady segments, aliases
-and "other" lines at least 60 dB below the fundamental. Known limit: an alias
-within a pipe mode's combination band is taken for the pipe line.
+Two uses (issue 31, item 6). **Aliasing** is a defect of the synthesis, tested:
+on noise-free steady holds no alias line at or above ALIAS_MAX_DB re the
+fundamental, and no line that moves when the output rate changes
+(:func:`moving_lines`: an alias sits at ``|k f0 - j fs|``, a physical line does
+not depend on fs). The **physical** non-harmonic lines (sidebands, pipe-mode
+combinations, noise-driven lines at a pipe resonance, transients) are
+predictions of the model: :attr:`SegmentPurity.lines` lists them with their
+levels, with no pass/fail. Known limit: an alias within a pipe mode's
+combination band is taken for the pipe line.
 
 A segment is **steady** when its fundamental is sounding (within
 ``SOUNDING_DB`` of the loudest segment's) and the same, to ``STEADY_REL`` of
@@ -44,7 +54,7 @@ f0, in both halves of the segment (no regime change, no glide).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -61,14 +71,16 @@ SOUNDING_DB = 40.0          #: fundamental within this of the loudest segment's
 MIN_F0_HZ = 100.0
 PIPE_PULL_BANDWIDTHS = 2.0  #: a weak pipe mode sounds within this many bandwidths f_p/Q_p of its resonance
 PERIODIC_DB = -60.0         #: a segment is periodic when no pipe-mode combination reaches this level
+ALIAS_MAX_DB = -60.0        #: the alias test: no alias line at or above this, dB re the fundamental
+SIDEBAND_ORDERS = 2         #: modulation sidebands k f0 +- m f_m are sought for m = 1..SIDEBAND_ORDERS
 
 
 @dataclass
 class Line:
     f_hz: float
     level_db: float  #: re the fundamental's amplitude
-    kind: str        #: "alias" (|k f0 - j fs|), "pipe" (+-f_p + k f0) or "other"
-    k: int = 0       #: the aliased harmonic (alias only)
+    kind: str        #: "alias" (|k f0 - j fs|), "pipe" (+-f_p + k f0), "sideband" (k f0 +- m f_m) or "other"
+    k: int = 0       #: the aliased harmonic (alias); the combination's order k (pipe: 0 at the resonance itself)
 
 
 @dataclass
@@ -79,6 +91,13 @@ class SegmentPurity:
     worst: Line | None     #: the largest alias or "other" line (what the criterion counts)
     worst_alias: Line | None
     worst_pipe: Line | None = None  #: the largest pipe-mode combination (physics; not counted)
+    lines: list[Line] = field(default_factory=list)  #: every non-harmonic line, by frequency
+    df_hz: float = 0.0     #: the spectrum's bin width (Hz)
+
+    def worst_of(self, kind: str) -> Line | None:
+        """The largest line of one kind ("alias", "pipe", "sideband", "other"), None when there is none."""
+        of = [ln for ln in self.lines if ln.kind == kind]
+        return max(of, key=lambda ln: ln.level_db) if of else None
 
     @property
     def worst_db(self) -> float:
@@ -140,10 +159,11 @@ def _fundamental(f, db, fmax):
 
 
 def segment_purity(x, fs: float, t_s: float = 0.0, fmax_hz: float | None = None,
-                   pipe_modes=()) -> SegmentPurity:
+                   pipe_modes=(), modulation_hz=()) -> SegmentPurity:
     """Purity of one segment ``x`` sampled at ``fs`` (Hz); lines up to ``fmax_hz`` (default fs/2).
 
-    pipe_modes: (f_p Hz, Q_p) of the fingering's modes, for the pipe-combination test.
+    pipe_modes: (f_p Hz, Q_p) of the fingering's modes, for the pipe-combination test;
+    modulation_hz: known modulation frequencies (Hz, e.g. the run's dither), for the sideband test.
     """
     x = np.asarray(x, dtype=np.float64)
     f, db = _spectrum(x, fs)
@@ -180,6 +200,7 @@ def segment_purity(x, fs: float, t_s: float = 0.0, fmax_hz: float | None = None,
     alias_f = np.concatenate([np.abs(ks * f0 - j * fs) for j in range(1, ALIAS_FOLDS + 1)])
     alias_k = np.concatenate([ks] * ALIAS_FOLDS)
     worst = worst_alias = worst_pipe = None
+    lines: list[Line] = []
     for i in cand:
         fp, lp = _peak(f, db, i)
         k = max(int(round(fp / f0)), 1)
@@ -188,9 +209,10 @@ def segment_purity(x, fs: float, t_s: float = 0.0, fmax_hz: float | None = None,
         j = int(np.argmin(np.abs(alias_f - fp)))
         ka = int(alias_k[j])
         line = Line(fp, lp - l0, "other")
-        if _pipe_combination(fp, f0, pipe_modes, tol, orders=(0,)):
+        if _pipe_combination(fp, f0, pipe_modes, tol, orders=(0,)) is not None:
             # at a pipe resonance itself: a pipe component first of all
-            line = Line(fp, lp - l0, "pipe")
+            line = Line(fp, lp - l0, "pipe", 0)
+            lines.append(line)
             if worst_pipe is None or line.level_db > worst_pipe.level_db:
                 worst_pipe = line
             continue
@@ -198,18 +220,36 @@ def segment_purity(x, fs: float, t_s: float = 0.0, fmax_hz: float | None = None,
             line = Line(fp, lp - l0, "alias", ka)
             if worst_alias is None or line.level_db > worst_alias.level_db:
                 worst_alias = line
-        elif _pipe_combination(fp, f0, pipe_modes, tol):
-            line = Line(fp, lp - l0, "pipe")
+        elif _sideband(fp, f0, modulation_hz, tol):
+            lines.append(Line(fp, lp - l0, "sideband"))
+            continue
+        elif (order := _pipe_combination(fp, f0, pipe_modes, tol)) is not None:
+            line = Line(fp, lp - l0, "pipe", order)
+            lines.append(line)
             if worst_pipe is None or line.level_db > worst_pipe.level_db:
                 worst_pipe = line
             continue
+        lines.append(line)
         if worst is None or line.level_db > worst.level_db:
             worst = line
-    return SegmentPurity(t_s, f0, l0, worst, worst_alias, worst_pipe)
+    return SegmentPurity(t_s, f0, l0, worst, worst_alias, worst_pipe, sorted(lines, key=lambda ln: ln.f_hz), df)
 
 
-def _pipe_combination(fp, f0, pipe_modes, tol, orders=None) -> bool:
-    """Is ``fp`` within a mode's half-bandwidth of +-f_p + k f0 (k in ``orders``; None: any)?"""
+def _sideband(fp, f0, modulation_hz, tol) -> bool:
+    """Is ``fp`` a modulation sideband k f0 +- m f_m (k >= 0, m = 1..SIDEBAND_ORDERS) of a known f_m?"""
+    for fm in modulation_hz:
+        for m in range(1, SIDEBAND_ORDERS + 1):
+            for sgn in (1.0, -1.0):
+                c = fp - sgn * m * fm
+                k = round(c / f0)
+                if k >= 0 and abs(c - k * f0) <= tol + k * HARMONIC_SPREAD * f0:
+                    return True
+    return False
+
+
+def _pipe_combination(fp, f0, pipe_modes, tol, orders=None) -> int | None:
+    """The order k when ``fp`` is within a mode's half-bandwidth of +-f_p + k f0 (k in ``orders``;
+    None: any), else None."""
     for fm, qm in pipe_modes:
         half = tol + PIPE_PULL_BANDWIDTHS * fm / qm
         for sgn in (1.0, -1.0):
@@ -218,8 +258,25 @@ def _pipe_combination(fp, f0, pipe_modes, tol, orders=None) -> bool:
             if orders is not None and k not in orders:
                 continue
             if abs(r - k) * f0 <= half:
-                return True
-    return False
+                return int(k)
+    return None
+
+
+def moving_lines(a: SegmentPurity, b: SegmentPurity, level_db: float = ALIAS_MAX_DB) -> list[Line]:
+    """Lines at or above ``level_db`` (re the fundamental) in one of two analyses of the same steady sound at
+    two output rates that have no counterpart in the other (within the harmonic tolerance of its frequency):
+    an alias moves with fs (``|k f0 - j fs|``), a line of the physics does not."""
+    out = []
+    for x, y in ((a, b), (b, a)):
+        df = max(x.df_hz, y.df_hz)
+        for ln in x.lines:
+            if ln.level_db < level_db:
+                continue
+            k = max(int(round(ln.f_hz / x.f0_hz)), 1)
+            tol = HARMONIC_TOL_BINS * df + k * HARMONIC_SPREAD * x.f0_hz
+            if not any(abs(m.f_hz - ln.f_hz) <= tol for m in y.lines):
+                out.append(ln)
+    return out
 
 
 def steady_segments(p, fs: float, seg_s: float = 0.2, hop_s: float = 1.0, t0_s: float = 0.0):
@@ -247,8 +304,9 @@ def steady_segments(p, fs: float, seg_s: float = 0.2, hop_s: float = 1.0, t0_s: 
 
 
 def run_purity(p, fs: float, seg_s: float = 0.2, hop_s: float = 1.0, fmax_hz: float | None = None,
-               pipe_modes=()):
+               pipe_modes=(), modulation_hz=()):
     """Purity of every steady segment of a run's pressure ``p`` (list of :class:`SegmentPurity`)."""
     p = np.asarray(p, dtype=np.float64)
-    return [segment_purity(p[a:b], fs, t_s=(a + b) / 2 / fs, fmax_hz=fmax_hz, pipe_modes=pipe_modes)
+    return [segment_purity(p[a:b], fs, t_s=(a + b) / 2 / fs, fmax_hz=fmax_hz, pipe_modes=pipe_modes,
+                           modulation_hz=modulation_hz)
             for a, b in steady_segments(p, fs, seg_s, hop_s)]
