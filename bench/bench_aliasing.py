@@ -1,27 +1,24 @@
-"""Bench: alias level of the recorder's exported acoustic pressure, former vs band-limited source.
+"""Bench: the recorder's alias test at two output rates, its physical non-harmonic lines, and the source schemes.
 
-Runs the shipped protocols ``ramp_G4`` and ``ramp_Eb`` (120 s ramps, simulated
-rig + recorder) twice in the same process: with the former scheme (loop at the
-50 kHz output rate, plain first difference of the tanh: ``oversampling=1,
-band_limited=False``) and with the shipped one (2x internal rate, centroid +
-cubic B-spline source, 80 dB decimation FIR), reads the exported acoustic
-pressure back from each MCAP file and measures, on the steady segments (0.2 s
-every 1 s, :mod:`artmouth.instruments.aliasing`):
+Issue 31, item 6: aliasing is a defect of the synthesis, tested; the other non-harmonic lines are predictions.
 
-* on the periodic steady segments, the largest alias (``|k f0 - j fs|``) and
-  "other" non-harmonic line, dB re the fundamental: the criterion (>= 60 dB
-  below) counts both;
-* the largest pipe-mode combination (``+-f_p + k f0``), which the physics allows:
-  segments where one reaches -60 dB are quasi-periodic, reported apart;
-* the wall time of each protocol run (the machine is shared: compare the two
-  columns of the same run).
+1. **Alias test, two rates** (also ``--quick``): noise-free steady holds of the predictive heads
+   (:data:`artmouth.instruments.aliasing.TWO_RATE_HOLDS`) at 50 and 60 kHz: the largest line at an alias
+   position ``|k f0 - j fs|`` (criterion: below -60 dB re the fundamental) and the lines at or above -60 dB
+   present at one rate and not the other (criterion: none).
+2. **Physical non-harmonic lines** (predictions, no pass/fail; ``--quick``: an 8 s dithered hold at 150 Pa only):
+   on the steady segments of the exported sound (0.2 s every 1 s, :mod:`artmouth.report.spectral_lines`) of the
+   shipped ramps and of the same ramps with the paper's adaptive PI + dither: per kind (dither sidebands
+   ``k f0 +- m f_d``, lines at a pipe resonance, pipe-mode combinations ``+-f_p + k f0``, other, alias) the
+   largest level, the median of the per-segment largest, and the segments with one.
+3. (full run) **The choice of the scheme**: on steady holds of both fingerings, the worst alias/other line
+   and the cost per sample (interleaved timings, median ratio to the former scheme) for 1x/2x/3x/4x internal
+   rates with and without the band-limited source; then ``ramp_G4`` and ``ramp_Eb`` with the former scheme
+   (loop at the 50 kHz output rate, plain first difference of the tanh) and the shipped one (2x internal
+   rate, centroid + cubic B-spline source, 80 dB decimation FIR): the largest alias/other line of the
+   periodic steady segments and the wall time of each run (the machine is shared: compare columns of one run).
 
-First, the choice of the scheme: on steady holds of both fingerings, the worst
-alias/other line and the cost per sample (interleaved timings, median ratio to
-the former scheme) for 1x/2x/3x/4x internal rates with and without the
-band-limited source.
-
-Usage: python bench/bench_aliasing.py [--protocols ramp_G4,ramp_Eb] [--keep DIR] [--steady-only]
+Usage: python bench/bench_aliasing.py [--quick] [--protocols ramp_G4,ramp_Eb] [--keep DIR] [--steady-only]
 """
 
 from __future__ import annotations
@@ -40,8 +37,16 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import artmouth.instruments as instruments  # noqa: E402
 from artmouth.defaults import DEFAULT_GEOMETRY  # noqa: E402
-from artmouth.instruments.aliasing import run_purity, segment_purity  # noqa: E402
+from artmouth.instruments.aliasing import (  # noqa: E402
+    ALIAS_MAX_DB,
+    TWO_RATE_HOLDS,
+    TWO_RATES,
+    hold_purity,
+    moving_lines,
+    segment_purity,
+)
 from artmouth.instruments.recorder import BAND_LIMITED, FORMER_SCHEME, RecorderModel  # noqa: E402
+from artmouth.report.spectral_lines import markdown_table, run_lines, summarise  # noqa: E402
 
 SCHEMES = {"former": FORMER_SCHEME, "band-limited": BAND_LIMITED}
 
@@ -64,22 +69,9 @@ def run(protocol: str, out: Path, scheme: dict) -> tuple[Path, float]:
 
 
 def purity(path: Path):
-    from artmouth.instruments.recorder import load_fingering
-    from artmouth.io import open_run
-
-    r = open_run(path)
-    try:
-        ac = r.acoustic_arrays()
-        meta = r.metadata or {}
-    finally:
-        close = getattr(r, "close", None)
-        if callable(close):
-            close()
-    t, p = np.asarray(ac["t_s"]), np.asarray(ac["p_acoustic_pa"], dtype=np.float64)
-    fs = 1.0 / float(np.median(np.diff(t[:2000])))
-    fing = load_fingering(meta["instrument"]["fingering"])
-    res = run_purity(p, fs, pipe_modes=[(m.f, m.Q) for m in fing.modes])
-    return res, float(t[0])
+    """The steady segments of a run's exported sound (:func:`artmouth.report.spectral_lines.run_lines`)."""
+    res, _ = run_lines(path)
+    return res, 0.0
 
 
 def _worst(res, attr):
@@ -149,15 +141,75 @@ def steady_table(repeats=5):
         print(f"{name:26s} " + " ".join(cells) + f"   x{cost:.2f}")
 
 
+def two_rate_table() -> bool:
+    """The alias test on the noise-free holds at both rates; True when every hold passes."""
+    print(f"1. alias test: noise-free steady holds (1.6 s, last 0.4 s) at {TWO_RATES[0]:.0f} and {TWO_RATES[1]:.0f} Hz"
+          f" (criteria: alias lines < {ALIAS_MAX_DB:g} dB re f0, no line >= {ALIAS_MAX_DB:g} dB that moves with fs)")
+    ok_all = True
+    for fing, head, theta, mode in TWO_RATE_HOLDS:
+        a, b = (hold_purity(fing, head, theta, mode, fs) for fs in TWO_RATES)
+        moved = moving_lines(a, b, ALIAS_MAX_DB)
+        ok = max(a.worst_alias_db, b.worst_alias_db) < ALIAS_MAX_DB and not moved
+        ok_all &= ok
+        print(f"   {fing:8s} {head:19s} theta {theta:4.1f} mode {mode}: f0 {a.f0_hz:7.2f} / {b.f0_hz:7.2f} Hz, "
+              f"worst alias {max(a.worst_alias_db, -150):6.1f} / {max(b.worst_alias_db, -150):6.1f} dB, "
+              f"lines moving {len(moved)}, largest physical line {_physical_db(a):6.1f} / {_physical_db(b):6.1f} dB"
+              f"  {'PASS' if ok else 'FAIL'}")
+    return ok_all
+
+
+def _physical_db(r) -> float:
+    return max([ln.level_db for ln in r.lines if ln.kind != "alias"], default=-150.0)
+
+
+#: the quick mode's run: ramp_G4's head and rig, a 2 s rise to 150 Pa (regime 1) held 6 s
+QUICK_TRAJECTORY = [{"type": "ramp", "from_pa": 0.0, "to_pa": 150.0, "duration_s": 2.0},
+                    {"type": "hold", "duration_s": 6.0}]
+
+
+def _dithered(name: str, trajectory=None):
+    """The shipped protocol ``name`` with the paper's adaptive PI + dither (what bench_windway runs one-way),
+    and the trajectory replaced when given."""
+    import yaml
+
+    from artmouth.paths import protocols_dir
+    from artmouth.protocol.loader import load_protocol_text
+
+    doc = yaml.safe_load((protocols_dir() / f"{name}.yaml").read_text())
+    doc["controller"] = {"type": "adaptive-dither"}
+    if trajectory is not None:
+        doc["trajectory"] = trajectory
+    return load_protocol_text(yaml.safe_dump(doc), f"{name}_paper_dither")
+
+
+def lines_table(out_dir: Path, protocols) -> None:
+    """The physical non-harmonic lines (predictions) of each protocol's exported sound, as a markdown table."""
+    from artmouth.protocol.loader import load_protocol
+    from artmouth.runner import run_protocol
+
+    print("2. physical non-harmonic lines of the exported sound (predictions, no pass/fail), dB re the fundamental: "
+          "largest / median of the per-segment largest (segments with one)")
+    summaries = {}
+    for label, proto in protocols:
+        path = out_dir / f"{label}.mcap"
+        t0 = time.perf_counter()
+        res = run_protocol(proto if not isinstance(proto, str) else load_protocol(proto), output=path, force=True)
+        if res.status != "complete":
+            raise SystemExit(f"{label}: run ended {res.status} ({res.reason})")
+        segs, info = run_lines(path)
+        summaries[f"{label} (f_d {', '.join(f'{f:g}' for f in info['modulation_hz']) or 'none'} Hz)"] = summarise(segs)
+        print(f"   {label}: {time.perf_counter() - t0:.1f} s wall", flush=True)
+    print(markdown_table(summaries))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true",
+                    help="the alias test at two rates and the lines of an 8 s dithered hold of ramp_G4's rig (< 60 s)")
     ap.add_argument("--protocols", default="ramp_G4,ramp_Eb")
     ap.add_argument("--keep", default=None, help="directory to keep the runs in (default: temporary)")
     ap.add_argument("--steady-only", action="store_true", help="only the table of schemes on steady holds")
     args = ap.parse_args(argv)
-    steady_table()
-    if args.steady_only:
-        return
     tmp = None
     if args.keep:
         out_dir = Path(args.keep)
@@ -166,7 +218,19 @@ def main(argv=None):
         tmp = tempfile.TemporaryDirectory(prefix="bench-aliasing-")
         out_dir = Path(tmp.name)
     try:
-        print("largest non-harmonic line in steady segments, dB re the fundamental (criterion <= -60)")
+        if not args.steady_only:
+            two_rate_table()
+            if args.quick:
+                lines_table(out_dir, [("ramp_G4_paper_dither_hold150", _dithered("ramp_G4", QUICK_TRAJECTORY))])
+                return
+            lines_table(out_dir, [(n, n) for n in ("ramp_G4", "ramp_G4_straight", "ramp_Eb")]
+                        + [(f"{n}_paper_dither", _dithered(n)) for n in ("ramp_G4", "ramp_G4_straight", "ramp_Eb")])
+        print("3. the choice of the scheme")
+        steady_table()
+        if args.steady_only:
+            return
+        print("former vs shipped scheme: largest alias/other line of the periodic steady segments, dB re f0 "
+              "(an alias >= -60 dB fails the alias test)")
         for proto in args.protocols.split(","):
             for name, scheme in SCHEMES.items():
                 path, wall = run(proto, out_dir / f"{proto}_{name.replace('-', '_')}.mcap", scheme)

@@ -73,6 +73,12 @@ PIPE_PULL_BANDWIDTHS = 2.0  #: a weak pipe mode sounds within this many bandwidt
 PERIODIC_DB = -60.0         #: a segment is periodic when no pipe-mode combination reaches this level
 ALIAS_MAX_DB = -60.0        #: the alias test: no alias line at or above this, dB re the fundamental
 SIDEBAND_ORDERS = 2         #: modulation sidebands k f0 +- m f_m are sought for m = 1..SIDEBAND_ORDERS
+TWO_RATES = (50_000.0, 60_000.0)  #: the alias test's two output rates (Hz)
+#: the alias test's noise-free holds: (fingering, head, theta, kicked mode), a stable stretch of each regime
+#: of the predictive heads (docs/branches.md)
+TWO_RATE_HOLDS = (("G4_bore", "jetdrive_straight", 6.0, 1), ("G4_bore", "jetdrive_straight", 12.0, 2),
+                  ("G4_bore", "jetdrive_chamfered", 8.0, 1), ("G4_bore", "jetdrive_chamfered", 12.0, 2),
+                  ("Eb_bore", "jetdrive_chamfered", 6.0, 1))
 
 
 @dataclass
@@ -310,3 +316,15 @@ def run_purity(p, fs: float, seg_s: float = 0.2, hop_s: float = 1.0, fmax_hz: fl
     return [segment_purity(p[a:b], fs, t_s=(a + b) / 2 / fs, fmax_hz=fmax_hz, pipe_modes=pipe_modes,
                            modulation_hz=modulation_hz)
             for a, b in steady_segments(p, fs, seg_s, hop_s)]
+
+
+def hold_purity(fingering, geometry, theta: float, mode: int, fs: float, seconds: float = 1.6,
+                analysed_s: float = 0.4) -> SegmentPurity:
+    """Purity of the last ``analysed_s`` of a noise-free steady hold (turbulence off, pipe mode ``mode``
+    kicked, constant Pm at ``theta``; :func:`artmouth.instruments.branches.holds.hold`) at output rate ``fs``."""
+    from .branches.holds import hold
+    from .recorder import RecorderModel
+
+    m = RecorderModel(fingering, geometry, acoustic_rate_hz=fs, seed=1, pm_max_pa=1500.0, turbulence_coefficient=0.0)
+    p = hold(m, theta, seconds, mode)
+    return segment_purity(p[-int(analysed_s * fs):], fs, pipe_modes=[(md.f, md.Q) for md in m.fingering.modes])

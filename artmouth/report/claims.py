@@ -45,6 +45,13 @@ WHISTLE_THETA = (2.5, 4.5)
 WHISTLE_MODE = {"chamfered": 1, "straight": 2}
 QUASI_PERIODIC_MAX = 0.01  #: combination-tone (bi-periodic) frames, fraction of sounding frames
 FITTED_GOAL = 3  #: at most 3 fitted parameters in the whole recorder model
+#: issue 31 item 6: what -60 dB applies to, and what is reported instead
+SPECTRAL_CRITERION = ("aliasing is a defect of the synthesis, tested (tests/instruments/test_alias_two_rates.py: "
+                      "noise-free steady holds at 50 and 60 kHz, no line >= -60 dB re f0 at |k f0 - j fs| and none "
+                      "that moves with fs; tests/instruments/test_exported_sound.py on the shipped ramps); the "
+                      "physical non-harmonic lines (dither sidebands k f0 +- m f_d, pipe-mode combinations and "
+                      "noise-driven lines at the pipe resonances, other lines such as regime-change transients) "
+                      "are predictions, listed with their levels in spectral_lines, no pass/fail")
 #: The recorder heads of the shipped section V protocols (:data:`~.reproduce_experiments.RUNS`; Eb blows the
 #: chamfered one): the predictive recorder (physical parameters, few fitted), a jet from the linear stability of its
 #: profile with Fletcher's receptivity, resonators computed from the bore, the two heads differing only in their
@@ -70,6 +77,8 @@ class ClaimRow:
     short: str = ""  #: abbreviated claim for the terminal table (the full claim is in the files)
     brief: str = ""  #: abbreviated artmouth value for the terminal table (empty: ``artmouth``)
     uncertainty_budget: dict | None = None  #: a threshold's budget (artmouth.acoustics.uncertainty), k = 1
+    #: the row's standard uncertainty by source ({"ramp", "bore", "combined", "how"}), when the bore's is propagated
+    uncertainty: dict | None = None
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -84,6 +93,10 @@ class Reproduction:
     timings: dict[str, float] = field(default_factory=dict)
 
     fitted: list[dict] = field(default_factory=list)  #: :func:`fitted_parameters`
+    chosen: list[dict] = field(default_factory=list)  #: :func:`chosen_on_targets`
+    #: the bore's uncertainty propagated to the straight head (artmouth.instruments.bore_uncertainty), or None
+    bore_uncertainty: dict | None = None
+    spectral_lines: list[dict] = field(default_factory=list)  #: physical non-harmonic lines (predictions)
     #: every recorder parameter of :data:`HEADS` (artmouth.instruments.parameter_table): value, range, fitted or not
     parameters: list[dict] = field(default_factory=list)
 
@@ -116,6 +129,8 @@ class Reproduction:
         return {"rows": [r.to_dict() for r in self.rows], "counts": self.counts(),
                 "counts_by_kind": self.counts_by_kind(), "fitted_parameters": self.fitted,
                 "fitted_parameter_count": len(self.fitted), "fitted_goal": FITTED_GOAL,
+                "chosen_on_targets": self.chosen, "bore_uncertainty": self.bore_uncertainty,
+                "spectral_lines": self.spectral_lines, "spectral_criterion": SPECTRAL_CRITERION,
                 "recorder_geometries": sorted(HEADS.values()), "recorder_parameters": self.parameters,
                 "recorder_parameter_summary": self.parameter_summary(),
                 "exit_status": self.exit_status(), "exit_rule": EXIT_RULE, "wall_s": self.wall_s,
@@ -185,7 +200,9 @@ _TRIED_WHISTLE = ("tried (docs/recorder-parameters.md, 'Open'): the stability je
 _DITHER_CONDITION = ("measured on the shipped ramp: the adaptive PI without the paper's dither. With the paper's "
                      "adaptive PI and dither the shipped ramps had 9.1 % (G4 chamfered), 10.2 % (straight) and "
                      "4.8 % (Eb) quasi-periodic frames, 89-98 % of them at k f0 +- 240 Hz, the dither's forcing, "
-                     "whose sidebands stand 22-47 dB below f0 in the exported sound (item 1 asks >= 60; "
+                     "whose sidebands stand 22-47 dB below f0 in the exported sound: physical lines of the model, "
+                     "predictions reported with their levels (claims.json spectral_lines, docs/recorder-sound.md), "
+                     "not judged against -60 dB, which only the alias test applies (issue 31 item 6; "
                      "protocols/ramp_G4.yaml, docs/windway.md, bench/bench_windway.py)")
 #: key -> what was tried, added to the row's note when it fails (the issue's "with what was tried")
 TRIED_IF_FAILED: dict[str, str] = {
@@ -266,3 +283,67 @@ def fitted_parameters() -> list[dict]:
                     "standard_error": (cal.get("standard_error") or {}).get(name),
                     "bounds": (cal.get("bounds") or {}).get(name)})
     return out
+
+
+#: what was chosen by looking at a target without being fitted by ``artmouth calibrate`` (issue 31, item 5)
+_CHOSEN_JET = ("chosen among the jet variants by looking at the chamfered G4 ramp's behaviour (its 1 <-> 2 "
+               "thresholds, width and whistle tone) against the paper's fig. 18: the constant-growth jet-drive model "
+               "with Verge's or Fletcher's receptivity and the stability jet with Verge's were tried and dropped "
+               "(docs/recorder-parameters.md, 'What I tried'); a choice on a target, so no row it decides is a pure "
+               "prediction of the chamfered head")
+
+
+def chosen_on_targets() -> list[dict]:
+    """The recorder's choices made on targets, besides :func:`fitted_parameters`: the bore's axial scale (tuned
+    to the F4 pitch) and the jet model and receptivity of :data:`HEADS` (chosen on the chamfered G4 behaviour).
+    Values are read from the files: ``[{name, value, file, chosen_on, affects}]``."""
+    from artmouth.instruments.datafiles import find
+    from artmouth.paths import data_dir
+    from artmouth.yamlio import load_yaml
+
+    bore_path = data_dir() / "bores" / "alto_recorder.yaml"
+    bore = load_yaml(bore_path)
+    f4 = bore["fingerings"]["F4"]
+    out = [{"name": "alto_recorder.bore.axial_scale", "value": float(bore["bore"]["axial_scale"]),
+            "file": "data/bores/alto_recorder.yaml", "kind": "tuned",
+            "chosen_on": f"the all-closed F4 ({f4['holes']}) sounding at {float(f4['nominal_hz']):g} Hz in openwind "
+                         "at 20 degC (a maker's pitch target, not a number of the paper)",
+            "affects": "every resonator of G4_bore and Eb_bore, so every section V row"}]
+    for field_name in ("model", "receptivity"):
+        values = {h: load_yaml(find("geometries", h, "geometry")).get("jet", {}).get(field_name)
+                  for h in sorted(HEADS.values())}
+        value = values[HEADS["chamfered"]]
+        out.append({"name": f"jet.{field_name}", "value": value,
+                    "file": ", ".join(f"data/geometries/{h}.yaml" for h in values), "kind": "chosen",
+                    "chosen_on": _CHOSEN_JET, "heads": sorted(values),
+                    "affects": "both heads (the same jet): every section V row"})
+    return out
+
+
+#: the straight head's rows that take the bore's uncertainty, and the branch end each follows
+BORE_ROWS = {"g4_straight_up": "up", "g4_straight_down": "down", "g4_straight_width": "width"}
+
+
+def apply_bore_uncertainty(rows: list[ClaimRow], bore) -> list[ClaimRow]:
+    """Give the straight head's threshold and width rows the bore's uncertainty (in place): ``bore`` is a
+    :class:`artmouth.instruments.bore_uncertainty.BoreUncertainty`. The row's own (ramp: seeds, statistics)
+    uncertainty and the bore's are added in quadrature; the verdict's rule and tolerance are unchanged."""
+    from artmouth.instruments.bore_uncertainty import combine
+
+    for r in rows:
+        end = BORE_ROWS.get(r.key)
+        if end is None or end not in bore.nominal:
+            continue
+        budget = r.uncertainty_budget or {}
+        u_ramp = budget.get("combined_uncertainty")
+        u_bore = bore.u(end)
+        if u_ramp is None:
+            r.uncertainty = {"ramp": None, "bore": u_bore, "combined": None, "how": "no ramp uncertainty"}
+        else:
+            u = combine(float(u_ramp), u_bore)
+            r.uncertainty = {"ramp": float(u_ramp), "bore": u_bore, "combined": u,
+                             "how": "quadrature of the ramp's budget (k = 1) and the bore's (std over bore samples)"}
+            r.artmouth += f"; with the bore: ± {u:.3f}"
+            r.brief = (r.brief or r.artmouth.split(" ±")[0]).split(" ±")[0] + f" ± {u:.3f} (bore)"
+        r.note = "; ".join(t for t in (r.note, bore.note(end)) if t)
+    return rows

@@ -19,6 +19,7 @@ from pathlib import Path
 from artmouth.errors import ArtmouthError, InputFileError
 
 from .claims import (  # noqa: F401
+    BORE_ROWS,
     CALIBRATED,
     CHAMFER_FIELDS,
     CONDITIONS,
@@ -38,6 +39,7 @@ from .claims import (  # noqa: F401
     PENDING,
     PREDICTED,
     QUASI_PERIODIC_MAX,
+    SPECTRAL_CRITERION,
     THRESHOLD_REL_TOL,
     TRIED_IF_FAILED,
     WHISTLE_MODE,
@@ -46,6 +48,8 @@ from .claims import (  # noqa: F401
     ClaimRow,
     Reproduction,
     add_tried_notes,
+    apply_bore_uncertainty,
+    chosen_on_targets,
     exit_status,
     fitted_parameters,
     label,
@@ -62,8 +66,10 @@ from .reproduce_experiments import (  # noqa: F401
     ramp_rows,
     run_protocols,
     section_v_rows,
+    spectral_line_summaries,
     steady_rows,
     step_rows,
+    straight_head_bore_uncertainty,
     windway_rows,
 )
 
@@ -96,6 +102,31 @@ def markdown_kinds(rows: list[ClaimRow], fitted: list[dict]) -> str:
     if fitted:
         out += ["", "## Fitted parameters", "", "| parameter | value | fitted to |", "|---|---|---|"]
         out += [f"| {f['name']} | {f['value']:g} | {f['target']} |" for f in fitted]
+    return "\n".join(out) + "\n"
+
+
+def markdown_chosen(res: Reproduction) -> str:
+    """The choices made on targets besides the fitted parameters, the bore's uncertainty, the spectral criterion
+    and the physical non-harmonic lines (predictions)."""
+    out = []
+    if res.chosen:
+        out += ["", "## Chosen on targets (besides the fitted parameters)", "", "| choice | value | chosen on | affects |",
+                "|---|---|---|---|"]
+        out += [f"| {c['name']} | {c['value']} | {c['chosen_on']} | {c['affects']} |" for c in res.chosen]
+    b = res.bore_uncertainty
+    if b:
+        u = ", ".join(f"{e} {v:.3f}" for e, v in b["u"].items())
+        out += ["", "## The bore's uncertainty (straight head)", "",
+                f"{b['n_samples']} bores within the bore file's stated uncertainty ({b['method']}): standard "
+                f"uncertainty of the branch ends {u}; added in quadrature to each row's ramp uncertainty "
+                f"({', '.join(f'`{k}`' for k in BORE_ROWS)})."]
+    out += ["", "## Spectral criterion", "", SPECTRAL_CRITERION + "."]
+    if res.spectral_lines:
+        from .spectral_lines import markdown_table as lines_table
+
+        out += ["", "Physical non-harmonic lines of the section V runs (predictions, dB re the fundamental: "
+                "largest / median of the per-segment largest (segments with one)):", "",
+                lines_table({f"{s['protocol']} ({s['run']})": s for s in res.spectral_lines}).rstrip()]
     return "\n".join(out) + "\n"
 
 
@@ -213,11 +244,12 @@ def html_table(rows: list[ClaimRow], figures: list[Path], out_dir: Path, wall_s:
 
 def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, force: bool = False,
               log: Callable[[str], None] = print,
-              protocols: dict[str, str | Path] | None = None) -> Reproduction:
+              protocols: dict[str, str | Path] | None = None, bore_samples: int | None = None) -> Reproduction:
     """Run everything, write figures and the claims table to ``out_dir``.
 
     protocols: the section V runs by key (chamfered, straight, Eb), protocol names or
-    files; default :data:`RUNS` (the shipped 120 s ramps)."""
+    files; default :data:`RUNS` (the shipped 120 s ramps). bore_samples: how many bore samples the
+    straight head's bore uncertainty uses (None: all of the file's; 0: not computed, the rows say so)."""
     from .loaded_run import load_run
 
     t_start = time.perf_counter()
@@ -271,12 +303,28 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, for
             t0 = time.perf_counter()
             runs = {k: load_run(p, label=p.stem) for k, p in paths.items()}
             timings["analysis"] = time.perf_counter() - t0
-            return section_v_rows(runs, fig_dir, figures, out, files)
+            got = section_v_rows(runs, fig_dir, figures, out, files)
+            t0 = time.perf_counter()
+            spectral += spectral_line_summaries(paths)
+            timings["spectral lines"] = time.perf_counter() - t0
+            return got
+
+        spectral: list[dict] = []
 
         rows += stage("section V: protocol runs, analysis, claims and figures (figs. 17-20)", section_v)
     finally:
         if tmp is not None:
             tmp.cleanup()
+    bore = None
+    if bore_samples != 0:
+        t0 = time.perf_counter()
+        log("the bore's uncertainty (straight head, continuation) ...")
+        try:
+            bore = straight_head_bore_uncertainty(bore_samples)
+            apply_bore_uncertainty(rows, bore)
+        except (ArtmouthError, ArithmeticError, ValueError, RuntimeError, OSError) as e:  # the table still comes out
+            log(f"  the bore's uncertainty failed: {type(e).__name__}: {' '.join(str(e).split())}")
+        timings["bore uncertainty"] = time.perf_counter() - t0
     label(rows)
     try:
         from artmouth.instruments.parameter_table import parameter_table
@@ -289,10 +337,11 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, for
         fitted, parameters = [], []
     label_calibrated(rows, fitted)
     wall = time.perf_counter() - t_start
-    result = Reproduction(rows, figures, files, wall, timings, fitted, parameters)
+    result = Reproduction(rows, figures, files, wall, timings, fitted, parameters, chosen_on_targets(),
+                          bore.to_dict() if bore is not None else None, spectral)
     files.append(_write(out / "claims.md", "# artmouth reproduce: the paper's claims\n\n"
                         + markdown_table(rows) + f"\ncomputed in {wall:.0f} s\n\n" + markdown_notes(rows)
-                        + markdown_kinds(rows, fitted) + markdown_parameters(result)))
+                        + markdown_kinds(rows, fitted) + markdown_chosen(result) + markdown_parameters(result)))
     files.append(_write(out / "claims.json", json.dumps(result.to_dict(out), indent=2) + "\n"))
     files.append(_write(out / "claims.html", html_table(rows, figures, out, wall, fitted)))
     return result

@@ -25,6 +25,7 @@ from artmouth.errors import ArtmouthError, InputFileError
 
 from .claims import (
     FAIL,
+    HEADS,
     NEEDS_DESIGN,
     PAPER_G4,
     PENDING,
@@ -362,6 +363,8 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
                                  _budget_note(rc.width_budget), uncertainty_budget=rc.width_budget))
     # the paper's conclusion: chamfers -> higher threshold (louder), wider hysteresis (safer)
     diffs = {d.quantity: d for d in cmp.regime_change_differences()}  # straight - chamfered
+    width_eff = PAPER_G4["chamfered"][2] - PAPER_G4["straight"][2]  # +1.5
+    width_tol = f"± {WIDTH_REL_TOL * width_eff:.3g} (25 %)"
     for q, claim, paper_text in (("theta_up", "chamfers raise the 1 -> 2 threshold (plays louder)",
                                   "10.6 vs 8.9: +1.7"),
                                  ("width", "chamfers widen the hysteresis (safer transition)",
@@ -369,13 +372,16 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
         d = diffs.get(q)
         if d is None:
             rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper_text, "not found",
-                                 "> 0 by >= 2 u", FAIL))
+                                 width_tol if q == "width" else "> 0 by >= 2 u", FAIL))
             continue
         eff = -d.difference  # chamfered - straight
+        if q == "width":  # the same quantitative tolerance as the width rows (issue 31 item 5), not its sign alone
+            tolerance, ok = width_tol, abs(eff - width_eff) <= WIDTH_REL_TOL * width_eff
+        else:
+            tolerance, ok = "> 0 by >= 2 u", eff > 0 and eff >= 2 * d.uncertainty
         rows.append(ClaimRow(f"chamfer_effect_{q}", "V", claim, paper_text,
                              f"{d.reference_value:.3f} vs {d.run_value:.3f}: {eff:+.3f} ± {d.uncertainty:.3f}",
-                             "> 0 by >= 2 u", _verdict(eff > 0 and eff >= 2 * d.uncertainty),
-                             brief=f"{eff:+.3f} ± {d.uncertainty:.3f}"))
+                             tolerance, _verdict(ok), brief=f"{eff:+.3f} ± {d.uncertainty:.3f}"))
     # whistle tones
     for geom, (_stem, figname) in names.items():
         tones = runs[geom].result.whistle_tones
@@ -409,6 +415,25 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
     _write(cj, json.dumps(cmp.to_dict(), indent=2, default=_json_default) + "\n")
     files.append(cj)
     return add_tried_notes(rows)
+
+
+def straight_head_bore_uncertainty(n: int | None = None):
+    """The bore's uncertainty of the straight head's branch ends (:func:`artmouth.instruments.bore_uncertainty.
+    propagate`, the first ``n`` bore samples; None: all of them)."""
+    from artmouth.instruments.bore_uncertainty import propagate
+
+    return propagate(HEADS["straight"], n)
+
+
+def spectral_line_summaries(paths: dict[str, Path]) -> list[dict]:
+    """The physical non-harmonic lines of each section V run (predictions: :mod:`.spectral_lines`)."""
+    from .spectral_lines import run_lines, summarise
+
+    out = []
+    for key, path in paths.items():
+        res, info = run_lines(path)
+        out.append({"run": key, "protocol": path.stem, **info, **summarise(res)})
+    return out
 
 
 # --------------------------------------------------------------------------- output

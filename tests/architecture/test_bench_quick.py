@@ -19,7 +19,7 @@ BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 
 #: benches still without a ``--quick`` mode (work left: give each one, then delete it here)
 WITHOUT_QUICK = {
-    "bench_aliasing", "bench_branches", "bench_campaign",
+    "bench_branches", "bench_campaign",
     "bench_engine", "bench_firmware", "bench_mode_leakage", "bench_parameter_recovery",
     "bench_protocol", "bench_real_recordings", "bench_recorder", "bench_report", "bench_robustness",
     "bench_serial", "bench_windway",

@@ -12,26 +12,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from artmouth.instruments import RecorderModel
-from artmouth.instruments.aliasing import ALIAS_MAX_DB, moving_lines, segment_purity
-from artmouth.instruments.branches.holds import hold
+from artmouth.instruments.aliasing import (
+    ALIAS_MAX_DB,
+    TWO_RATE_HOLDS,
+    TWO_RATES,
+    hold_purity,
+    moving_lines,
+    segment_purity,
+)
 
-RATES = (50_000.0, 60_000.0)
-#: (fingering, head, theta, kicked mode): a stable stretch of each regime (docs/branches.md)
-HOLDS = (("G4_bore", "jetdrive_straight", 6.0, 1), ("G4_bore", "jetdrive_straight", 12.0, 2),
-         ("G4_bore", "jetdrive_chamfered", 8.0, 1), ("G4_bore", "jetdrive_chamfered", 12.0, 2),
-         ("Eb_bore", "jetdrive_chamfered", 6.0, 1))
-
-
-def _hold_purity(fing, head, theta, mode, fs):
-    m = RecorderModel(fing, head, acoustic_rate_hz=fs, seed=1, pm_max_pa=1500.0, turbulence_coefficient=0.0)
-    p = hold(m, theta, 1.6, mode)
-    return segment_purity(p[-int(0.4 * fs):], fs, pipe_modes=[(md.f, md.Q) for md in m.fingering.modes])
+RATES = TWO_RATES
 
 
-@pytest.mark.parametrize("fing,head,theta,mode", HOLDS)
+@pytest.mark.parametrize("fing,head,theta,mode", TWO_RATE_HOLDS)
 def test_noise_free_holds_have_no_alias_at_two_rates(fing, head, theta, mode):
-    a, b = (_hold_purity(fing, head, theta, mode, fs) for fs in RATES)
+    a, b = (hold_purity(fing, head, theta, mode, fs) for fs in RATES)
     assert a.f0_hz == pytest.approx(b.f0_hz, rel=1e-3)  # the same regime at both rates
     for r in (a, b):
         assert r.worst_alias_db < ALIAS_MAX_DB, r.worst_alias

@@ -1,0 +1,129 @@
+"""The bore's stated uncertainty propagated to the straight head's thresholds (issue 31, item 5).
+
+The resonators of ``G4_bore`` come from a bore whose dimensions are estimates, "uncertain by ~0.5 mm in
+diameter and ~3 mm in position" (data/bores/alto_recorder.yaml). ``tools/bore_uncertainty_samples.py`` draws
+bores within that uncertainty (independent normal errors, the axial scale re-tuned to F4 per sample, as the
+shipped one was), computes each one's G4 modal admittance with openwind exactly as the shipped file was, and
+stores the modes per sample in ``data/bores/alto_recorder_G4_samples.yaml``: every bore-derived modal quantity
+(f1, f2/f1, the Q and A of each mode) moves together, as the bore makes them.
+
+Here each sample's modes replace those of ``G4_bore`` (:func:`sample_fingerings`) and the continuation
+(:mod:`artmouth.instruments.branches`, the model the time domain runs) gives the head's branch ends
+(:func:`branch_ends`): the fold of regime 1 (where regime 1 ends going up) and the period doubling that ends
+regime 2 going down (the lowest theta where regime 2 turns stable). The standard deviation over the samples
+is the bore's standard uncertainty of each end, and of the width (up - down, per sample: the two ends move
+together). :func:`combine` adds it in quadrature to the ramp's own (seed, statistical) uncertainty: the bore
+term assumes the ramp's threshold moves with the static branch end (the dynamic delay between them, 0.4-0.5 %
+in theta, docs/branches.md, is taken as the same for every sample).
+
+Units: theta = Uj/(f1 W) dimensionless (f1 each sample's own first resonance), frequencies Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from artmouth.errors import ParameterError
+from artmouth.paths import data_dir
+from artmouth.yamlio import load_yaml
+
+from .recorder_files import Fingering, Mode, load_fingering
+
+SAMPLES_FILE = "alto_recorder_G4_samples"  #: data/bores/<name>.yaml (tools/bore_uncertainty_samples.py)
+BASE_FINGERING = "G4_bore"
+#: theta ranges of the continuation per regime (the seeds are at 6 and 12; regime 1's fold and the end of
+#: regime 2 of the straight head lie at 8.9 and 7.4, docs/branches.md)
+THETA_RANGE = {1: (5.0, 11.5), 2: (6.0, 14.0)}
+ENDS = ("up", "down", "width")
+
+
+def load_samples(name: str = SAMPLES_FILE) -> dict:
+    """The samples file (its ``perturbation`` block and ``samples``: ``[{sample, axial_scale, modes}]``)."""
+    path = data_dir() / "bores" / f"{name}.yaml"
+    data = load_yaml(path)
+    if not data.get("samples"):
+        raise ParameterError("samples", name, f"a file of bore samples with a samples list ({path})")
+    return data
+
+
+def sample_fingerings(n: int | None = None, name: str = SAMPLES_FILE) -> list[Fingering]:
+    """``G4_bore`` with its modes replaced by each sample's (the first ``n`` samples; None: all)."""
+    data = load_samples(name)
+    base = load_fingering(BASE_FINGERING)
+    rows = data["samples"][:n] if n is not None else data["samples"]
+    return [replace(base, name=f"{BASE_FINGERING}~bore{s['sample']}",
+                    modes=[Mode(float(m["f"]), float(m["Q"]), float(m["A"])) for m in s["modes"]],
+                    provenance={"kind": "bore sample", "file": name, "sample": s["sample"]})
+            for s in rows]
+
+
+def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down")) -> dict[str, float]:
+    """Branch ends of a head: ``up`` the first fold of regime 1, ``down`` the lowest theta where regime 2
+    turns stable (Hill's method, refined), ``width`` up - down when both are asked."""
+    from .branches import compute_branches
+
+    out: dict[str, float] = {}
+    if "up" in which:
+        b1 = compute_branches(fingering, geometry, THETA_RANGE[1], regimes=(1,), stability=False).branch(1)
+        folds = b1.folds()
+        out["up"] = float(folds[0]) if folds else math.nan
+    if "down" in which:
+        b2 = compute_branches(fingering, geometry, THETA_RANGE[2], regimes=(2,), stability=True).branch(2)
+        to_stable = [c["theta"] for c in b2.refined_changes if c.get("to") == "stable"]
+        rng = b2.stable_range()
+        out["down"] = float(min(to_stable)) if to_stable else (float(rng[0]) if rng else math.nan)
+    if "up" in out and "down" in out:
+        out["width"] = out["up"] - out["down"]
+    return out
+
+
+@dataclass
+class BoreUncertainty:
+    """The branch ends of the nominal bore and of each sample, and their scatter (standard uncertainty)."""
+
+    geometry: str
+    nominal: dict[str, float]
+    samples: list[dict[str, float]] = field(default_factory=list)
+    perturbation: dict = field(default_factory=dict)
+
+    def u(self, end: str) -> float:
+        """Standard deviation over the samples of ``end`` (up, down or width); NaN with < 2 finite values."""
+        v = np.array([s[end] for s in self.samples if end in s and math.isfinite(s[end])])
+        return float(np.std(v, ddof=1)) if len(v) >= 2 else math.nan
+
+    def extent(self, end: str) -> tuple[float, float]:
+        v = [s[end] for s in self.samples if end in s and math.isfinite(s[end])]
+        return (min(v), max(v)) if v else (math.nan, math.nan)
+
+    def to_dict(self) -> dict:
+        return {"geometry": self.geometry, "nominal": self.nominal, "n_samples": len(self.samples),
+                "u": {e: self.u(e) for e in ENDS if e in self.nominal},
+                "extent": {e: list(self.extent(e)) for e in ENDS if e in self.nominal},
+                "samples": self.samples, "perturbation": self.perturbation,
+                "method": "std over bore samples of the continuation's branch ends "
+                          "(artmouth.instruments.bore_uncertainty)"}
+
+    def note(self, end: str) -> str:
+        lo, hi = self.extent(end)
+        return (f"bore: u {self.u(end):.3f} (std of the continuation's {end} end over {len(self.samples)} bores "
+                f"within the bore file's stated uncertainty, range {lo:.3f}-{hi:.3f}; nominal {self.nominal[end]:.3f})")
+
+
+def propagate(geometry: str = "jetdrive_straight", n: int | None = None,
+              which: tuple[str, ...] = ("up", "down")) -> BoreUncertainty:
+    """Branch ends of ``geometry`` for the nominal ``G4_bore`` and the first ``n`` bore samples."""
+    data = load_samples()
+    res = BoreUncertainty(geometry, branch_ends(BASE_FINGERING, geometry, which),
+                          perturbation=dict(data.get("perturbation") or {}))
+    for fing in sample_fingerings(n):
+        res.samples.append({"sample": fing.provenance["sample"], "f2_over_f1": fing.modes[1].f / fing.modes[0].f,
+                            **branch_ends(fing, geometry, which)})
+    return res
+
+
+def combine(u_ramp: float, u_bore: float) -> float:
+    """The two independent standard uncertainties in quadrature (a NaN bore term leaves the ramp's)."""
+    return math.hypot(u_ramp, u_bore) if math.isfinite(u_bore) else u_ramp
