@@ -93,12 +93,12 @@ class Reproduction:
     timings: dict[str, float] = field(default_factory=dict)
 
     fitted: list[dict] = field(default_factory=list)  #: :func:`fitted_parameters`
+    #: every recorder parameter of :data:`HEADS` (artmouth.instruments.parameter_table): value, range, fitted or not
+    parameters: list[dict] = field(default_factory=list)
     chosen: list[dict] = field(default_factory=list)  #: :func:`chosen_on_targets`
     #: the bore's uncertainty propagated to the straight head (artmouth.instruments.bore_uncertainty), or None
     bore_uncertainty: dict | None = None
     spectral_lines: list[dict] = field(default_factory=list)  #: physical non-harmonic lines (predictions)
-    #: every recorder parameter of :data:`HEADS` (artmouth.instruments.parameter_table): value, range, fitted or not
-    parameters: list[dict] = field(default_factory=list)
 
     def parameter_summary(self) -> dict:
         """Fitted recorder parameters (the goal: at most :data:`FITTED_GOAL`; a value counts once,

@@ -305,7 +305,7 @@ def reproduce(out_dir: str | Path = "reproduce", *, keep_runs: bool = False, for
             timings["analysis"] = time.perf_counter() - t0
             got = section_v_rows(runs, fig_dir, figures, out, files)
             t0 = time.perf_counter()
-            spectral += spectral_line_summaries(paths)
+            spectral.extend(spectral_line_summaries(paths))
             timings["spectral lines"] = time.perf_counter() - t0
             return got
 

@@ -11,6 +11,7 @@ from click.testing import CliRunner
 
 from artmouth.commands.report import reproduce as reproduce_command
 from artmouth.errors import ArtmouthError
+from artmouth.instruments.bore_uncertainty import BoreUncertainty
 from artmouth.report import load_run
 from artmouth.report import reproduce as R
 
@@ -67,6 +68,9 @@ def test_section_v_rows_on_known_instruments(synthetic_runs, tmp_path):
     for key in ("no_biperiodic_chamfered", "no_biperiodic_straight", "no_biperiodic_Eb"):
         assert "without the paper's dither" in rows[key].note and "tried" not in rows[key].note
     assert rows["g4_chamfered_width"].paper == "2" and rows["g4_straight_width"].paper == "0.5"
+    # the chamfer effect on the width: the width rows' 25 %, not its sign alone (issue 31 item 5)
+    assert rows["chamfer_effect_width"].tolerance == "± 0.375 (25 %)"
+    assert rows["chamfer_effect_theta_up"].tolerance == "> 0 by >= 2 u"
     assert {p.name for p in figs} == {"fig18_transition_G4_chamfered.png", "fig19_transition_G4_straight.png",
                                       "fig20_spectrogram_Eb.png", "fig17_regulation_runs.png"}
     assert all(p.stat().st_size > 5000 for p in figs)
@@ -155,7 +159,7 @@ def reproduced(tmp_path_factory):
               "Eb": rh.short_protocol(d, R.HEADS["chamfered"], name="short_eb")}
     out = d / "out"
     messages = []
-    res = R.reproduce(out, protocols=protos, log=messages.append)
+    res = R.reproduce(out, protocols=protos, log=messages.append, bore_samples=0)  # the bore: tested apart
     return out, res, messages
 
 
@@ -234,6 +238,7 @@ def test_a_failing_experiment_becomes_an_error_row(monkeypatch, tmp_path):
 
     monkeypatch.setattr(R, "ramp_rows", broken_ramps)
     monkeypatch.setattr(R, "run_protocols", no_runs)
+    monkeypatch.setattr(R, "straight_head_bore_uncertainty", lambda n=None: FAKE_BORE)
     res = R.reproduce(tmp_path / "out", log=lambda m: None)
     errors = [r for r in res.rows if r.status == R.ERROR]
     assert [e.artmouth for e in errors] == ["ValueError: ramp experiment exploded",
@@ -260,6 +265,13 @@ def _fake_stages(monkeypatch, status_of: dict[str, str] | None = None):
     monkeypatch.setattr(R, "run_protocols", lambda *a, **k: {})
     v = [k for k in EXPECTED_KINDS if k.startswith(("g4_", "chamfer_", "whistle_", "no_biperiodic_"))]
     monkeypatch.setattr(R, "section_v_rows", lambda *a: rows(*v))
+    monkeypatch.setattr(R, "spectral_line_summaries", lambda paths: [])
+    monkeypatch.setattr(R, "straight_head_bore_uncertainty", lambda n=None: FAKE_BORE)
+
+
+#: a bore propagation of two samples (the real one runs the continuation: tests/instruments/test_bore_uncertainty.py)
+FAKE_BORE = BoreUncertainty("jetdrive_straight", {"up": 8.9, "down": 7.39, "width": 1.51},
+                            [{"up": 8.8, "down": 7.3, "width": 1.5}, {"up": 9.0, "down": 7.5, "width": 1.5}])
 
 
 def _cli(tmp_path, *args, out="out"):
@@ -321,6 +333,17 @@ def test_json_option_prints_the_claims_object(monkeypatch, tmp_path):
     d = json.loads(r.stdout)
     assert d == json.loads((tmp_path / "out" / "claims.json").read_text())
     assert {x["key"]: x["kind"] for x in d["rows"]} == RUN_KINDS and d["fitted_parameters"]
+    # issue 31 item 5: what was chosen on targets, and the bore's uncertainty of the straight head's rows
+    assert [c["name"] for c in d["chosen_on_targets"]] == ["alto_recorder.bore.axial_scale", "jet.model",
+                                                           "jet.receptivity"]
+    assert d["bore_uncertainty"]["u"]["up"] == pytest.approx(FAKE_BORE.u("up"))
+    rows = {x["key"]: x for x in d["rows"]}
+    assert rows["g4_straight_up"]["uncertainty"]["bore"] == pytest.approx(FAKE_BORE.u("up"))
+    assert rows["g4_chamfered_up"]["uncertainty"] is None
+    assert "alias" in d["spectral_criterion"] and d["spectral_lines"] == []
+    md = (tmp_path / "out" / "claims.md").read_text()
+    assert "## Chosen on targets" in md and "## The bore's uncertainty (straight head)" in md
+    assert "## Spectral criterion" in md
 
 
 def test_the_calibrated_chamfered_head_marks_its_targets_fitted():
