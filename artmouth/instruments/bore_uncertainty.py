@@ -8,9 +8,10 @@ stores the modes per sample in ``data/bores/alto_recorder_G4_samples.yaml``: eve
 (f1, f2/f1, the Q and A of each mode) moves together, as the bore makes them.
 
 Here each sample's modes replace those of ``G4_bore`` (:func:`sample_fingerings`) and the continuation
-(:mod:`artmouth.instruments.branches`, the model the time domain runs) gives the head's branch ends
-(:func:`branch_ends`): the fold of regime 1 (where regime 1 ends going up) and the period doubling that ends
-regime 2 going down (the lowest theta where regime 2 turns stable). The standard deviation over the samples
+(:mod:`artmouth.instruments.branches`, the model the time domain runs, with Hill's stability) gives the head's
+branch ends (:func:`branch_ends`): where regime 1's stable stretch ends going up (the nominal bore: its fold)
+and where regime 2's ends going down (the nominal bore: a period doubling). For some bores the end is another
+bifurcation (regime 1 without a fold, losing its stability higher up): the end is whichever comes first. The standard deviation over the samples
 is the bore's standard uncertainty of each end, and of the width (up - down, per sample: the two ends move
 together). :func:`combine` adds it in quadrature to the ramp's own (seed, statistical) uncertainty: the bore
 term assumes the ramp's threshold moves with the static branch end (the dynamic delay between them, 0.4-0.5 %
@@ -36,7 +37,7 @@ SAMPLES_FILE = "alto_recorder_G4_samples"  #: data/bores/<name>.yaml (tools/bore
 BASE_FINGERING = "G4_bore"
 #: theta ranges of the continuation per regime (the seeds are at 6 and 12; regime 1's fold and the end of
 #: regime 2 of the straight head lie at 8.9 and 7.4, docs/branches.md)
-THETA_RANGE = {1: (5.0, 11.5), 2: (6.0, 14.0)}
+THETA_RANGE = {1: (5.0, 14.0), 2: (6.0, 14.0)}
 ENDS = ("up", "down", "width")
 
 
@@ -60,21 +61,42 @@ def sample_fingerings(n: int | None = None, name: str = SAMPLES_FILE) -> list[Fi
             for s in rows]
 
 
+def stable_end(branch, seed_theta: float, direction: int) -> float:
+    """Where the stable stretch of ``branch`` that holds ``seed_theta`` ends, going up (``direction`` +1) or
+    down (-1) in theta: at a fold (theta turns back; the point before it) or at a loss of stability (the
+    bisected change between the two points when refined, else their midpoint), whichever comes first along the
+    branch; NaN when the stretch reaches the end of the computed range."""
+    th, st = branch.theta, branch.stable
+    # the points run along the branch from its low-theta end through the seed: the seed is the first point
+    # at or past seed_theta
+    i = int(np.argmax(th >= seed_theta)) if np.any(th >= seed_theta) else len(th) - 1
+    step = 1 if direction > 0 else -1
+    k = i + step
+    while 0 <= k < len(th):
+        if (th[k] - th[k - step]) * direction < 0:  # the branch turns back: a fold
+            return float(th[k - step])
+        if st[k] is not None and not st[k]:
+            lo, hi = sorted((float(th[k - step]), float(th[k])))
+            for c in branch.refined_changes:  # labelled along the branch's own order, so either way
+                if lo - 1e-9 <= c["theta"] <= hi + 1e-9:
+                    return float(c["theta"])
+            return 0.5 * (lo + hi)
+        k += step
+    return math.nan
+
+
 def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down")) -> dict[str, float]:
-    """Branch ends of a head: ``up`` the first fold of regime 1, ``down`` the lowest theta where regime 2
-    turns stable (Hill's method, refined), ``width`` up - down when both are asked."""
+    """Branch ends of a head: ``up`` where regime 1's stable stretch from its seed ends going up, ``down`` where
+    regime 2's ends going down (:func:`stable_end`: a fold or a loss of stability, Hill's method), ``width``
+    up - down when both are asked. NaN: the stretch reaches the end of :data:`THETA_RANGE`."""
     from .branches import compute_branches
+    from .branches.diagram import SEED_THETA
 
     out: dict[str, float] = {}
-    if "up" in which:
-        b1 = compute_branches(fingering, geometry, THETA_RANGE[1], regimes=(1,), stability=False).branch(1)
-        folds = b1.folds()
-        out["up"] = float(folds[0]) if folds else math.nan
-    if "down" in which:
-        b2 = compute_branches(fingering, geometry, THETA_RANGE[2], regimes=(2,), stability=True).branch(2)
-        to_stable = [c["theta"] for c in b2.refined_changes if c.get("to") == "stable"]
-        rng = b2.stable_range()
-        out["down"] = float(min(to_stable)) if to_stable else (float(rng[0]) if rng else math.nan)
+    for end, regime, direction in (("up", 1, +1), ("down", 2, -1)):
+        if end in which:
+            b = compute_branches(fingering, geometry, THETA_RANGE[regime], regimes=(regime,)).branch(regime)
+            out[end] = stable_end(b, SEED_THETA[regime], direction)
     if "up" in out and "down" in out:
         out["width"] = out["up"] - out["down"]
     return out

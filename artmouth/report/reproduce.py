@@ -110,8 +110,8 @@ def markdown_chosen(res: Reproduction) -> str:
     and the physical non-harmonic lines (predictions)."""
     out = []
     if res.chosen:
-        out += ["", "## Chosen on targets (besides the fitted parameters)", "", "| choice | value | chosen on | affects |",
-                "|---|---|---|---|"]
+        out += ["", "## Chosen on targets (besides the fitted parameters)", "",
+                "| choice | value | chosen on | affects |", "|---|---|---|---|"]
         out += [f"| {c['name']} | {c['value']} | {c['chosen_on']} | {c['affects']} |" for c in res.chosen]
     b = res.bore_uncertainty
     if b:

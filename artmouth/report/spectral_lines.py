@@ -21,7 +21,7 @@ from artmouth.instruments.aliasing import SegmentPurity, run_purity
 #: kinds reported, in order, with what each is (the alias kind is the test's; here only its level is listed)
 KINDS = {"sideband": "dither sidebands k f0 +- m f_d", "pipe_resonance": "at a pipe resonance (noise-driven)",
          "pipe_combination": "pipe-mode combinations +-f_p + k f0", "other": "other (e.g. regime-change transients)",
-         "alias": "at an alias position |k f0 - j fs| (tested, not here)"}
+         "alias": "at an alias position |k f0 - j fs|, periodic segments (tested, not here)"}
 
 
 def run_lines(path: str | Path) -> tuple[list[SegmentPurity], dict]:
@@ -49,11 +49,16 @@ def _kind(line) -> str:
 
 def summarise(res: list[SegmentPurity]) -> dict:
     """Per kind: segments where a line of that kind is present, the largest level and the median of the
-    per-segment largest (dB re the fundamental), and the segment (t, f0, f) of the largest."""
-    out: dict = {"segments": len(res), "kinds": {}}
+    per-segment largest (dB re the fundamental), and the segment (t, f0, f) of the largest. Alias lines count in
+    the periodic segments only: in a quasi-periodic one (a pipe-mode combination at -60 dB or more) the alias test
+    cannot tell a pipe comb from an alias comb (both have spacing f0), so high-k "aliases" there are coincidences
+    (:mod:`artmouth.instruments.aliasing`)."""
+    out: dict = {"segments": len(res), "periodic_segments": int(sum(bool(r.periodic) for r in res)), "kinds": {}}
     for kind in KINDS:
         per = []
         for r in res:
+            if kind == "alias" and not r.periodic:
+                continue
             of = [ln for ln in r.lines if _kind(ln) == kind]
             if of:
                 top = max(of, key=lambda ln: ln.level_db)

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from artmouth.instruments import bore_uncertainty as B
+from artmouth.instruments.branches import Branch
 from artmouth.instruments.recorder_files import load_fingering
 from artmouth.paths import data_dir
 from artmouth.yamlio import load_yaml
@@ -54,12 +56,63 @@ def test_uncertainty_is_the_scatter_of_the_samples():
     assert B.combine(0.3, 0.4) == pytest.approx(0.5) and B.combine(0.3, math.nan) == 0.3
 
 
-def test_propagate_one_sample_to_the_fold_of_regime_1():
-    """The nominal bore gives docs/branches.md's fold (8.90); a sample moves it by at most a few tenths."""
-    r = B.propagate("jetdrive_straight", n=1, which=("up",))
-    assert r.nominal["up"] == pytest.approx(8.90, abs=0.01)
-    (s,) = r.samples
-    assert math.isfinite(s["up"]) and abs(s["up"] - r.nominal["up"]) < 1.0 and s["f2_over_f1"] > 1.9
+def _branch(theta, stable, changes=(), regime=1):
+    n = len(theta)
+    return Branch(regime, np.array(theta, float), np.zeros(n), np.zeros((n, 2)), np.zeros((n, 8)), list(stable),
+                  np.zeros(n), np.zeros(n), [400.0, 850.0], list(changes))
+
+
+def test_stable_end_finds_a_fold_a_loss_of_stability_or_none():
+    # along the branch: up from 5 to a fold at 8.9, back down unstable
+    b = _branch([5, 6, 7, 8, 8.9, 8.5, 8.0], [True] * 5 + [False] * 2)
+    assert B.stable_end(b, 6.0, +1) == 8.9
+    # no fold: stable up to a loss of stability between 10 and 11, bisected to 10.7
+    b = _branch([5, 6, 8, 10, 11, 12], [True] * 4 + [False] * 2,
+                [{"theta": 10.7, "between": [10.69, 10.71], "to": "unstable"}])
+    assert B.stable_end(b, 6.0, +1) == 10.7
+    # going down from the seed: the change is labelled along the branch's order ("to stable"): found as well
+    b = _branch([6.6, 7.0, 7.3, 7.7, 10, 12, 14], [False] * 3 + [True] * 4,
+                [{"theta": 7.387, "between": [7.386, 7.388], "to": "stable"}])
+    assert B.stable_end(b, 12.0, -1) == 7.387
+    assert B.stable_end(_branch([7.0, 7.3, 7.7], [False, False, True]), 7.7, -1) == pytest.approx(7.5)
+    assert math.isnan(B.stable_end(_branch([5, 6, 8, 14], [True] * 4), 6.0, +1))  # stable to the range's end
+
+
+def test_propagate_runs_the_continuation_on_every_sample(monkeypatch):
+    """The plumbing, with the continuation replaced by branches whose ends follow f2/f1 (the real one: slow tier)."""
+    import artmouth.instruments.branches as br
+
+    calls = []
+
+    def fake(fingering, geometry, theta_range, regimes, **kw):
+        fing = load_fingering(fingering) if isinstance(fingering, str) else fingering
+        r = fing.modes[1].f / fing.modes[0].f
+        calls.append((fing.name, geometry, tuple(theta_range), regimes))
+        if regimes == (1,):
+            top = 8.9 + 10 * (r - 2.106)
+            b = _branch([5, 6, 7, top, top - 0.3], [True] * 4 + [False])
+        else:
+            low = 7.4 + 5 * (r - 2.106)
+            b = _branch([6.6, low - 0.1, low + 0.1, 12, 14], [False, False, True, True, True],
+                        [{"theta": low, "between": [low - 0.001, low + 0.001], "to": "stable"}], regime=2)
+        return br.Branches([b], {})
+
+    monkeypatch.setattr(br, "compute_branches", fake)
+    r = B.propagate("jetdrive_straight", n=3)
+    assert len(calls) == 8 and calls[0] == ("G4_bore", "jetdrive_straight", B.THETA_RANGE[1], (1,))
+    assert r.nominal["up"] == pytest.approx(8.9 + 10 * (load_fingering("G4_bore").modes[1].f / 403.71 - 2.106))
+    ratios = np.array([s["f2_over_f1"] for s in r.samples])
+    assert r.u("up") == pytest.approx(10 * np.std(ratios, ddof=1), rel=1e-6)
+    assert r.u("width") == pytest.approx(5 * np.std(ratios, ddof=1), rel=1e-6)
+    assert [s["sample"] for s in r.samples] == [0, 1, 2]
+
+
+@pytest.mark.slow
+def test_propagate_the_nominal_bore_to_the_fold_of_regime_1():
+    """The nominal bore gives docs/branches.md's fold of regime 1 (8.90); no sample asked for."""
+    r = B.propagate("jetdrive_straight", n=0, which=("up",))
+    assert r.nominal["up"] == pytest.approx(8.90, abs=0.01) and r.samples == [] and math.isnan(r.u("up"))
+    assert r.perturbation["sigma_position_m"] == 3e-3
 
 
 @pytest.mark.slow
@@ -67,4 +120,4 @@ def test_propagate_both_ends():
     r = B.propagate("jetdrive_straight", n=2)
     assert r.nominal["down"] == pytest.approx(7.387, abs=0.01)  # the period doubling of docs/branches.md
     assert r.nominal["width"] == pytest.approx(r.nominal["up"] - r.nominal["down"])
-    assert all(math.isfinite(s["down"]) for s in r.samples)
+    assert len(r.samples) == 2 and all(math.isfinite(s["down"]) for s in r.samples)

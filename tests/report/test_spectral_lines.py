@@ -29,6 +29,12 @@ def test_summarise_counts_each_kind_with_its_levels():
     assert s["kinds"]["pipe_resonance"]["max_db"] == -70.0  # order 0: at the resonance itself
     assert s["kinds"]["pipe_combination"]["max_db"] == -62.0
     assert s["kinds"]["alias"] == {"segments": 0, "max_db": None, "median_db": None, "at": None}
+    # an alias line counts in a periodic segment only (in a quasi-periodic one the test cannot tell)
+    qp = _seg(3.5, (1290.0, -40.0, "alias", 61), (1330.0, -45.0, "pipe", 1))
+    qp.worst_pipe = qp.lines[1]
+    assert not qp.periodic and summarise([qp])["kinds"]["alias"]["segments"] == 0
+    ok = _seg(4.5, (1290.0, -70.0, "alias", 61))
+    assert summarise([ok, qp])["kinds"]["alias"]["max_db"] == -70.0
     md = markdown_table({"run": s})
     assert "| run | 3 | -35.0 / -37.0 dB (2) |" in md and md.count("none") == 2
 
