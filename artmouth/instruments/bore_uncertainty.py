@@ -37,7 +37,7 @@ SAMPLES_FILE = "alto_recorder_G4_samples"  #: data/bores/<name>.yaml (tools/bore
 BASE_FINGERING = "G4_bore"
 #: theta ranges of the continuation per regime (the seeds are at 6 and 12; regime 1's fold and the end of
 #: regime 2 of the straight head lie at 8.9 and 7.4, docs/branches.md)
-THETA_RANGE = {1: (5.0, 14.0), 2: (6.0, 14.0)}
+THETA_RANGE = {1: (5.0, 12.5), 2: (6.0, 14.0)}
 ENDS = ("up", "down", "width")
 
 
@@ -89,13 +89,18 @@ def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down"
     """Branch ends of a head: ``up`` where regime 1's stable stretch from its seed ends going up, ``down`` where
     regime 2's ends going down (:func:`stable_end`: a fold or a loss of stability, Hill's method), ``width``
     up - down when both are asked. NaN: the stretch reaches the end of :data:`THETA_RANGE`."""
-    from .branches import compute_branches
+    from .branches import ContinuationError, compute_branches
     from .branches.diagram import SEED_THETA
 
     out: dict[str, float] = {}
     for end, regime, direction in (("up", 1, +1), ("down", 2, -1)):
         if end in which:
-            b = compute_branches(fingering, geometry, THETA_RANGE[regime], regimes=(regime,)).branch(regime)
+            try:
+                b = compute_branches(fingering, geometry, THETA_RANGE[regime], regimes=(regime,)).branch(regime)
+            except ContinuationError as e:  # said, never dropped: the sample's end is not known
+                out[end] = math.nan
+                out[f"{end}_error"] = str(e)
+                continue
             out[end] = stable_end(b, SEED_THETA[regime], direction)
     if "up" in out and "down" in out:
         out["width"] = out["up"] - out["down"]
@@ -120,9 +125,15 @@ class BoreUncertainty:
         v = [s[end] for s in self.samples if end in s and math.isfinite(s[end])]
         return (min(v), max(v)) if v else (math.nan, math.nan)
 
+    def unknown(self, end: str) -> int:
+        """Samples whose ``end`` is not known (NaN: the stable stretch runs past :data:`THETA_RANGE`, or the
+        continuation stopped), left out of :meth:`u` and counted here."""
+        return sum(1 for s in self.samples if end in s and not math.isfinite(s[end]))
+
     def to_dict(self) -> dict:
         return {"geometry": self.geometry, "nominal": self.nominal, "n_samples": len(self.samples),
                 "u": {e: self.u(e) for e in ENDS if e in self.nominal},
+                "unknown": {e: self.unknown(e) for e in ENDS if e in self.nominal},
                 "extent": {e: list(self.extent(e)) for e in ENDS if e in self.nominal},
                 "samples": self.samples, "perturbation": self.perturbation,
                 "method": "std over bore samples of the continuation's branch ends "
@@ -130,8 +141,16 @@ class BoreUncertainty:
 
     def note(self, end: str) -> str:
         lo, hi = self.extent(end)
-        return (f"bore: u {self.u(end):.3f} (std of the continuation's {end} end over {len(self.samples)} bores "
-                f"within the bore file's stated uncertainty, range {lo:.3f}-{hi:.3f}; nominal {self.nominal[end]:.3f})")
+        n_out = self.unknown(end)
+        out = (f"; {n_out} more with no end in the computed range ({_range_text()}) or a continuation that "
+               "stopped: left out, so u is a lower bound") if n_out else ""
+        return (f"bore: u {self.u(end):.3f} (std of the continuation's {end} end over "
+                f"{len(self.samples) - n_out} bores within the bore file's stated uncertainty, range "
+                f"{lo:.3f}-{hi:.3f}; nominal {self.nominal[end]:.3f}{out})")
+
+
+def _range_text() -> str:
+    return ", ".join(f"regime {r}: θ {lo:g}-{hi:g}" for r, (lo, hi) in THETA_RANGE.items())
 
 
 def propagate(geometry: str = "jetdrive_straight", n: int | None = None,

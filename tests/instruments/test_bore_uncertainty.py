@@ -51,7 +51,9 @@ def test_uncertainty_is_the_scatter_of_the_samples():
     assert r.extent("up") == (8.8, 9.0)
     d = r.to_dict()
     assert d["n_samples"] == 3 and d["u"]["up"] == pytest.approx(r.u("up"))
-    assert "std of the continuation's up end over 3 bores" in r.note("up")
+    assert "std of the continuation's up end over 2 bores" in r.note("up")
+    assert r.unknown("up") == 1 and "1 more with no end in the computed range" in r.note("up")
+    assert r.to_dict()["unknown"] == {"up": 1, "down": 0, "width": 1}
     assert math.isnan(B.BoreUncertainty("x", {"up": 1.0}, [{"up": 1.0}]).u("up"))
     assert B.combine(0.3, 0.4) == pytest.approx(0.5) and B.combine(0.3, math.nan) == 0.3
 
@@ -105,6 +107,16 @@ def test_propagate_runs_the_continuation_on_every_sample(monkeypatch):
     assert r.u("up") == pytest.approx(10 * np.std(ratios, ddof=1), rel=1e-6)
     assert r.u("width") == pytest.approx(5 * np.std(ratios, ddof=1), rel=1e-6)
     assert [s["sample"] for s in r.samples] == [0, 1, 2]
+
+    def stops(fingering, geometry, theta_range, regimes, **kw):  # a continuation that does not converge
+        if regimes == (1,) and not isinstance(fingering, str):
+            raise br.ContinuationError("the continuation did not converge beyond theta = 13.2")
+        return fake(fingering, geometry, theta_range, regimes)
+
+    monkeypatch.setattr(br, "compute_branches", stops)
+    r = B.propagate("jetdrive_straight", n=2)
+    assert r.unknown("up") == 2 and "beyond theta = 13.2" in r.samples[0]["up_error"]
+    assert math.isnan(r.u("up")) and math.isfinite(r.u("down"))
 
 
 @pytest.mark.slow
