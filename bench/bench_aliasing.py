@@ -1,6 +1,6 @@
 """Bench: the recorder's alias test at two output rates, its physical non-harmonic lines, and the source schemes.
 
-Issue 31, item 6: aliasing is a defect of the synthesis, tested; the other non-harmonic lines are predictions.
+Aliasing is a defect of the synthesis, tested; the other non-harmonic lines are predictions.
 
 1. **Alias test, two rates** (also ``--quick``): noise-free steady holds of the predictive heads
    (:data:`artmouth.instruments.aliasing.TWO_RATE_HOLDS`) at 50 and 60 kHz: the largest line at an alias

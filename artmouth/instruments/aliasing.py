@@ -36,7 +36,7 @@ re the fundamental; otherwise it is quasi-periodic, which the frame detector
 of :mod:`artmouth.acoustics` counts, and the alias test is unreliable there
 (pipe and alias lines are both combs of spacing f0; only their offsets differ).
 
-Two uses (issue 31, item 6). **Aliasing** is a defect of the synthesis, tested:
+Two uses. **Aliasing** is a defect of the synthesis, tested:
 on noise-free steady holds no alias line at or above ALIAS_MAX_DB re the
 fundamental, and no line that moves when the output rate changes
 (:func:`moving_lines`: an alias sits at ``|k f0 - j fs|``, a physical line does

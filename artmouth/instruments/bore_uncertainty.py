@@ -1,4 +1,4 @@
-"""The bore's stated uncertainty propagated to the straight head's thresholds (issue 31, item 5).
+"""The bore's stated uncertainty propagated to the straight head's thresholds, besides the seeds' scatter.
 
 The resonators of ``G4_bore`` come from a bore whose dimensions are estimates, "uncertain by ~0.5 mm in
 diameter and ~3 mm in position" (data/bores/alto_recorder.yaml). ``tools/bore_uncertainty_samples.py`` draws
@@ -11,11 +11,12 @@ Here each sample's modes replace those of ``G4_bore`` (:func:`sample_fingerings`
 (:mod:`artmouth.instruments.branches`, the model the time domain runs, with Hill's stability) gives the head's
 branch ends (:func:`branch_ends`): where regime 1's stable stretch ends going up (the nominal bore: its fold)
 and where regime 2's ends going down (the nominal bore: a period doubling). For some bores the end is another
-bifurcation (regime 1 without a fold, losing its stability higher up): the end is whichever comes first. The standard deviation over the samples
-is the bore's standard uncertainty of each end, and of the width (up - down, per sample: the two ends move
-together). :func:`combine` adds it in quadrature to the ramp's own (seed, statistical) uncertainty: the bore
-term assumes the ramp's threshold moves with the static branch end (the dynamic delay between them, 0.4-0.5 %
-in theta, docs/branches.md, is taken as the same for every sample).
+bifurcation (regime 1 without a fold, losing its stability higher up): the end is whichever comes first.
+The standard deviation over the samples is the bore's standard uncertainty of each end, and of the
+width (up - down, per sample: the two ends move together). :func:`combine` adds it in quadrature to the
+ramp's own (seed, statistical) uncertainty. The bore term assumes that the ramp's threshold moves with the
+static branch end: the dynamic delay between them (0.4-0.5 % in theta, docs/branches.md) is taken as the
+same for every sample.
 
 Units: theta = Uj/(f1 W) dimensionless (f1 each sample's own first resonance), frequencies Hz.
 """

@@ -45,7 +45,7 @@ WHISTLE_THETA = (2.5, 4.5)
 WHISTLE_MODE = {"chamfered": 1, "straight": 2}
 QUASI_PERIODIC_MAX = 0.01  #: combination-tone (bi-periodic) frames, fraction of sounding frames
 FITTED_GOAL = 3  #: at most 3 fitted parameters in the whole recorder model
-#: issue 31 item 6: what -60 dB applies to, and what is reported instead
+#: what -60 dB applies to (aliases, a defect of the synthesis), and what is reported instead (physical lines)
 SPECTRAL_CRITERION = ("aliasing is a defect of the synthesis, tested (tests/instruments/test_alias_two_rates.py: "
                       "noise-free steady holds at 50 and 60 kHz, no line >= -60 dB re f0 at |k f0 - j fs| and none "
                       "that moves with fs; tests/instruments/test_exported_sound.py on the shipped ramps); the "
@@ -202,7 +202,7 @@ _DITHER_CONDITION = ("measured on the shipped ramp: the adaptive PI without the 
                      "4.8 % (Eb) quasi-periodic frames, 89-98 % of them at k f0 +- 240 Hz, the dither's forcing, "
                      "whose sidebands stand 22-47 dB below f0 in the exported sound: physical lines of the model, "
                      "predictions reported with their levels (claims.json spectral_lines, docs/recorder-sound.md), "
-                     "not judged against -60 dB, which only the alias test applies (issue 31 item 6; "
+                     "not judged against -60 dB, which only the alias test applies ("
                      "protocols/ramp_G4.yaml, docs/windway.md, bench/bench_windway.py)")
 #: key -> what was tried, added to the row's note when it fails (the issue's "with what was tried")
 TRIED_IF_FAILED: dict[str, str] = {
@@ -285,7 +285,7 @@ def fitted_parameters() -> list[dict]:
     return out
 
 
-#: what was chosen by looking at a target without being fitted by ``artmouth calibrate`` (issue 31, item 5)
+#: what was chosen by looking at a target without being fitted by ``artmouth calibrate``: declared like the fitted ones
 _CHOSEN_JET = ("chosen among the jet variants by looking at the chamfered G4 ramp's behaviour (its 1 <-> 2 "
                "thresholds, width and whistle tone) against the paper's fig. 18: the constant-growth jet-drive model "
                "with Verge's or Fletcher's receptivity and the stability jet with Verge's were tried and dropped "

@@ -375,7 +375,7 @@ def section_v_rows(runs: dict, fig_dir: Path, figures: list[Path], out_dir: Path
                                  width_tol if q == "width" else "> 0 by >= 2 u", FAIL))
             continue
         eff = -d.difference  # chamfered - straight
-        if q == "width":  # the same quantitative tolerance as the width rows (issue 31 item 5), not its sign alone
+        if q == "width":  # the width rows' tolerance, not its sign alone
             tolerance, ok = width_tol, abs(eff - width_eff) <= WIDTH_REL_TOL * width_eff
         else:
             tolerance, ok = "> 0 by >= 2 u", eff > 0 and eff >= 2 * d.uncertainty

@@ -1,4 +1,4 @@
-"""The physical non-harmonic lines of a run's exported sound, reported as predictions (issue 31, item 6).
+"""The physical non-harmonic lines of a run's exported sound, reported as predictions (only aliases are judged).
 
 Aliasing is tested elsewhere (tests/instruments/test_alias_two_rates.py); the other non-harmonic lines are what
 the model predicts: the dither's sidebands ``k f0 +- m f_d``, pipe-mode combinations ``+-f_p + k f0`` and lines
