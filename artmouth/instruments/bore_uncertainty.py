@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
 
@@ -86,14 +87,14 @@ def stable_end(branch, seed_theta: float, direction: int) -> float:
     return math.nan
 
 
-def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down")) -> dict[str, float]:
+def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down")) -> dict[str, Any]:
     """Branch ends of a head: ``up`` where regime 1's stable stretch from its seed ends going up, ``down`` where
     regime 2's ends going down (:func:`stable_end`: a fold or a loss of stability, Hill's method), ``width``
     up - down when both are asked. NaN: the stretch reaches the end of :data:`THETA_RANGE`."""
     from .branches import ContinuationError, compute_branches
     from .branches.diagram import SEED_THETA
 
-    out: dict[str, float] = {}
+    out: dict[str, Any] = {}  #: the ends (float), and "<end>_error" (str) where the continuation stopped
     for end, regime, direction in (("up", 1, +1), ("down", 2, -1)):
         if end in which:
             try:
@@ -114,7 +115,7 @@ class BoreUncertainty:
 
     geometry: str
     nominal: dict[str, float]
-    samples: list[dict[str, float]] = field(default_factory=list)
+    samples: list[dict[str, Any]] = field(default_factory=list)
     perturbation: dict = field(default_factory=dict)
 
     def u(self, end: str) -> float:

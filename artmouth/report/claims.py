@@ -177,7 +177,9 @@ KIND_OF: dict[str, tuple[str, str, str]] = {
     "fig17_windway_regulation": (PREDICTED, "", "fig.17 with windway"),
 }
 _NOT_FITTED = ("no parameter of the recorder was fitted to it (data/geometries/jetdrive_*.yaml: dimensions, "
-               "published values and the jet's linear stability; the two heads differ only in flue.chamfer_m)")
+               "published values and the jet's linear stability; the two heads differ only in flue.chamfer_m); "
+               "chosen on targets, though: the jet model and receptivity (on the chamfered G4's behaviour) and the "
+               "bore's axial scale (on the F4 pitch), see chosen_on_targets")
 for _g, _a in (("chamfered", "ch."), ("straight", "str.")):
     for _w, _short in (("up", "θ up 1->2"), ("down", "θ down 2->1"), ("width", "hyst. width")):
         KIND_OF[f"g4_{_g}_{_w}"] = (PREDICTED, _NOT_FITTED, f"G4 {_a}: {_short}")
