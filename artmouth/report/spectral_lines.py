@@ -74,7 +74,8 @@ def summarise(res: list[SegmentPurity]) -> dict:
 
 def markdown_table(summaries: dict[str, dict]) -> str:
     """One row per run: per kind ``max / median dB (segments)``."""
-    head = "| run | steady segments | " + " | ".join(KINDS.values()) + " |\n|" + "---|" * (len(KINDS) + 2) + "\n"
+    names = (v.replace("|", "\\|") for v in KINDS.values())  # |k f0 - j fs| inside a table cell
+    head = "| run | steady segments | " + " | ".join(names) + " |\n|" + "---|" * (len(KINDS) + 2) + "\n"
     body = []
     for name, s in summaries.items():
         cells = []

@@ -37,6 +37,8 @@ def test_summarise_counts_each_kind_with_its_levels():
     assert summarise([ok, qp])["kinds"]["alias"]["max_db"] == -70.0
     md = markdown_table({"run": s})
     assert "| run | 3 | -35.0 / -37.0 dB (2) |" in md and md.count("none") == 2
+    assert all(line.count(" | ") == len(KINDS) + 1 for line in md.splitlines() if " | " in line)  # pipes escaped
+    assert "\\|k f0 - j fs\\|" in md
 
 
 def test_a_dithered_run_reports_its_sidebands(short_real_pair):
