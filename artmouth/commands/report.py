@@ -148,7 +148,10 @@ for _kind, _help in (("transition", _TRANSITION_HELP), ("spectrogram", _SPECTROG
 @click.option("--json", "as_json", is_flag=True, help="Print claims.json's object (rows with their kind, the "
               "fitted parameters, counts) on stdout instead of the table.")
 @click.option("--force", is_flag=True, help="Write into DIR even if it already holds files (they are replaced).")
-def reproduce(out_dir, keep_runs, strict, as_json, force):
+@click.option("--bore-samples", type=click.IntRange(min=0), default=None,
+              help="Bore samples for the straight head's bore uncertainty (default: all the shipped ones; 0: not "
+              "computed, the rows say so). Each costs one continuation (~6-10 s).")
+def reproduce(out_dir, keep_runs, strict, as_json, force, bore_samples):
     """Run the paper's experiments on the simulated rig; write every figure and the
     table of the paper's claims (markdown, JSON, HTML) to DIR.
 
@@ -162,7 +165,8 @@ def reproduce(out_dir, keep_runs, strict, as_json, force):
     from artmouth.report.reproduce import reproduce as run_all
 
     check_directory_output(out_dir, force=force)
-    res = run_all(out_dir, keep_runs=keep_runs, force=force, log=lambda m: click.echo(m, err=True))
+    res = run_all(out_dir, keep_runs=keep_runs, force=force, log=lambda m: click.echo(m, err=True),
+                  bore_samples=bore_samples)
     status = res.exit_status(strict)
     if as_json:
         click.echo(json.dumps(res.to_dict(out_dir)))
