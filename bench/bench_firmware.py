@@ -12,7 +12,10 @@
   QEMU and the host pinned to one core (taskset), median of three runs;
 - the host library's step time (the same C on x86-64).
 
-    python bench/bench_firmware.py [--steps 5000] [--no-speed]
+    python bench/bench_firmware.py [--steps 5000] [--no-speed] [--quick]
+
+``--quick``: one case and 500 periods per count, the PilRig's first 0.2 s, one lockstep run per
+transport (a smoke run of every part: its figures are noisier). Needs QEMU and the cross compiler.
 """
 
 from __future__ import annotations
@@ -108,6 +111,7 @@ def idle_rate(elf: Path, plugin: Path, seconds: float = 1.0) -> float:
 
 
 def speed(make_transport, r: dict, n: int, runs: int = 3) -> tuple[float, float]:
+    """Median lockstep steps/s and round trip (us) of ``runs`` runs of ``n`` periods."""
     rates, rtts = [], []
     for _ in range(runs):
         with make_transport() as t:
@@ -168,15 +172,19 @@ def main() -> None:
     ap.add_argument("--no-pil-rig", action="store_true", help="skip the PilRig verify run")
     ap.add_argument("--whole", action="store_true",
                     help="also the paper's whole 120 s up/down ramp (3 M periods) in lockstep over semihosting")
+    ap.add_argument("--quick", action="store_true",
+                    help="one case, 500 periods, the PilRig's first 0.2 s, one lockstep run each (a smoke run)")
     args = ap.parse_args()
-    n = args.steps
+    n = 500 if args.quick else args.steps
+    cases = dict(list(CASES.items())[2:3]) if args.quick else CASES
+    runs = 1 if args.quick else 3
     elf, plugin = cast(Path, fwbuild.build("pil")), cast(Path, fwbuild.build("plugin"))  # both have an artifact
     print(f"firmware {elf.name}, build {fwbuild.build_id()}; {n} lockstep periods per run")
     idle = idle_rate(elf, plugin)
     print(f"idle (SysTick) {idle:.0f} instructions/s, subtracted from the whole-period counts\n")
     print(f"{'case':34s} {'control insn/step':>17s} {'% of 19200':>10s} {'whole period':>13s} {'% of 19200':>10s}")
     recs = {}
-    for name, (preset, target) in CASES.items():
+    for name, (preset, target) in cases.items():
         r = recs[name] = record(preset, target)
         tot0, ctl0, w0 = counted_run(elf, plugin, r, 0)
         tot1, ctl1, w1 = counted_run(elf, plugin, r, n)
@@ -197,18 +205,18 @@ def main() -> None:
     print(f"\nhost library (x86-64): {1e9 * (time.perf_counter() - t0) / len(t):.0f} ns per law step")
 
     if not args.no_pil_rig:
-        pil_rig()
+        pil_rig(seconds=0.2 if args.quick else 2.0)
     if args.no_speed:
         return
     me = os.sched_getaffinity(0)
     core = min(me)
     os.sched_setaffinity(0, {core})  # QEMU and the host on one core (the design note's finding)
     try:
-        print(f"\nlockstep, QEMU and host pinned to core {core} (median of 3):")
-        rate, rtt = speed(lambda: QemuUart(elf, cpu=core), r, n)
+        print(f"\nlockstep, QEMU and host pinned to core {core} (median of {runs}):")
+        rate, rtt = speed(lambda: QemuUart(elf, cpu=core), r, n, runs)
         print(f"  UART0 -serial stdio : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
         sh = cast(Path, fwbuild.build("pil-sh"))
-        rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=core), r, 5 * n)
+        rate, rtt = speed(lambda: QemuSemihosting(sh, cpu=core), r, 5 * n, runs)
         print(f"  semihosting FIFOs   : {rate:8.0f} steps/s  ({rtt:.0f} us per period)")
     finally:
         os.sched_setaffinity(0, me)

@@ -9,7 +9,11 @@
 - ``artmouth protocol run serial_hold.yaml --target serial:PTY`` against ``artmouth firmware
   virtual-board`` (real time): the board's periods/s and lag, the link statistics, the bytes per period.
 
-    python bench/bench_serial.py [--no-run]
+    python bench/bench_serial.py [--no-run] [--quick]
+
+``--quick``: 3 repeats of the period cost and 500 periods per instruction count (a smoke run of every
+part; the run on the virtual board is the same, 1.5 s of real time). The count needs QEMU and the cross
+compiler, and is skipped (said so) without them.
 """
 
 from __future__ import annotations
@@ -207,11 +211,13 @@ def virtual_board_run() -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--no-run", action="store_true", help="only the period cost")
+    ap.add_argument("--quick", action="store_true", help="3 repeats, 500 counted periods (a smoke run)")
     a = ap.parse_args()
-    c = period_cost()
+    repeats, counted = (3, 500) if a.quick else (15, 5000)
+    c = period_cost(repeats=repeats)
     print(f"board-mode streaming period {c['stream_ns_per_period']:.1f} ns vs setpoint mode "
-          f"{c['control_ns_per_period']:.1f} ns (x86-64 host library, median of 15): ratio {c['ratio']:.2f}")
-    q = qemu_period_count()
+          f"{c['control_ns_per_period']:.1f} ns (x86-64 host library, median of {repeats}): ratio {c['ratio']:.2f}")
+    q = qemu_period_count(counted)
     if q is None:
         print("QEMU or the cross compiler missing: no instruction count")
     else:

@@ -1,10 +1,11 @@
-"""The compiled closed loop: controller + simulated rig advanced together.
+"""The compiled closed loop: controller + simulated rig advanced together, and the plant's slot layout.
 
-One call advances a block of control periods. Per period (dt = 1/25 kHz):
+One call of :func:`run_block` advances a block of control periods. Per period (dt = 1/25 kHz), the
+plant's stages being those of :mod:`artmouth.kernels.plant_period` (written once, shared with the
+processor-in-the-loop plant :mod:`artmouth.kernels.pil_plant`):
 
-1. the sensor samples the true mouth pressure (with its gain and offset errors): white noise + turbulent noise
-   (Ornstein-Uhlenbeck, rms growing as the square of the valve flow), 16-bit ADC
-   with saturation (and any injected sensor fault);
+1. the sensor's reading of the true mouth pressure (``sensor_reading``: gain and offset errors, white
+   and turbulent noise, 16-bit ADC with saturation, any injected sensor fault);
 2. the safety layer checks the reading (not a number, ADC at
    full scale, filtered pressure extrapolated by its rate over the valve's
    closing time above the maximum, filtered rate above the limit, a frozen
@@ -13,21 +14,16 @@ One call advances a block of control periods. Per period (dt = 1/25 kHz):
    that very period and the controller no longer runs; otherwise the controller
    computes the command (:func:`artmouth.kernels.law.controller_step`); the
    flow-limit interlock caps it at the command whose steady flow holds the maximum
-   pressure (:func:`artmouth.plant.flow_cap.command_ceiling_v`);
+   pressure (:func:`artmouth.plant.flow_cap.command_ceiling_v`), the armature
+   governor (:mod:`artmouth.kernels.governor`) at what keeps the spool below that;
 3. the DAC quantises and clamps it, the amplifier turns it into a coil current
-   (20 mA/V around 200 mA) clipped to 0..400 mA;
-4. the supply pressure P1 (with its optional sinusoidal and random drift) sets
-   the opening current and friction width;
-5. ``plant_substeps`` sub-steps (held command): armature second-order dynamics
-   by its exact zero-order-hold discretisation, friction play (with optional
-   stiction at a sticky spot, :func:`friction_play`), linear opening,
-   valve flow law (eq. 3/4, supercritical or subcritical), and the isothermal
-   cavity dPm/dt = (Qi - alpha sqrt(Pm) - q_inst) / nu integrated implicitly in
-   sqrt(Pm) (closed form; stable down to Pm = 0 where the load's time constant
-   vanishes). When an instrument model is attached it is advanced at the acoustic
-   rate (every ``Q_INST_EVERY`` sub-steps) on the mouth pressure: its flow minus its
-   quasi-static part alpha_inst sqrt(Pm), q_inst, enters the balance explicitly, and
-   its acoustic pressure is written to ``acoustic_out``.
+   (``amplifier_current``: 20 mA/V around 200 mA, clipped to 0..400 mA);
+4. the supply pressure P1 (``supply_pressure``: line dynamics, sinusoidal and random drift) sets
+   the opening current and friction width (``supply_settings``) and the interlock's cap
+   (``flow_cap_command_v``);
+5. the plant sub-steps on the held current (``plant_substeps``: armature, friction play, valve
+   flow law, the cavity's implicit balance, the instrument model at the acoustic rate, its
+   acoustic pressure written to ``acoustic_out``).
 
 Everything the loop remembers is in the state arrays the caller keeps, so results
 do not depend on how a run is cut into blocks.
@@ -40,13 +36,14 @@ import math
 import numba as nb
 import numpy as np
 
-from artmouth.constants import PA_PER_BAR, PATM_PA
-from artmouth.kernels import random as _rng
 from artmouth.kernels.governor import N_MODELS, advance, allowed_command, transitions
 from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.kernels.layout import slot_count
-from artmouth.kernels.recorder import recorder_step
-from artmouth.kernels.valve import valve_flow_m3s
+from artmouth.kernels.plant_period import amplifier_current, flow_cap_command_v, plant_substeps, quantise, \
+    sensor_reading, supply_pressure, supply_settings
+
+#: the converters' rounding, by the name the firmware's equality tests use
+_quantise = quantise
 
 # error_model="numpy" as in kernels/recorder.py: IEEE divisions without the per-division zero test
 # (the same bits; docs/speed.md).
@@ -306,117 +303,29 @@ OUT_TARGET, OUT_MEASURED, OUT_TRUE, OUT_COMMAND, OUT_CURRENT, OUT_OPENING, OUT_F
 N_OUT = 10
 
 
-@nb.njit(cache=True, error_model="numpy")
-def friction_play(z, y, half_play, caught, stiction, spot):
-    """The friction play on the armature position y: its new output z and whether it is caught at the sticky spot.
-
-    Without stiction (``stiction`` 0): the plain play (backlash) of width 2 half_play.
-    With stiction, an output that crosses the sticky spot ``spot`` is caught there
-    (caught = 1) and breaks away only when y leaves the play by ``stiction`` more; it
-    then jumps to the play's edge (the armature's sudden release of fig. 15).
-    """
-    if caught > 0.5:
-        if z < y - half_play - stiction:
-            return y - half_play, 0.0
-        if z > y + half_play + stiction:
-            return y + half_play, 0.0
-        return z, caught
-    z_old = z
-    if z < y - half_play:
-        z = y - half_play
-    elif z > y + half_play:
-        z = y + half_play
-    if stiction > 0.0 and (z_old < spot <= z or z <= spot < z_old):
-        return spot, 1.0
-    return z, caught
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _cap_at(q, p1):
-    """Highest command (V) of the flow-limit interlock at the supply ``p1`` (bar, relative)."""
-    p1_abs = p1 * PA_PER_BAR + PATM_PA
-    p_bound = q[Q_CAP_P_BOUND]
-    q_full = valve_flow_m3s(q[Q_CAP_KV], 1.0, p1_abs, p_bound + PATM_PA, q[Q_TEMP], q[Q_RHO])
-    if q[Q_CEIL_FLOW] >= q_full:
-        return q[Q_DAC_RANGE]
-    i_open = q[Q_CAP_I_OPEN_REF] + q[Q_CAP_I_OPEN_SLOPE] * (p1 - q[Q_CAP_P1_REF])
-    i_cap = i_open + q[Q_CEIL_FLOW] / q_full * (q[Q_CAP_I_FULL] - i_open) - q[Q_CAP_MARGIN]
-    return (i_cap - q[Q_CAP_AMP_OFFSET]) / q[Q_CAP_AMP_GAIN]
-
-
-@nb.njit(cache=True, error_model="numpy")
-def flow_cap_command_v(q, p1, p1_last):
-    """The flow-limit interlock's cap on the spool (V of command) at the measured supply ``p1`` (bar, relative).
-
-    From the declared rig at its most adverse within the declared tolerances (highest
-    kv, lowest opening current, highest amplifier offset, in the ``Q_CAP_*`` slots): a
-    spool at or below the cap's position keeps the valve's flow at or below
-    ``Q_CEIL_FLOW``, the flow that holds ``Q_CAP_P_BOUND`` through the declared load
-    (the armature governor keeps the spool there, :mod:`artmouth.kernels.governor`). A
-    rising supply (``p1 > p1_last``, one period apart) is extrapolated over
-    ``Q_CAP_LEAD_N`` periods (the armature's settling time); the lower of the two caps
-    is taken, as the opening current's slope may have either sign. Derivation: docs/flow-limit-bound.md.
-    """
-    cap = _cap_at(q, p1)
-    rise = p1 - p1_last
-    if rise > 0.0:
-        ahead = _cap_at(q, p1 + rise * q[Q_CAP_LEAD_N])
-        if ahead < cap:
-            cap = ahead
-    return cap
-
-
-@nb.njit(cache=True, error_model="numpy")
-def _quantise(x, lsb, full_scale):
-    if x > full_scale:
-        x = full_scale
-    elif x < -full_scale:
-        x = -full_scale
-    return math.floor(x * (1.0 / lsb) + 0.5) * lsb
-
-
 @nb.njit(cache=True, error_model="numpy", nogil=True)
 def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, acoustic_out):
     """Advance ``len(target_pa)`` control periods.
 
     q, x: plant parameters and state; cp, cs: controller parameters and state;
     rng: uint64[4] generator state; target_pa, excitation_v: per-period inputs;
-    out: float64[9, n] filled with the per-period signals (rows OUT_*);
+    out: float64[N_OUT, n] filled with the per-period signals (rows OUT_*);
     ip, ist, irng: the instrument model's parameters, state and generator
     (ignored when none is attached); acoustic_out: its acoustic pressure
     (n * sub-steps / Q_INST_EVERY samples).
 
-    The state the loop updates every period lives in local variables during the
-    block (so that it stays in registers) and goes back to ``x`` at the end.
+    The plant's stages are :mod:`artmouth.kernels.plant_period`'s; the safety layer and the
+    controller are this kernel's. The state the loop updates every period lives in local
+    variables during the block (so that it stays in registers) and goes back to ``x`` at the end.
     """
     n = target_pa.shape[0]
-    dt = q[Q_DT]
     rate_hz = q[Q_RATE_HZ]
-    nsub = int(q[Q_NSUB])
-    h = dt / nsub
-    c_cav = h * q[Q_INV_NU]
-    alpha = q[Q_ALPHA]
-    b = c_cav * alpha
-    b2 = b * b
     noise = q[Q_NOISE] > 0.5
-    inst_on = q[Q_INST_ON] > 0.5
-    inst_every = int(q[Q_INST_EVERY])
-    alpha_inst = q[Q_ALPHA_INST]
-    valve_stuck = q[Q_VALVE_STUCK] > 0.5
-    noise_gain = q[Q_NOISE_GAIN]
-    sensor_fault = int(q[Q_SENS_FAULT])
     safe_on = q[Q_SAFE_ON] > 0.5
-    friction = q[Q_FRICTION] > 0.5
-    phi00, phi01, phi10, phi11 = q[Q_PHI00], q[Q_PHI01], q[Q_PHI10], q[Q_PHI11]
-    gam0, gam1 = q[Q_GAM0], q[Q_GAM1]
-    white, turb_gain, turb_a = q[Q_WHITE], q[Q_TURB], q[Q_TURB_A]
-    turb_b = math.sqrt(1.0 - turb_a * turb_a)
-    inv_qref = 1.0 / q[Q_TURB_QREF]
     sens_lsb, sens_fs = q[Q_SENS_LSB], q[Q_SENS_FS]
     a_p, a_r, a_rs = q[Q_SAFE_A_P], q[Q_SAFE_A_R], q[Q_SAFE_A_RS]
     p_max, rate_max, lead = q[Q_SAFE_PMAX], q[Q_SAFE_RATE], q[Q_SAFE_LEAD]
     stuck_n, stuck_v = q[Q_STUCK_N], q[Q_STUCK_V]
-    supply_a, p1_set = q[Q_SUPPLY_A], q[Q_P1]
     safe_cmd, ctrl_umax = q[Q_SAFE_CMD], q[Q_CTRL_UMAX]
     cmd_ceil = x[X_CMD_CEIL]
     safe = x[X_SAFE] > 0.5
@@ -431,7 +340,7 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     last_cmd, held = x[X_LAST_CMD], x[X_HELD]
     p1_cached = -1.0
     p1_last = x[X_P1_LAST]
-    play_min, play_max, dac_range = q[Q_PLAY_MIN_V], q[Q_PLAY_MAX_V], q[Q_DAC_RANGE]
+    play_min, play_max, dac_lsb, dac_range = q[Q_PLAY_MIN_V], q[Q_PLAY_MAX_V], q[Q_DAC_LSB], q[Q_DAC_RANGE]
     phis = transitions(q[Q_GOV_OMEGA_LO], q[Q_GOV_OMEGA_HI], q[Q_GOV_XI_LO], q[Q_GOV_XI_HI], 1.0 / rate_hz)
     gy = x[X_GOV_Y0:X_GOV_Y0 + N_MODELS].copy()
     gw = x[X_GOV_W0:X_GOV_W0 + N_MODELS].copy()
@@ -439,26 +348,10 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     p1_ceil = -1.0
     i_open = half_play = inv_span = p1_abs = q_full_super = 0.0
     a_idx = 0
-    sens_gain, sens_offset, sens_zero = q[Q_SENS_GAIN], q[Q_SENS_OFFSET], q[Q_SENS_ZERO]
-    stiction, spot = q[Q_STICTION], q[Q_STICTION_SPOT]
     caught = x[X_CAUGHT]
     for k in range(n):
         # 1. sensor (+ injected sensor faults)
-        measured = sens_gain * pm + sens_offset - sens_zero  # the auto-zero trims the offset before the ADC
-        if noise:
-            n1, n2 = _rng.normal_pair(rng)
-            turb = turb_a * turb + turb_b * n2
-            ratio = qi * inv_qref
-            measured += noise_gain * (white * n1 + turb_gain * ratio * ratio * turb)
-        measured = _quantise(measured, sens_lsb, sens_fs)
-        if sensor_fault == 1:
-            measured = np.nan
-        elif sensor_fault == 2:
-            measured = held
-        elif sensor_fault == 3:
-            measured = sens_fs
-        else:
-            held = measured
+        measured, turb, held = sensor_reading(q, pm, qi, turb, held, rng)
 
         # 2. safety layer
         if fault == 0.0 and safe_on:
@@ -513,34 +406,16 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
         if command > allowed:
             command = allowed
         last_cmd = command
-        command = _quantise(command, q[Q_DAC_LSB], q[Q_DAC_RANGE])
+        command = quantise(command, dac_lsb, dac_range)
         if safe_on:
             advance(gy, gw, phis, command)
-        current = q[Q_AMP_OFFSET] + q[Q_AMP_GAIN] * command
-        if current < q[Q_IMIN]:
-            current = q[Q_IMIN]
-        elif current > q[Q_IMAX]:
-            current = q[Q_IMAX]
+        current = amplifier_current(q, command)
 
-        # 3. supply pressure (line dynamics, fluctuation, drift) and what it sets
-        p1_line += supply_a * (p1_set - p1_line)
-        p1 = p1_line + drift
-        if q[Q_FLUCT_AMP] > 0.0:
-            p1 += q[Q_FLUCT_AMP] * math.sin(2.0 * math.pi * index * dt / q[Q_FLUCT_PERIOD])
-        if q[Q_DRIFT_RMS] > 0.0:
-            ad = q[Q_DRIFT_A]
-            drift = ad * drift + q[Q_DRIFT_RMS] * math.sqrt(1.0 - ad * ad) * _rng.normal(rng)
-        if p1 < 0.0:
-            p1 = 0.0
+        # 3. supply pressure (line dynamics, fluctuation, drift) and what it sets (recomputed when it changes)
+        p1, p1_line, drift = supply_pressure(q, p1_line, drift, index, rng)
         if p1 != p1_cached:
             p1_cached = p1
-            i_open = q[Q_I_OPEN_REF] + q[Q_I_OPEN_SLOPE] * (p1 - q[Q_P1_REF])
-            half_play = 0.0
-            if friction:
-                half_play = 0.5 * max(q[Q_HYST_REF] + q[Q_HYST_SLOPE] * (p1 - q[Q_P1_REF]), 0.0)
-            inv_span = 1.0 / (q[Q_I_FULL] - i_open)
-            p1_abs = p1 * PA_PER_BAR + PATM_PA
-            q_full_super = q[Q_SUPER_PER_PA] * p1_abs
+            i_open, half_play, inv_span, p1_abs, q_full_super = supply_settings(q, p1)
         if safe_on and (p1 != p1_ceil or p1 != p1_last):  # flow limit from the supply (its sensor's reading)
             cmd_ceil = flow_cap_command_v(q, p1, p1_last)
             p1_ceil = p1
@@ -548,33 +423,9 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
 
         # 4. plant sub-steps
         pm_sampled = pm
-        for j in range(nsub):
-            if inst_on and j % inst_every == 0:
-                q_inst, p_ac = recorder_step(ip, ist, irng, pm)
-                extra = q_inst - alpha_inst * math.sqrt(pm if pm > 0.0 else 0.0)
-                acoustic_out[a_idx] = p_ac
-                a_idx += 1
-            if not valve_stuck:
-                y_new = phi00 * y + phi01 * ydot + gam0 * current
-                ydot = phi10 * y + phi11 * ydot + gam1 * current
-                y = y_new
-            z, caught = friction_play(z, y, half_play, caught, stiction, spot)
-            opening = (z - i_open) * inv_span
-            if opening < 0.0:
-                opening = 0.0
-            elif opening > 1.0:
-                opening = 1.0
-            if p1_abs > 2.0 * (pm + PATM_PA):  # supercritical: independent of Pm (eq. 4)
-                qi = q_full_super * opening
-            else:
-                qi = valve_flow_m3s(q[Q_KV], opening, p1_abs, pm + PATM_PA, q[Q_TEMP], q[Q_RHO])
-            # implicit in s = sqrt(Pm): s^2 + c alpha s - (Pm + c Qi) = 0
-            rhs = pm + c_cav * (qi - extra)
-            if rhs <= 0.0:
-                pm = rhs
-            else:
-                s = 0.5 * (-b + math.sqrt(b2 + 4.0 * rhs))
-                pm = s * s
+        pm, y, ydot, z, caught, qi, opening, extra, a_idx = plant_substeps(
+            q, current, i_open, half_play, inv_span, p1_abs, q_full_super,
+            pm, y, ydot, z, caught, qi, opening, extra, ip, ist, irng, acoustic_out, a_idx)
 
         out[OUT_TARGET, k] = target
         out[OUT_MEASURED, k] = measured

@@ -20,12 +20,13 @@ BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 #: benches still without a ``--quick`` mode (work left: give each one, then delete it here)
 WITHOUT_QUICK = {
     "bench_aliasing", "bench_branches", "bench_campaign",
-    "bench_engine", "bench_firmware", "bench_mode_leakage", "bench_parameter_recovery",
+    "bench_mode_leakage", "bench_parameter_recovery",
     "bench_protocol", "bench_real_recordings", "bench_recorder", "bench_report", "bench_robustness",
-    "bench_serial", "bench_windway",
+    "bench_windway",
 }
 #: benches whose quick mode needs more than the machine always has (QEMU; git trees of older builds)
-NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
+NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git", "bench_firmware": "qemu-system-arm",
+         "bench_serial": "gcc"}
 #: benches with a --quick mode that the slow tier does not run yet, and why (work left)
 NOT_RUN = {
     "bench_link_faults": "its quick sweep printed a FAIL row (corrupt_reply in the clean-up, run 'complete') on a "

@@ -168,7 +168,6 @@ MAX_MODULE_LINES = 600
 #: Modules still over :data:`MAX_MODULE_LINES`, not yet split, with their line count when listed: a listed
 #: module may shrink but not grow, and leaves the list once it is at or under the limit.
 NOT_YET_SPLIT = {
-    "kernels/loop.py": 603,  # not yet split: the control period is to become compiled stages (item 3)
     "io/writer.py": 612,  # not yet split
     "commands/design.py": 620,  # not yet split
     "io/reader.py": 635,  # not yet split

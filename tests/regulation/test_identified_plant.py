@@ -11,7 +11,7 @@ from click.testing import CliRunner
 from artmouth.cli import main
 from artmouth.experiments.calibrate import calibration_values, exact_calibration, true_calibration_values
 from artmouth.io import open_run
-from artmouth.kernels.loop import friction_play
+from artmouth.kernels.plant_period import friction_play
 from artmouth.plant import static_model as sm
 from artmouth.plant.parameters import RigParameters
 from artmouth.plant.variation import TOLERANCES, draw_plant
