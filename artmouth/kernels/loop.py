@@ -39,8 +39,15 @@ import numpy as np
 from artmouth.kernels.governor import N_MODELS, advance, allowed_command, transitions
 from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.kernels.layout import slot_count
-from artmouth.kernels.plant_period import amplifier_current, flow_cap_command_v, plant_substeps, quantise, \
-    sensor_reading, supply_pressure, supply_settings
+from artmouth.kernels.plant_period import (
+    amplifier_current,
+    flow_cap_command_v,
+    plant_substeps,
+    quantise,
+    sensor_reading,
+    supply_pressure,
+    supply_settings,
+)
 
 #: the converters' rounding, by the name the firmware's equality tests use
 _quantise = quantise

@@ -17,8 +17,14 @@ from __future__ import annotations
 import numba as nb
 
 from artmouth.kernels import loop as K
-from artmouth.kernels.plant_period import amplifier_current, flow_cap_command_v, plant_substeps, sensor_reading, \
-    supply_pressure, supply_settings
+from artmouth.kernels.plant_period import (
+    amplifier_current,
+    flow_cap_command_v,
+    plant_substeps,
+    sensor_reading,
+    supply_pressure,
+    supply_settings,
+)
 
 
 @nb.njit(cache=True)
