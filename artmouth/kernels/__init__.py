@@ -1,6 +1,8 @@
 """The one compiled island: every numba kernel of artmouth, and nothing else.
 
 - :mod:`.loop`: the closed loop (controller + simulated plant), one call per block;
+- :mod:`.plant_period`: the plant's control period in compiled stages, written once and composed by
+  :mod:`.loop` and by :mod:`.pil_plant` (the plant around the firmware in processor-in-the-loop runs);
 - :mod:`.law`: the controller's step; :mod:`.recorder`: the recorder's jet-drive model;
 - :mod:`.valve`, :mod:`.armature`, :mod:`.targets`, :mod:`.random`: what they call.
 Arrays shared with Python have named slots declared once (:mod:`.layout`).

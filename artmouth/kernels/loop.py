@@ -18,12 +18,14 @@ processor-in-the-loop plant :mod:`artmouth.kernels.pil_plant`):
    governor (:mod:`artmouth.kernels.governor`) at what keeps the spool below that;
 3. the DAC quantises and clamps it, the amplifier turns it into a coil current
    (``amplifier_current``: 20 mA/V around 200 mA, clipped to 0..400 mA);
-4. the supply pressure P1 (``supply_pressure``: line dynamics, sinusoidal and random drift) sets
+4. the supply pressure P1 (``supply_pressure``, ``supply_drift``: line dynamics, sinusoidal and random drift) sets
    the opening current and friction width (``supply_settings``) and the interlock's cap
    (``flow_cap_command_v``);
-5. the plant sub-steps on the held current (``plant_substeps``: armature, friction play, valve
-   flow law, the cavity's implicit balance, the instrument model at the acoustic rate, its
-   acoustic pressure written to ``acoustic_out``).
+5. the plant sub-steps on the held current (``plant_substep``: armature, friction play, valve
+   flow law, the cavity's implicit balance), the instrument model
+   (:func:`artmouth.kernels.recorder.recorder_step`) advanced at the acoustic rate on the mouth
+   pressure, its flow entering the balance (``instrument_flow``) and its acoustic pressure
+   written to ``acoustic_out``.
 
 Everything the loop remembers is in the state arrays the caller keeps, so results
 do not depend on how a run is cut into blocks.
@@ -41,13 +43,20 @@ from artmouth.kernels.law import P_UMAX, S_K_HAT, S_KI, controller_step
 from artmouth.kernels.layout import slot_count
 from artmouth.kernels.plant_period import (
     amplifier_current,
+    drive_constants,
     flow_cap_command_v,
-    plant_substeps,
+    instrument_flow,
+    plant_substep,
     quantise,
+    sensor_constants,
+    sensor_noise,
     sensor_reading,
+    substep_constants,
+    supply_drift,
     supply_pressure,
     supply_settings,
 )
+from artmouth.kernels.recorder import recorder_step
 
 #: the converters' rounding, by the name the firmware's equality tests use
 _quantise = quantise
@@ -356,9 +365,11 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
     i_open = half_play = inv_span = p1_abs = q_full_super = 0.0
     a_idx = 0
     caught = x[X_CAUGHT]
+    sensor, drive, substep = sensor_constants(q), drive_constants(q), substep_constants(q)
     for k in range(n):
         # 1. sensor (+ injected sensor faults)
-        measured, turb, held = sensor_reading(q, pm, qi, turb, held, rng)
+        n1, n2 = sensor_noise(sensor, rng)
+        measured, turb, held = sensor_reading(sensor, pm, qi, turb, held, n1, n2)
 
         # 2. safety layer
         if fault == 0.0 and safe_on:
@@ -416,10 +427,11 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
         command = quantise(command, dac_lsb, dac_range)
         if safe_on:
             advance(gy, gw, phis, command)
-        current = amplifier_current(q, command)
+        current = amplifier_current(drive, command)
 
         # 3. supply pressure (line dynamics, fluctuation, drift) and what it sets (recomputed when it changes)
-        p1, p1_line, drift = supply_pressure(q, p1_line, drift, index, rng)
+        p1, p1_line = supply_pressure(drive, p1_line, drift, index)
+        drift = supply_drift(drive, drift, rng)
         if p1 != p1_cached:
             p1_cached = p1
             i_open, half_play, inv_span, p1_abs, q_full_super = supply_settings(q, p1)
@@ -430,9 +442,13 @@ def run_block(q, x, cp, cs, rng, target_pa, excitation_v, out, ip, ist, irng, ac
 
         # 4. plant sub-steps
         pm_sampled = pm
-        pm, y, ydot, z, caught, qi, opening, extra, a_idx = plant_substeps(
-            q, current, i_open, half_play, inv_span, p1_abs, q_full_super,
-            pm, y, ydot, z, caught, qi, opening, extra, ip, ist, irng, acoustic_out, a_idx)
+        for j in range(substep.nsub):
+            if substep.inst_on and j % substep.inst_every == 0:  # the instrument at the acoustic rate
+                q_inst, acoustic_out[a_idx] = recorder_step(ip, ist, irng, pm)
+                extra = instrument_flow(substep, q_inst, pm)
+                a_idx += 1
+            pm, y, ydot, z, caught, qi, opening = plant_substep(
+                substep, current, i_open, half_play, inv_span, p1_abs, q_full_super, pm, y, ydot, z, caught, extra)
 
         out[OUT_TARGET, k] = target
         out[OUT_MEASURED, k] = measured

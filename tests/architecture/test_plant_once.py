@@ -5,7 +5,7 @@ supply, valve, armature, friction, cavity, instrument coupling). ``kernels/loop.
 engine's loop) and ``kernels/pil_plant.py`` (the plant the firmware-in-QEMU rig steps) must import
 those stages from it and hold no plant equation of their own. Read from the sources with ``ast``: a
 second copy shows as a stage defined again, a plant primitive called (the valve law, the recorder's
-step, the friction play, a random draw, a square root or sine) or a plant-physics parameter slot read.
+law, the friction play, a random draw, a square root or sine) or a plant-physics parameter slot read.
 """
 
 from __future__ import annotations
@@ -19,15 +19,14 @@ KERNELS = Path(__file__).resolve().parents[2] / "artmouth" / "kernels"
 STAGES_MODULE = "artmouth.kernels.plant_period"
 COMPOSITIONS = ("loop.py", "pil_plant.py")
 #: the stages each composition must take from the stages module
-STAGES_USED = {
-    "loop.py": {"sensor_reading", "amplifier_current", "supply_pressure", "supply_settings", "flow_cap_command_v",
-                "plant_substeps", "quantise"},
-    "pil_plant.py": {"sensor_reading", "amplifier_current", "supply_pressure", "supply_settings",
-                     "flow_cap_command_v", "plant_substeps"},
-}
-#: calls that are plant physics: only the stages module makes them
-PLANT_PRIMITIVES = {"valve_flow_m3s", "recorder_step", "friction_play", "normal", "normal_pair", "uniform", "sqrt",
-                    "sin", "floor", "_cap_at"}
+_PERIOD = {"sensor_constants", "sensor_noise", "sensor_reading", "drive_constants", "amplifier_current",
+           "supply_pressure", "supply_drift", "supply_settings", "flow_cap_command_v", "substep_constants",
+           "instrument_flow", "plant_substep"}
+STAGES_USED = {"loop.py": _PERIOD | {"quantise"}, "pil_plant.py": _PERIOD}
+#: calls that are plant physics: only the stages module makes them (the instrument's own step,
+#: ``recorder_step`` of kernels/recorder.py, is called by the compositions; its coupling is a stage)
+PLANT_PRIMITIVES = {"valve_flow_m3s", "friction_play", "normal", "normal_pair", "uniform", "sqrt", "sin", "floor",
+                    "_cap_at"}
 #: parameter slots the stages read that a composition may read too, each for its own (non-plant) part
 SHARED_SLOTS = {
     "Q_NOISE": "the safety layer's stuck-reading check knows whether the reading is noisy",
@@ -113,5 +112,5 @@ def test_a_copied_equation_is_caught():
     assert second_copy(copied) == [
         "defines stage friction_play() again", "calls sqrt()", "calls valve_flow_m3s()",
         "reads plant slot Q_AMP_GAIN", "reads plant slot Q_AMP_OFFSET", "reads plant slot Q_KV"]
-    composed = ast.parse("def actuate(q, x, command):\n    return amplifier_current(q, command)\n")
+    composed = ast.parse("def actuate(q, x, command):\n    return amplifier_current(drive_constants(q), command)\n")
     assert second_copy(composed) == []
