@@ -67,7 +67,7 @@ def _paired(before: Path, runs: int, work: Path) -> dict[str, dict[str, list[flo
     """Wall times (s) of each figure, before and after, alternating run by run after one warm-up each."""
     results: dict[str, dict[str, list[float]]] = {label: {"regulation": [], "protocol": []}
                                                   for label in ("before", "after")}
-    for src in (before, REPO):
+    for src in dict.fromkeys((before, REPO)):  # one tree (--quick) warms up once
         _time_regulation(src), _time_protocol(src, work)  # warm-up: numba's cache
     for _ in range(runs):  # interleaved, so that the machine's load falls on both
         for label, src in (("before", before), ("after", REPO)):
