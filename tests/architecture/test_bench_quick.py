@@ -18,11 +18,10 @@ REPO = Path(__file__).resolve().parents[2]
 BENCHES = sorted(p for p in (REPO / "bench").glob("bench_*.py"))
 
 #: benches still without a ``--quick`` mode (work left: give each one, then delete it here)
-WITHOUT_QUICK = {
-    "bench_engine", "bench_firmware", "bench_serial",
-}
+WITHOUT_QUICK: set[str] = set()
 #: benches whose quick mode needs more than the machine always has (QEMU; git, for the older builds it looks up)
-NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git"}
+NEEDS = {"bench_link_faults": "qemu-system-arm", "bench_speed_paired": "git", "bench_firmware": "qemu-system-arm",
+         "bench_serial": "gcc"}
 #: benches with a --quick mode that the slow tier does not run yet, and why (work left)
 NOT_RUN: dict[str, str] = {}
 

@@ -167,9 +167,7 @@ def test_every_module_says_its_role():
 MAX_MODULE_LINES = 600
 #: Modules still over :data:`MAX_MODULE_LINES`, not yet split, with their line count when listed: a listed
 #: module may shrink but not grow, and leaves the list once it is at or under the limit.
-NOT_YET_SPLIT = {
-    "kernels/loop.py": 603,  # not yet split: the control period is to become compiled stages (item 3)
-}
+NOT_YET_SPLIT: dict[str, int] = {}
 
 
 def _module_lines(root: Path = ROOT) -> dict[str, int]:
