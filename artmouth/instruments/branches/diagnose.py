@@ -67,7 +67,7 @@ class Quantity:
 
 QUANTITIES: dict[str, Quantity] = {q.name: q for q in (
     Quantity("jet growth slope", "the spatial growth rate -alpha_i of the Bickley jet's sinuous mode, at every St "
-             "(the jet's taps refitted by jet_response.design_taps to the scaled response)",
+             "(the jet's taps refitted by jet_response.fit_taps to the scaled response)",
              "alpha_i h 0.2-1.0 measured (parameter_table.RANGES alpha_i_h; Bickley b = 2h/5: 0.36 at St 0.055, "
              "0.69 at St 0.26): x0.55-2.8 of the Bickley value at St 0.055"),
     Quantity("convection ratio", "the phase velocity cp/Uj = St/alpha_r of the sinuous mode, at every St (alpha_r "
@@ -106,7 +106,7 @@ def _jet_with(model: RecorderModel, growth: float = 1.0, convection: float = 1.0
 
     jet_response.J = SimpleNamespace(spatial_sinuous_mode=moved)  # type: ignore[assignment]
     try:
-        s, w, _ = jet_response.design_taps.__wrapped__(wob, start=float(s0[0]), receptivity=g.receptivity)
+        s, w, _ = jet_response.fit_taps(wob, start=float(s0[0]), receptivity=g.receptivity)  # no cache: J is moved
     finally:
         jet_response.J = _JET_STABILITY
     if len(s) != len(s0) or not np.allclose(s, s0):  # pragma: no cover - same positions by construction
