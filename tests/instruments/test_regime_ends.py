@@ -189,3 +189,33 @@ def test_a_hold_without_frames():
     hr = hold_regimes(np.array([0.1]), np.array([1]), np.array([8.0]), [(5.0, 6.0, 90.0)])
     assert hr[0].regime == -1 and not hr[0].steady and math.isnan(hr[0].theta)
     assert static_thresholds(hr) == []
+
+
+
+def test_a_singular_contour_is_a_continuation_error_naming_its_point(monkeypatch):
+    """A Hill contour integral that is not finite (an exponent on the contour) stops with its theta and frequency,
+    which the callers count as a stopped continuation, never an unhandled LinAlgError."""
+    from artmouth.instruments.branches import ContinuationError, stability
+
+    pm = D.perturbed_model("G4_bore", "jetdrive_straight")
+    w = 2 * np.pi * 400.0
+
+    def singular(pm_, x, theta, harmonics=None):
+        return (lambda s: np.full((2 * pm_.H + 1, 2 * pm_.H + 1), np.nan, dtype=complex)), w
+
+    monkeypatch.setattr(stability, "hill_matrix", singular)
+    with pytest.raises(ContinuationError, match=r"theta 8\.1234 \(f 400\.00 Hz\)"):
+        stability.floquet_exponents(pm, np.zeros(4), 8.1234)
+
+
+def test_the_svd_falls_back_to_gesvd_where_gesdd_fails(monkeypatch):
+    from artmouth.instruments.branches import stability
+
+    a = np.random.default_rng(1).standard_normal((6, 4)) + 0j
+
+    def gesdd_fails(*args, **kwargs):
+        raise np.linalg.LinAlgError("SVD did not converge")
+
+    monkeypatch.setattr(np.linalg, "svd", gesdd_fails)
+    u, sv, wh = stability._svd(a)
+    assert np.allclose((u * sv) @ wh, a)

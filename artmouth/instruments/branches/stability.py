@@ -22,6 +22,7 @@ import numpy as np
 
 from artmouth.kernels import recorder as K
 
+from .continuation import ContinuationError
 from .harmonic_balance import PeriodicModel
 
 GAUSS_POINTS = 40  #: Gauss-Legendre points per side of the contour
@@ -92,7 +93,13 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
         a1 += s * sol
     a0 /= 2j * np.pi
     a1 /= 2j * np.pi
-    u, sv, wh = np.linalg.svd(a0, full_matrices=False)
+    try:
+        if not (np.all(np.isfinite(a0)) and np.all(np.isfinite(a1))):
+            raise np.linalg.LinAlgError("the contour integral is not finite")
+        u, sv, wh = _svd(a0)
+    except np.linalg.LinAlgError as err:  # an exponent on the contour, or a singular Hill matrix there
+        raise ContinuationError(f"Hill's method failed at theta {theta:.4f} (f {w / (2 * np.pi):.2f} Hz): "
+                                f"{err}") from None
     r = int(np.sum(sv > sv[0] * 1e-8)) if sv[0] > 0 else 0
     if r == 0:
         return np.zeros(0, dtype=complex), w
@@ -116,6 +123,20 @@ def floquet_exponents(pm: PeriodicModel, x: np.ndarray, theta: float, harmonics:
         if all(abs(e.real - o.real) + min(d, w - d) > 1e-5 * w for o, d in zip(keep, di, strict=False)):
             keep.append(e)
     return np.array(keep, dtype=complex), w
+
+
+def _svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Thin SVD by LAPACK's divide and conquer (gesdd), or by gesvd where gesdd does not converge (it can fail on
+    finite, ill-conditioned matrices that gesvd handles)."""
+    try:
+        return np.linalg.svd(a, full_matrices=False)
+    except np.linalg.LinAlgError:
+        import scipy.linalg
+
+        try:
+            return scipy.linalg.svd(a, full_matrices=False, lapack_driver="gesvd")
+        except ValueError as e:  # scipy raises LinAlgError (a ValueError) when gesvd fails too
+            raise np.linalg.LinAlgError(f"SVD did not converge ({e})") from None
 
 
 def _refine(hill, s: complex, x: np.ndarray, w: float, iterations: int = 8) -> complex | None:
