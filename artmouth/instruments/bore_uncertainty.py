@@ -99,7 +99,7 @@ def branch_ends(fingering, geometry: str, which: tuple[str, ...] = ("up", "down"
         if end in which:
             try:
                 b = compute_branches(fingering, geometry, THETA_RANGE[regime], regimes=(regime,)).branch(regime)
-            except ContinuationError as e:  # said, never dropped: the sample's end is not known
+            except (ContinuationError, np.linalg.LinAlgError) as e:  # said, never dropped: the end is not known
                 out[end] = math.nan
                 out[f"{end}_error"] = str(e)
                 continue
